@@ -1,0 +1,26 @@
+# knowno-drake: make install | make demo | make test | make bench
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# llama.cpp's native build uses AMX here and segfaults in decode: pin the ISA.
+export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON
+
+.PHONY: install demo test bench clean
+
+$(PY):
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+install: $(PY)
+	$(PY) -m pip install -e '.[test,bench]'
+
+demo: install
+	$(VENV)/bin/knowno demo --out out/demo
+
+test: install
+	$(PY) -m pytest -q
+
+bench: install
+	for b in benchmarks/*.py; do $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf out build *.egg-info

@@ -1,0 +1,1 @@
+"""knowno_drake"""

@@ -1,0 +1,1 @@
+"""Subcommands of the ``knowno`` CLI, one module each (see ``knowno_drake.cli``)."""
