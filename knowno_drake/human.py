@@ -75,14 +75,15 @@ class HumanSystem(LeafSystem):
 
 
 class SimulatedHuman(HumanSystem):
-    """Knows the acceptable outcomes of each step (``acceptable[step]``: a list of entries)."""
+    """Knows the acceptable outcomes: ``acceptable_at(done_actions)`` -> the entries for the
+    next step (a scenario setting's ``acceptable_at`` bound to its scenario)."""
 
-    def __init__(self, acceptable: Sequence[Sequence[dict]], **kw):
+    def __init__(self, acceptable_at: Callable[[tuple[Action, ...]], Sequence[dict]], **kw):
         super().__init__(**kw)
-        self._acceptable = [list(step) for step in acceptable]
+        self._acceptable_at = acceptable_at
 
     def answer(self, query: HelpQuery) -> HumanResponse:
-        return simulated_choice(query, self._acceptable[min(query.step, len(self._acceptable) - 1)])
+        return simulated_choice(query, self._acceptable_at(query.history))
 
 
 class ScriptedHuman(HumanSystem):

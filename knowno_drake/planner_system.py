@@ -53,6 +53,7 @@ class HelpQuery:
     options: tuple[tuple[str, str], ...]  # every (label, text), for context
     actions: tuple[tuple[str, Action | None], ...]
     not_listed: str | None
+    history: tuple[Action, ...] = ()  # the actions already done in this episode
 
     def action_of(self, label: str) -> Action | None:
         return dict(self.actions).get(label)
@@ -175,7 +176,8 @@ class KnowNoPlanner(LeafSystem):
         query = HelpQuery(id=s.next_id, step=s.step,
                           question=self._cfg.question(list(d.prediction_set), r.options, r.actions),
                           ranked=d.prediction_set, options=tuple(r.options.items()),
-                          actions=tuple(r.actions.items()), not_listed=r.not_listed)
+                          actions=tuple(r.actions.items()), not_listed=r.not_listed,
+                          history=s.history)
         return replace(s, phase="asking", next_id=s.next_id + 1, query=query,
                        decisions=s.decisions + (d,))
 
