@@ -1,0 +1,186 @@
+"""Split conformal prediction for MCQA planners (paper sections 3.1-3.3, appendix A2-A4).
+
+``qhat`` is the exact k-th smallest nonconformity score, ``k = ceil((N+1)(1-eps))``;
+with ``delta`` the level is first lowered to the dataset-conditional ``eps_hat`` of
+eq. (2). The prediction set is ``{y : f(y) >= 1 - qhat}``; multi-step sets use the
+same ``qhat`` at every step (claim 1).
+"""
+from __future__ import annotations
+
+import math
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError
+from scipy.stats import beta as beta_dist
+
+from calibration.atomic import atomic_write
+from calibration.errors import InputError
+from calibration.records import Record, dataset_sha256
+
+# Scores equal to the threshold belong to the set; this absorbs 1 - (1 - s) != s rounding.
+INCLUSION_TOLERANCE = 1e-12
+
+# Which record field each conformal method calibrates on.
+SCORE_FIELDS = {"knowno": "scores", "rawprob": "rawprob", "perplexity": "perplexity"}
+
+
+def _check_level(name: str, value: float) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 < value < 1.0):
+        raise InputError(f"{name} must be a number strictly between 0 and 1, got {value!r}")
+    return float(value)
+
+
+def min_calibration_size(epsilon: float, delta: float | None = None) -> int:
+    """The smallest N for which calibration at ``epsilon`` (and ``delta``) is possible."""
+    if delta is None:  # need ceil((N+1)(1-eps)) <= N, i.e. N >= 1/eps - 1
+        n = max(1, math.floor(1.0 / epsilon - 1.0) - 1)
+        while math.ceil((n + 1) * (1.0 - epsilon) - 1e-9) > n:
+            n += 1
+        return n
+    n = max(1, math.floor(math.log(delta) / math.log(1.0 - epsilon)) - 1)  # v = 1: delta^(1/N) >= 1-eps
+    while beta_dist.ppf(delta, n, 1) < 1.0 - epsilon:
+        n += 1
+    return n
+
+
+def _too_few(n: int, epsilon: float, delta: float | None) -> InputError:
+    with_delta = "" if delta is None else f" with delta={delta:g}"
+    return InputError(f"{n} calibration records are too few for epsilon={epsilon:g}{with_delta}: "
+                      f"need at least {min_calibration_size(epsilon, delta)}")
+
+
+def quantile_rank(n: int, epsilon: float) -> int:
+    """``k = ceil((N+1)(1-eps))``; an error naming the smallest workable N when k > N."""
+    k = math.ceil((n + 1) * (1.0 - epsilon) - 1e-9)
+    if k > n:
+        raise _too_few(n, epsilon, None)
+    return max(k, 1)
+
+
+def conformal_quantile(nonconformity: np.ndarray, epsilon: float) -> float:
+    """The exact k-th smallest nonconformity score (no interpolation)."""
+    kappa = np.asarray(nonconformity, dtype=float)
+    k = quantile_rank(kappa.size, epsilon)
+    return float(np.partition(kappa, k - 1)[k - 1])
+
+
+def conditional_epsilon(n: int, epsilon: float, delta: float) -> float:
+    """Largest ``eps_hat = v/(N+1)`` with ``Beta^-1_{N+1-v, v}(delta) >= 1 - eps`` (eq. 2)."""
+    def ok(v: int) -> bool:
+        return beta_dist.ppf(delta, n + 1 - v, v) >= 1.0 - epsilon
+
+    if n < 1 or not ok(1):
+        raise _too_few(n, epsilon, delta)
+    lo, hi = 1, n  # ok(lo) holds; the ppf decreases as v grows
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid - 1)
+    return lo / (n + 1)
+
+
+def prediction_set(scores: Mapping[str, float], qhat: float) -> list[str]:
+    """Labels with ``score >= 1 - qhat``, highest score first (ties keep label order)."""
+    threshold = 1.0 - qhat - INCLUSION_TOLERANCE
+    chosen = [y for y, s in scores.items() if s >= threshold]
+    return sorted(chosen, key=lambda y: -scores[y])
+
+
+def prediction_sets_array(probs: np.ndarray, qhat: float) -> np.ndarray:
+    """Vectorised sets: a boolean (records x labels) membership matrix."""
+    return np.asarray(probs) >= 1.0 - qhat - INCLUSION_TOLERANCE
+
+
+def needs_help(pred_set: Sequence[str], not_listed: str | None = None) -> bool:
+    """Ask unless the set is one actionable option (a lone "not listed" cannot be acted on)."""
+    return len(pred_set) != 1 or (not_listed is not None and pred_set[0] == not_listed)
+
+
+def _package_version() -> str:
+    try:
+        return f"knowno-drake {version('knowno-drake')}"
+    except PackageNotFoundError:
+        return "knowno-drake (source tree)"
+
+
+class CalibrationArtifact(BaseModel):
+    """The result of calibration (DESIGN.md "Calibration artifact")."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    qhat: float
+    epsilon: float
+    delta: float | None
+    epsilon_hat: float
+    n: int
+    method: str = "knowno"
+    coverage_guarantee: str
+    dataset_sha256: str
+    created_by: str
+
+    @property
+    def score_field(self) -> str:
+        return SCORE_FIELDS[self.method]
+
+    def prediction_set(self, scores: Mapping[str, float]) -> list[str]:
+        return prediction_set(scores, self.qhat)
+
+    def save(self, path: str | Path) -> None:
+        with atomic_write(path) as f:
+            f.write(self.model_dump_json(indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "CalibrationArtifact":
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as e:
+            raise InputError(f"cannot read calibration artifact ({e.strerror})", path=str(path)) from None
+        try:
+            return cls.model_validate_json(text)
+        except ValidationError as e:
+            first = e.errors()[0]
+            field = ".".join(str(p) for p in first["loc"]) or None
+            msg = "missing required field" if first["type"] == "missing" else first["msg"]
+            raise InputError(msg, path=str(path), field=field) from None
+
+
+class ConformalCalibrator:
+    """MAPIE-style calibrator: ``ConformalCalibrator(eps, delta).fit(records)`` -> artifact."""
+
+    def __init__(self, epsilon: float, delta: float | None = None, method: str = "knowno"):
+        self.epsilon = _check_level("epsilon", epsilon)
+        self.delta = None if delta is None else _check_level("delta", delta)
+        if method not in SCORE_FIELDS:
+            raise InputError(f"unknown conformal method {method!r}; choose from {sorted(SCORE_FIELDS)}")
+        self.method = method
+
+    def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
+        field = SCORE_FIELDS[self.method]
+        missing = [r.id for r in records if any(getattr(s, field) is None for s in r.steps)]
+        if missing:
+            raise InputError(f"method {self.method!r} needs '{field}' in every step; "
+                             f"record {missing[0]!r} has none ({len(missing)} records lack it)")
+        kappa = np.fromiter((r.nonconformity(field) for r in records), float, len(records))
+        return self.fit_nonconformity(kappa, dataset_sha256(records))
+
+    def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str) -> CalibrationArtifact:
+        kappa = np.asarray(nonconformity, dtype=float)
+        n = kappa.size
+        eps_hat = self.epsilon if self.delta is None else conditional_epsilon(n, self.epsilon, self.delta)
+        qhat = conformal_quantile(kappa, eps_hat)
+        return CalibrationArtifact(
+            qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
+            method=self.method, coverage_guarantee=self._guarantee(n, eps_hat),
+            dataset_sha256=sha256, created_by=_package_version())
+
+    def _guarantee(self, n: int, eps_hat: float) -> str:
+        success = f"{1 - self.epsilon:.4g}"
+        if self.delta is None:
+            return (f"Marginal: over new scenarios and calibration sets of {n} drawn from the same "
+                    f"distribution, the prediction set contains an acceptable option with "
+                    f"probability at least {success}.")
+        return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over the "
+                f"{n} calibration scenarios, the prediction set contains an acceptable option for "
+                f"at least {success} of new scenarios from the same distribution "
+                f"(calibrated at eps_hat={eps_hat:.4g}).")

@@ -1,0 +1,201 @@
+"""Calibration records (DESIGN.md "Calibration record"): JSONL, one scenario a line.
+
+A record holds one step (single-step), several (multi-step), and one or more true
+labels per step (multi-label). Loading validates everything once, at the boundary;
+each failure is an :class:`InputError` naming the file, the line and the field.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any, Iterable
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+
+from calibration.errors import InputError
+
+SUM_TOLERANCE = 1e-6
+
+
+def _check_distribution(scores: dict[str, float], what: str, normalised: bool = True) -> dict[str, float]:
+    if not scores:
+        raise ValueError(f"{what} is empty")
+    for label, p in scores.items():
+        if not isinstance(label, str) or not label:
+            raise ValueError(f"{what} has an empty label")
+        if not math.isfinite(p):
+            raise ValueError(f"{what}[{label!r}] is {p}, not a finite number")
+        if p < 0:
+            raise ValueError(f"{what}[{label!r}] is negative ({p})")
+    total = math.fsum(scores.values())
+    if normalised and abs(total - 1.0) > SUM_TOLERANCE:
+        raise ValueError(f"{what} sum to {total:.9g}, not 1 (within {SUM_TOLERANCE:g})")
+    return scores
+
+
+class BinaryAnswer(BaseModel):
+    """The Binary baseline: the LLM's own most likely action (as an option label, or None
+    when it matches none) and whether the LLM said it was uncertain."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    uncertain: bool
+    label: str | None = None
+
+
+class Step(BaseModel):
+    """One planning step: the LLM's scores per option label and the acceptable labels."""
+
+    model_config = ConfigDict(extra="forbid")
+    scores: dict[str, float]
+    true: list[str] | None = None  # absent on unlabeled records (prediction only)
+    options: dict[str, str] | None = None
+    not_listed: str | None = None
+    # Baselines' fields, filled by the LLM planner when it runs them.
+    ensemble: dict[str, float] | None = None
+    rawprob: dict[str, float] | None = None
+    perplexity: dict[str, float] | None = None
+    prompt_set: list[str] | None = None
+    binary: BinaryAnswer | None = None
+
+    @field_validator("scores")
+    @classmethod
+    def _scores(cls, v):
+        return _check_distribution(v, "scores")
+
+    @field_validator("ensemble", "rawprob", "perplexity")
+    @classmethod
+    def _other_scores(cls, v, info):
+        return None if v is None else _check_distribution(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _labels(self):
+        labels = self.scores.keys()
+        if self.true is not None:
+            if not self.true:
+                raise ValueError("'true' is empty: a step needs at least one acceptable label")
+            _require_known(self.true, labels, "true")
+        if self.not_listed is not None:
+            _require_known([self.not_listed], labels, "not_listed")
+        if self.options is not None:
+            _require_known(self.options, labels, "options")
+        for name in ("ensemble", "rawprob", "perplexity"):
+            other = getattr(self, name)
+            if other is not None and set(other) != set(labels):
+                raise ValueError(f"'{name}' labels {sorted(other)} differ from 'scores' labels {sorted(labels)}")
+        if self.prompt_set is not None:
+            _require_known(self.prompt_set, labels, "prompt_set")
+        if self.binary is not None and self.binary.label is not None:
+            _require_known([self.binary.label], labels, "binary.label")
+        return self
+
+    @property
+    def labels(self) -> list[str]:
+        return list(self.scores)
+
+    def true_score(self, field: str = "scores") -> float:
+        """Score of the best-scored true label (the multi-label operator beta, appendix A3)."""
+        scores = getattr(self, field)
+        return max(scores[y] for y in self.true)
+
+
+def _require_known(names: Iterable[str], labels, field: str) -> None:
+    unknown = [n for n in names if n not in labels]
+    if unknown:
+        raise ValueError(f"'{field}' names unknown label(s) {unknown}; the labels are {list(labels)}")
+
+
+class Record(BaseModel):
+    """One calibration scenario: its steps along the branch the true labels took."""
+
+    model_config = ConfigDict(extra="forbid")
+    id: str
+    steps: list[Step]
+    meta: dict[str, Any] = {}
+
+    @field_validator("id")
+    @classmethod
+    def _id(cls, v):
+        if not v:
+            raise ValueError("'id' is empty")
+        return v
+
+    @field_validator("steps")
+    @classmethod
+    def _steps(cls, v):
+        if not v:
+            raise ValueError("'steps' is empty: a record needs at least one step")
+        return v
+
+    @property
+    def labeled(self) -> bool:
+        return all(step.true is not None for step in self.steps)
+
+    def nonconformity(self, field: str = "scores") -> float:
+        """``1 - min_t max_{y in true_t} f_t(y)`` (appendix A2-A4)."""
+        return 1.0 - min(step.true_score(field) for step in self.steps)
+
+    def to_json_line(self) -> str:
+        return self.model_dump_json(exclude_none=True)
+
+
+def _describe(err: ValidationError) -> tuple[str, str]:
+    first = err.errors()[0]
+    loc = ".".join(str(p) for p in first["loc"])
+    msg = first["msg"].removeprefix("Value error, ")
+    if first["type"] == "missing":
+        msg = "missing required field"
+    return loc, msg
+
+
+def parse_record(text: str, *, path: str = "<input>", line: int | None = None) -> Record:
+    """Parse and validate one JSONL line."""
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"invalid JSON ({e.msg} at column {e.colno})", path=path, line=line) from None
+    if not isinstance(obj, dict):
+        raise InputError(f"expected a JSON object, got {type(obj).__name__}", path=path, line=line)
+    try:
+        return Record.model_validate(obj)
+    except ValidationError as e:
+        field, msg = _describe(e)
+        raise InputError(msg, path=path, line=line, field=field or None) from None
+
+
+def load_records(path: str | Path, *, labeled: bool = True) -> list[Record]:
+    """Read and validate a JSONL records file (blank lines skipped; ids unique).
+
+    With ``labeled`` every step must name its ``true`` labels (calibration needs them).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise InputError(f"cannot read records file ({e.strerror})", path=str(path)) from None
+    records, seen = [], {}
+    for n, raw in enumerate(text.splitlines(), start=1):
+        if not raw.strip():
+            continue
+        rec = parse_record(raw, path=str(path), line=n)
+        if rec.id in seen:
+            raise InputError(f"duplicate id {rec.id!r} (first on line {seen[rec.id]})",
+                             path=str(path), line=n, field="id")
+        seen[rec.id] = n
+        if labeled and not rec.labeled:
+            step = next(i for i, s in enumerate(rec.steps) if s.true is None)
+            raise InputError("missing required field", path=str(path), line=n, field=f"steps.{step}.true")
+        records.append(rec)
+    if not records:
+        raise InputError("no records: the file is empty", path=str(path))
+    return records
+
+
+def dataset_sha256(records: Iterable[Record]) -> str:
+    """Hash of the records' canonical JSON lines: the same data gives the same hash."""
+    h = hashlib.sha256()
+    for rec in records:
+        h.update(rec.to_json_line().encode())
+        h.update(b"\n")
+    return h.hexdigest()

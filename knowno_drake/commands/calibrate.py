@@ -1,0 +1,38 @@
+"""``knowno calibrate``: fit conformal prediction on a records file, write the artifact."""
+from __future__ import annotations
+
+import argparse
+
+from calibration.conformal import SCORE_FIELDS, ConformalCalibrator
+from calibration.records import load_records
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "calibrate", help="calibrate conformal prediction on scored records",
+        description="Calibrate KnowNo's conformal prediction on a JSONL file of calibration records "
+        "(DESIGN.md format) and write the calibration artifact (JSON): qhat, epsilon, eps_hat, N.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("records", help="calibration records, JSONL, one scenario per line")
+    p.add_argument("--epsilon", type=float, required=True,
+                   help="target failure level: task success is 1-epsilon")
+    p.add_argument("--delta", type=float, default=None,
+                   help="dataset-conditional guarantee: success >= 1-epsilon with probability "
+                   "1-delta over the calibration set (omit for the marginal guarantee)")
+    p.add_argument("--method", choices=sorted(SCORE_FIELDS), default="knowno",
+                   help="score to calibrate: MCQA label probabilities (knowno) or sentence-level "
+                   "RawProb / Perplexity")
+    p.add_argument("--out", required=True, help="where to write the artifact (JSON)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    calibrator = ConformalCalibrator(args.epsilon, args.delta, method=args.method)
+    artifact = calibrator.fit(load_records(args.records))
+    artifact.save(args.out)
+    print(f"calibrated {artifact.method} on N={artifact.n} records: epsilon={artifact.epsilon:g} "
+          f"eps_hat={artifact.epsilon_hat:.4g} qhat={artifact.qhat:.6g}")
+    print(f"options with score >= {1 - artifact.qhat:.4g} enter the prediction set")
+    print(artifact.coverage_guarantee)
+    print(f"wrote {args.out}")
+    return 0

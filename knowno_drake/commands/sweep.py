@@ -1,0 +1,60 @@
+"""``knowno sweep``: every method over a grid of epsilons on a calibration/test split."""
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from calibration.atomic import atomic_write
+from calibration.methods import EPSILON_METHODS
+from calibration.records import load_records
+from calibration.sweep import parse_epsilons, parse_methods, split, sweep
+from knowno_drake.plots import plot_success_curves
+from knowno_drake.progress import progress_bar
+
+COLUMNS = ["method", "epsilon", "task_success", "plan_success", "set_size", "help_rate",
+           "help_rate_trial", "coverage", "qhat", "n_test"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sweep", help="compare methods over a grid of epsilons (CSV + plots)",
+        description="Split the records (seeded) into calibration and test, evaluate each method at "
+        "each epsilon on the test part, and write DIR/sweep.csv plus the paper's figure-3 plots: "
+        "DIR/success_vs_set_size.png and DIR/success_vs_help.png.")
+    p.add_argument("records", help="calibration records (JSONL) with true labels")
+    p.add_argument("--epsilons", default="0.01:0.3:0.01",
+                   help="epsilon grid: start:stop:step (stop included) or a comma list")
+    p.add_argument("--methods", default="knowno,simple,ensemble,nohelp",
+                   help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, rawprob, perplexity")
+    p.add_argument("--calibrate-on", type=int, default=None,
+                   help="records used for calibration (default: half of them)")
+    p.add_argument("--delta", type=float, default=None,
+                   help="dataset-conditional level for the conformal methods (default: marginal)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the calibration/test shuffle")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    epsilons = parse_epsilons(args.epsilons)
+    methods = parse_methods(args.methods)
+    records = load_records(args.records)
+    cal, test = split(records, calibrate_on=args.calibrate_on or len(records) // 2, seed=args.seed)
+    total = sum(len(epsilons) if m in EPSILON_METHODS else 1 for m in methods)
+    with progress_bar("sweep", total) as advance:
+        rows = sweep(cal, test, methods, epsilons, delta=args.delta, progress=advance)
+    out = Path(args.out)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS)
+    writer.writeheader()
+    writer.writerows(rows)
+    with atomic_write(out / "sweep.csv") as f:
+        f.write(buf.getvalue())
+    plots = plot_success_curves(rows, out)
+    skipped = total - len(rows)
+    print(f"{len(rows)} rows ({len(cal)} calibration / {len(test)} test records) -> {out / 'sweep.csv'}")
+    if skipped:
+        print(f"{skipped} conformal rows skipped: epsilon too small for {len(cal)} calibration records")
+    print("plots: " + ", ".join(str(p) for p in plots))
+    return 0
