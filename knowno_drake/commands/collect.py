@@ -1,0 +1,65 @@
+"""``knowno collect``: label scenarios with MCQA into calibration records (resumable)."""
+from __future__ import annotations
+
+from calibration.errors import InputError
+from knowno_drake.collect import collect
+from knowno_drake.executors import KINDS, make_executor
+from knowno_drake.progress import progress_bar
+from knowno_drake.scenarios import SETTINGS, get_setting, sample
+from knowno_drake.scenarios.io import read_scenarios
+
+
+def add_scenario_options(p) -> None:
+    """Options shared by collect and evaluate: which scenarios, which LLM, where to run."""
+    p.add_argument("--setting", required=True, choices=list(SETTINGS),
+                   help="the paper's setting the scenarios belong to")
+    p.add_argument("--scenarios", metavar="FILE",
+                   help="scenario file (JSONL or YAML list, DESIGN.md format); "
+                   "default: sample --n scenarios from the setting's distribution")
+    p.add_argument("--n", type=int, default=100,
+                   help="scenarios to sample when no --scenarios file is given (default 100)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the scenario sampler and of the LLM calls (default 0)")
+    p.add_argument("--backend", default="embedded",
+                   help="LLM backend: 'embedded' (the bundled model) or a backend config "
+                   "YAML file (default: embedded)")
+    p.add_argument("--executor", choices=KINDS, default="process",
+                   help="where the work runs: serial, local processes, or Ray (default process)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes / Ray CPUs (default: the CPU count)")
+    p.add_argument("--ray-address", default=None,
+                   help="address of a running Ray cluster for --executor ray "
+                   "(default: start a local one)")
+
+
+def load_scenarios(args) -> list:
+    """The scenarios ``args`` asks for: from --scenarios, else sampled with --n/--seed."""
+    if args.scenarios:
+        return read_scenarios(args.scenarios, setting=args.setting)
+    if args.n < 1:
+        raise InputError(f"must be at least 1, got {args.n}", field="n")
+    get_setting(args.setting)
+    return sample(args.setting, args.n, args.seed)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "collect", help="run MCQA on scenarios and write calibration records (resumable)",
+        description="Run the LLM planner's MCQA on each scenario, label the acceptable options "
+        "from the scenario's acceptable set ('not listed' when none of the generated options is "
+        "acceptable) and append one calibration record per scenario, with the baselines' fields. "
+        "Rerunning with the same --out appends only the scenarios still missing.")
+    add_scenario_options(p)
+    p.add_argument("--out", required=True, metavar="RECORDS.jsonl",
+                   help="calibration records file (appended to; created if missing)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    scenarios = load_scenarios(args)
+    executor = make_executor(args.executor, args.workers, args.ray_address)
+    with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
+        added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
+                        executor=executor, progress=advance)
+    print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
+    return 0

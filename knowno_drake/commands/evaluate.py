@@ -1,0 +1,87 @@
+"""``knowno evaluate``: calibrate on N scenarios, compare the methods on the rest."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from calibration.errors import InputError
+from calibration.records import load_records
+from calibration.sweep import parse_methods
+from knowno_drake.collect import collect
+from knowno_drake.commands.collect import add_scenario_options, load_scenarios
+from knowno_drake.evaluate import evaluate
+from knowno_drake.executors import make_executor
+from knowno_drake.plots import LABELS
+from knowno_drake.progress import progress_bar
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "evaluate", help="calibrate on N scenarios and evaluate methods on the rest",
+        description="Shuffle the scenarios (seeded), calibrate the conformal methods on the first "
+        "--calibrate-on of them and judge every method on the rest. Writes DIR/summary.json "
+        "(keyed by method: task_success, plan_success, set_size, help_rate, help_rate_trial, "
+        "deviation, with 95% Wilson intervals), DIR/report.md and the paper's plots. Scenarios "
+        "without --records are first labelled with MCQA into DIR/records.jsonl. Resumable: a "
+        "rerun with the same inputs continues where it stopped.")
+    add_scenario_options(p)
+    p.add_argument("--records", metavar="RECORDS.jsonl",
+                   help="calibration records from 'knowno collect' (skips the LLM); with "
+                   "--scenarios too, the scenarios are used for the physics episodes")
+    p.add_argument("--calibrate-on", type=int, required=True, metavar="N",
+                   help="scenarios used for calibration; the rest are the test set")
+    p.add_argument("--epsilon", type=float, required=True,
+                   help="target failure level: task success should be at least 1 - epsilon")
+    p.add_argument("--delta", type=float, default=None,
+                   help="dataset-conditional level (default: the marginal guarantee)")
+    p.add_argument("--methods", default="knowno,simple,nohelp",
+                   help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, "
+                   "rawprob, perplexity (default knowno,simple,nohelp)")
+    p.add_argument("--no-physics", action="store_true",
+                   help="judge success from the chosen action (plan level), without simulating")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(run=run)
+
+
+def _inputs(args, out: Path, executor):
+    """(records, scenarios by id or None): from --records, else collected into DIR."""
+    scenarios = None
+    if args.scenarios or not args.records:
+        scenarios = load_scenarios(args)
+    if args.records:
+        records = load_records(args.records)
+    else:
+        with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
+            collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
+                    executor=executor, progress=advance)
+        records = load_records(out / "records.jsonl")
+        wanted = {s.id for s in scenarios}
+        records = [r for r in records if r.id in wanted]
+    other = sorted({r.meta.get("setting") for r in records} - {args.setting, None})
+    if other:
+        raise InputError(f"records of setting {other[0]!r}, but --setting is {args.setting!r}",
+                         field="setting")
+    if args.no_physics:
+        return records, None
+    if scenarios is None:
+        raise InputError("physics episodes need the scenarios: add --scenarios FILE, "
+                         "or use --no-physics", field="no-physics")
+    return records, {s.id: s for s in scenarios}
+
+
+def run(args) -> int:
+    methods = parse_methods(args.methods)
+    out = Path(args.out)
+    executor = make_executor(args.executor, args.workers, args.ray_address)
+    records, scenarios = _inputs(args, out, executor)
+    n_test = len(records) - args.calibrate_on
+    with progress_bar(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance:
+        summary = evaluate(records, methods, calibrate_on=args.calibrate_on, epsilon=args.epsilon,
+                           delta=args.delta, seed=args.seed, out=out, executor=executor,
+                           scenarios=scenarios, progress=advance)
+    for m, s in summary.items():
+        size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
+        print(f"{LABELS.get(m, m):>16}: task success {s['task_success']['value']:.3f}, "
+              f"set size {size}, help {s['help_rate']['value']:.3f}")
+    print(f"{args.calibrate_on} calibration / {n_test} test -> {out / 'summary.json'}, "
+          f"{out / 'report.md'}")
+    return 0

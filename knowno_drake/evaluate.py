@@ -1,0 +1,161 @@
+"""Evaluation sweeps: calibrate on N records, judge every method on the rest (section 4).
+
+The work is split into :class:`JudgeTask` chunks (a fitted rule and some test records)
+that any executor runs; each judged record is journalled at once (``outcomes.jsonl``),
+so a rerun with the same inputs resumes. Without ``physics`` success is judged at plan
+level from the chosen action; with it, every plan that succeeds is also run as an episode
+in the station (:func:`episode_success`), which decides task success.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from calibration.atomic import atomic_write
+from calibration.errors import InputError
+from calibration.methods import RecordOutcome, StepDecision, judge, make_rule
+from calibration.metrics import summarize
+from calibration.records import Record, dataset_sha256
+from calibration.sweep import split, sweep
+from knowno_drake.collect import Journal, read_journal
+from knowno_drake.plots import LABELS, plot_deviation, plot_success_curves
+from knowno_drake.scenarios.base import Scenario
+
+SWEEP_EPSILONS = tuple(round(0.02 * i, 2) for i in range(1, 31))  # 0.02 .. 0.60, as figure 3
+
+
+@dataclass(frozen=True)
+class JudgeTask:
+    """Judge ``records`` with ``rule``; run episodes when ``scenarios`` are given."""
+
+    method: str
+    rule: object
+    records: tuple[Record, ...]
+    scenarios: tuple[Scenario, ...] | None = None
+
+
+def episode_success(scenario: Scenario, record: Record, outcome: RecordOutcome) -> bool:
+    """Whether the decided plan succeeds when executed in the station (physics hook)."""
+    try:
+        from knowno_drake.episode import run_episode
+    except ImportError:
+        raise InputError("physics episodes need knowno_drake.episode, which this install lacks; "
+                         "use --no-physics", field="no-physics") from None
+    return bool(run_episode(scenario=scenario, record=record, decisions=outcome.steps).success)
+
+
+def judge_chunk(task: JudgeTask) -> list[dict]:
+    """Outcomes of one chunk, as journal-ready dicts (top-level: picklable for executors)."""
+    rows = []
+    for i, record in enumerate(task.records):
+        outcome = judge(record, task.rule)
+        if task.scenarios is not None:
+            ok = outcome.plan_success and episode_success(task.scenarios[i], record, outcome)
+            outcome = RecordOutcome(outcome.id, outcome.steps, outcome.plan_success,
+                                    outcome.covered, task_success=ok)
+        rows.append({"method": task.method, **asdict(outcome)})
+    return rows
+
+
+def outcome_from_dict(d: dict) -> RecordOutcome:
+    steps = tuple(StepDecision(None if s["set"] is None else tuple(s["set"]), s["help"],
+                               s["chosen"]) for s in d["steps"])
+    return RecordOutcome(d["id"], steps, d["plan_success"], d["covered"], d["task_success"])
+
+
+def _chunks(items: Sequence, size: int) -> list[tuple]:
+    return [tuple(items[i:i + size]) for i in range(0, len(items), size)]
+
+
+def run_key(records: Sequence[Record], **config) -> str:
+    """What a resumed run must share with the journal it continues."""
+    text = json.dumps({"data": dataset_sha256(records), **config}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
+             epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
+             scenarios: dict[str, Scenario] | None = None, chunk: int | None = None,
+             progress: Callable[[int], None] = lambda n=1: None) -> dict:
+    """Judge every method on the test split; write and return the summary keyed by method.
+
+    ``scenarios`` (by record id) turns on physics episodes for the test records.
+    """
+    out = Path(out)
+    cal, test = split(records, calibrate_on=calibrate_on, seed=seed)
+    rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal) for m in methods}
+    key = run_key(records, calibrate_on=calibrate_on, epsilon=epsilon, delta=delta, seed=seed,
+                  physics=scenarios is not None)
+    journal_path = out / "outcomes.jsonl"
+    done = {}
+    for row in read_journal(journal_path, lambda line, n: json.loads(line)):
+        if row.pop("key", None) == key:
+            done[(row.pop("method"), row["id"])] = outcome_from_dict(row)
+    if scenarios is not None:
+        missing = [r.id for r in test if r.id not in scenarios]
+        if missing:
+            raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
+                             "none (pass its --scenarios file, or use --no-physics)")
+    size = chunk or (1 if scenarios is not None else max(1, math.ceil(len(test) / 8)))
+    tasks = []
+    for m in methods:
+        todo = [r for r in test if (m, r.id) not in done]
+        for part in _chunks(todo, size):
+            tasks.append(JudgeTask(m, rules[m], part, None if scenarios is None
+                                   else tuple(scenarios[r.id] for r in part)))
+    progress(len(methods) * len(test) - sum(len(t.records) for t in tasks))
+    with Journal(journal_path) as journal:
+        for _, rows in executor.run(judge_chunk, tasks):
+            for row in rows:
+                journal.append(json.dumps({"key": key, **row}))
+                done[(row.pop("method"), row["id"])] = outcome_from_dict(row)
+            progress(len(rows))
+    summary = {}
+    for m in methods:
+        s = summarize([done[(m, r.id)] for r in test], epsilon)
+        artifact = getattr(rules[m], "artifact", None)
+        if artifact is not None:
+            s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat)
+        summary[m] = s
+    write_outputs(out, summary, cal, test, methods, epsilon=epsilon, delta=delta,
+                  config={"calibrate_on": calibrate_on, "epsilon": epsilon, "delta": delta,
+                          "seed": seed, "physics": scenarios is not None, "n_test": len(test)})
+    return summary
+
+
+def write_outputs(out: Path, summary: dict, cal, test, methods, *, epsilon: float,
+                  delta: float | None, config: dict) -> None:
+    """summary.json, report.md and the paper-style plots (sweeps are plan level)."""
+    with atomic_write(out / "summary.json") as f:
+        json.dump(summary, f, indent=2)
+    rows = sweep(cal, test, methods, list(SWEEP_EPSILONS), delta=delta)
+    plots = plot_success_curves(rows, out, target=1 - epsilon)
+    setting = (test[0].meta.get("setting") if test else None) or "scenarios"
+    plots.append(plot_deviation({setting: {m: summary[m]["deviation"]["value"] for m in methods}},
+                                out / "deviation.png", 1 - epsilon))
+    with atomic_write(out / "report.md") as f:
+        f.write(report(summary, config, [p.name for p in plots], setting))
+
+
+def _rate(r: dict) -> str:
+    return f"{r['value']:.3f} [{r['low']:.3f}, {r['high']:.3f}]"
+
+
+def report(summary: dict, config: dict, plots: Sequence[str], setting: str) -> str:
+    """The Markdown report: configuration, one table row per method, the plots."""
+    lines = [f"# KnowNo evaluation: {setting}", "",
+             ", ".join(f"{k} = {v}" for k, v in config.items()), "",
+             "Rates with 95% Wilson intervals; deviation = task success - (1 - epsilon).", "",
+             "| method | task success | plan success | set size | help (step) | help (trial) "
+             "| deviation |", "|---|---|---|---|---|---|---|"]
+    for m, s in summary.items():
+        size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
+        lines.append(f"| {LABELS.get(m, m)} | {_rate(s['task_success'])} | "
+                     f"{_rate(s['plan_success'])} | {size} | {_rate(s['help_rate'])} | "
+                     f"{_rate(s['help_rate_trial'])} | {s['deviation']['value']:+.3f} |")
+    lines += [""] + [f"![{p}]({p})" for p in plots] + [""]
+    return "\n".join(lines)
