@@ -1,1 +1,27 @@
-"""planners/motion"""
+"""Motion planning (paper appendix A8, low-level action): SQP trajectory optimization for the
+bimanual iiwa7 arms, IK-based suction pick-and-place for the UR5, dense verification.
+
+Entry points::
+
+    from station.layout import planning_scene          # or build a PlanningScene yourself
+    from planners.motion.planner import planner_for, MotionState
+    planner = planner_for("bimanual", planning_scene("bimanual"))
+    result = planner.plan(Action(("apple",), "left bin"), MotionState(q, object_poses, object_sizes))
+
+``MotionState.q`` maps robot names (``iiwa_left``, ``iiwa_right``, ``ur5``) to joint vectors
+(7 for an iiwa, 6 for the UR5; a missing robot is at its home); ``object_poses`` maps names
+to the object's centre (xyz or a RigidTransform); ``object_sizes`` to full extents (m).
+
+Trajectory format (``PlanResult.trajectories``): a list of :class:`planner.Phase`, executed
+in order. Each phase has ``name`` (approach, descend, lift, transfer, place, retreat),
+``robot`` (the model instance whose ``{robot}.position`` port it drives), ``trajectory`` (a
+Drake Trajectory of that robot's joint positions, plant joint order, time from 0 to
+``end_time()``, zero velocity at both ends, within velocity/acceleration limits) and
+``gripper`` (bool held during the phase: iiwa grasp closed, or ``suction.command`` on for the
+UR5). A phase starts where the previous one ended; switch the gripper between phases.
+Hand-over and pick-up plans end holding the object (last phase gripper True).
+
+``PlanResult.success`` is False with ``reason`` in ``unreachable`` (no arm reaches object and
+target), ``ik_infeasible``, ``not_converged``, ``verification_failed``; bad requests (unknown
+object/target, wrong joint vector size) raise ``InputError``/``ValueError``.
+"""

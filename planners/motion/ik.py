@@ -1,0 +1,71 @@
+"""Inverse kinematics for one robot of a :class:`PlanningScene` (others held fixed)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.solvers import SnoptSolver
+
+from planners.motion.scene import PlanningScene
+
+_SOLVER = SnoptSolver()
+
+
+@dataclass(frozen=True)
+class EETarget:
+    """End-effector goal: frame origin at ``position`` (world, m) within ``pos_tol``; with
+    ``tool_down`` the EE z axis points along world -z within ``angle_tol`` rad (any yaw)."""
+
+    position: tuple[float, float, float]
+    tool_down: bool = True
+    pos_tol: float = 0.002
+    angle_tol: float = 0.03
+
+
+def robot_bounds(scene: PlanningScene, robot: str, q_fixed: np.ndarray, margin: float = 0.0):
+    """Bounds on the full position vector: ``robot``'s joint limits shrunk by ``margin``
+    rad, every other robot pinned at ``q_fixed``."""
+    lo, hi = q_fixed.copy(), q_fixed.copy()
+    sl = scene.slice(robot)
+    lo[sl] = scene.lower[sl] + margin
+    hi[sl] = scene.upper[sl] - margin
+    return lo, hi
+
+
+def add_ee_constraints(scene: PlanningScene, robot: str, target: EETarget, plant_context, add):
+    """Add the position (and tool-down) constraints of ``target``; ``add(constraint)`` binds them."""
+    from pydrake.multibody.inverse_kinematics import AngleBetweenVectorsConstraint, PositionConstraint
+
+    plant, frame = scene.plant, scene.ee_frame(robot)
+    p = np.asarray(target.position, dtype=float)
+    add(PositionConstraint(plant, plant.world_frame(), p - target.pos_tol, p + target.pos_tol, frame,
+                           np.zeros(3), plant_context))
+    if target.tool_down:
+        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.array([0.0, 0.0, -1.0]), frame,
+                                          np.array([0.0, 0.0, 1.0]), 0.0, target.angle_tol, plant_context))
+
+
+def solve_ik(scene: PlanningScene, robot: str, target: EETarget, seeds: list[np.ndarray], *,
+             min_distance: float | None = 0.01, limit_margin: float = 0.05) -> np.ndarray | None:
+    """Full position vector reaching ``target`` with ``robot`` (others as in ``seeds[0]``),
+    closest to the first seed that converges; None when no seed gives a feasible solution.
+
+    ``limit_margin`` keeps joints that far (rad) inside their limits; ``min_distance`` is the
+    clearance kept from every obstacle (None: collisions ignored).
+    """
+    lo, hi = robot_bounds(scene, robot, seeds[0], limit_margin)
+    for seed in seeds:
+        ik = InverseKinematics(scene.plant, scene.plant_context, with_joint_limits=False)
+        q, prog = ik.q(), ik.get_mutable_prog()
+        prog.AddBoundingBoxConstraint(lo, hi, q)
+        add_ee_constraints(scene, robot, target, scene.plant_context, lambda c: prog.AddConstraint(c, q))
+        if min_distance is not None:
+            ik.AddMinimumDistanceLowerBoundConstraint(min_distance, 0.02)
+        start = np.clip(seed, lo, hi)
+        prog.AddQuadraticErrorCost(np.eye(len(start)), start, q)
+        prog.SetInitialGuess(q, start)
+        result = _SOLVER.Solve(prog)
+        if result.is_success():
+            return np.clip(result.GetSolution(q), lo, hi)
+    return None

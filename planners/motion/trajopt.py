@@ -1,0 +1,133 @@
+"""Joint-space motions as SQP trajectory optimization (Drake KinematicTrajectoryOptimization,
+B-spline, solved by SNOPT) with a relaxed warm start and several initialisations."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
+from pydrake.planning import KinematicTrajectoryOptimization
+from pydrake.solvers import SnoptSolver
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
+
+from planners.motion.ik import EETarget, add_ee_constraints, robot_bounds
+from planners.motion.scene import PlanningScene
+from planners.motion.verify import Verification, verify
+
+_SOLVER = SnoptSolver()
+
+
+@dataclass(frozen=True)
+class TrajOptOptions:
+    """Knobs of one optimization: control points, collision samples and clearance (m)."""
+
+    num_control_points: int = 10
+    collision_samples: int = 20
+    margin: float = 0.01
+    influence: float = 0.03
+    duration: tuple[float, float] = (0.2, 10.0)
+    duration_weight: float = 1.0
+    path_length_weight: float = 1.0
+
+
+@dataclass
+class MotionResult:
+    """Outcome of :func:`optimize_motion`: trajectory over the full position vector or None."""
+
+    success: bool
+    reason: str
+    trajectory: object | None
+    verification: Verification | None = None
+    stats: dict = field(default_factory=dict)
+
+
+def _problem(scene, robot, q0, goal, q_fixed, opts, *, collision: bool, guess):
+    n = scene.plant.num_positions()
+    kto = KinematicTrajectoryOptimization(n, opts.num_control_points, spline_order=4)
+    prog = kto.get_mutable_prog()
+    kto.AddDurationCost(opts.duration_weight)
+    kto.AddPathLengthCost(opts.path_length_weight)
+    lo, hi = robot_bounds(scene, robot, q_fixed)
+    kto.AddPositionBounds(lo, hi)
+    vmax = scene.velocity_limit.copy()
+    kto.AddVelocityBounds(-vmax, vmax)
+    amax = scene.acceleration_limit
+    kto.AddAccelerationBounds(-amax, amax)
+    kto.AddDurationConstraint(*opts.duration)
+    kto.AddPathPositionConstraint(q0, q0, 0.0)
+    zeros = np.zeros(n)
+    kto.AddPathVelocityConstraint(zeros, zeros, 0.0)
+    kto.AddPathVelocityConstraint(zeros, zeros, 1.0)
+    ctx = scene.plant_context
+    if isinstance(goal, EETarget):
+        add_ee_constraints(scene, robot, goal, ctx, lambda c: kto.AddPathPositionConstraint(c, 1.0))
+    else:
+        kto.AddPathPositionConstraint(goal, goal, 1.0)
+    if collision:
+        con = MinimumDistanceLowerBoundConstraint(scene.plant, opts.margin, ctx, None, opts.influence)
+        for s in np.linspace(0, 1, opts.collision_samples)[1:-1]:
+            kto.AddPathPositionConstraint(con, s)
+    kto.SetInitialGuess(guess)
+    return kto, prog
+
+
+def straight_guess(q_points: list[np.ndarray], opts: TrajOptOptions) -> BsplineTrajectory:
+    """A B-spline in normalized time through ``q_points`` (piecewise linear) as a guess."""
+    pp = PiecewisePolynomial.FirstOrderHold(np.linspace(0.0, 1.0, len(q_points)), np.column_stack(q_points))
+    ctrl = np.column_stack([pp.value(s).ravel() for s in np.linspace(0.0, 1.0, opts.num_control_points)])
+    basis = KinematicTrajectoryOptimization(ctrl.shape[0], opts.num_control_points, spline_order=4).basis()
+    return BsplineTrajectory(basis, [ctrl[:, [i]] for i in range(ctrl.shape[1])])
+
+
+def _solve(kto, prog):
+    result = _SOLVER.Solve(prog)
+    info = int(result.get_solver_details().info)
+    return result, info
+
+
+def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q_goal_guess: np.ndarray,
+                    via: list[list[np.ndarray]] = (), opts: TrajOptOptions = TrajOptOptions()) -> MotionResult:
+    """Optimize a motion of ``robot`` from ``q0`` to ``goal`` (an :class:`EETarget` or a full
+    position vector); other robots stay at their ``q0`` values.
+
+    First the relaxed problem (no collision constraints) from the straight-line guess; if
+    its solution passes dense verification it is the answer, else it warm-starts the full
+    problem with minimum-distance constraints. Then the ``via`` initialisations (lists of
+    intermediate configurations) are tried in turn. The first verified solution wins.
+    """
+    stats = {"solves": 0, "snopt_info": [], "relaxed_ok": False}
+    last = "not_converged"
+    guesses = [[q0, q_goal_guess]] + [[q0, *v, q_goal_guess] for v in via]
+    for k, points in enumerate(guesses):
+        guess = straight_guess(points, opts)
+        if k == 0:
+            kto, prog = _problem(scene, robot, q0, goal, q0, opts, collision=False, guess=guess)
+            result, info = _solve(kto, prog)
+            stats["solves"] += 1
+            stats["snopt_info"].append(info)
+            if result.is_success():
+                traj = kto.ReconstructTrajectory(result)
+                check = verify(scene, robot, traj)
+                if check.ok:
+                    stats["relaxed_ok"] = True
+                    return MotionResult(True, "ok", traj, check, stats)
+                guess = result_guess(kto, result)
+        kto, prog = _problem(scene, robot, q0, goal, q0, opts, collision=True, guess=guess)
+        result, info = _solve(kto, prog)
+        stats["solves"] += 1
+        stats["snopt_info"].append(info)
+        if not result.is_success():
+            continue
+        traj = kto.ReconstructTrajectory(result)
+        check = verify(scene, robot, traj)
+        if check.ok:
+            return MotionResult(True, "ok", traj, check, stats)
+        last = "verification_failed"
+        stats["verification"] = check.reason
+    return MotionResult(False, last, None, None, stats)
+
+
+def result_guess(kto, result) -> BsplineTrajectory:
+    """The solved path in normalized time (a warm start for the next problem)."""
+    ctrl = result.GetSolution(kto.control_points())
+    return BsplineTrajectory(kto.basis(), [ctrl[:, [i]] for i in range(ctrl.shape[1])])
