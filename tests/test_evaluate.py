@@ -1,0 +1,119 @@
+"""knowno evaluate: the same numbers on every executor, resumable, clear errors."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from calibration.errors import InputError
+from calibration.methods import METHODS
+from calibration.records import Record, Step
+from calibration.synthetic import synthetic_records
+from knowno_drake.cli import main
+from knowno_drake.evaluate import evaluate
+from knowno_drake.executors import make_executor
+
+KEYS = ("task_success", "plan_success", "set_size", "help_rate", "help_rate_trial", "deviation")
+
+
+def _noisy(scores: dict, rng, scale: float) -> dict:
+    v = np.array(list(scores.values())) * np.exp(rng.normal(0, scale, len(scores)))
+    return dict(zip(scores, (v / v.sum()).tolist()))
+
+
+def baseline_records(n: int, seed: int, steps: int = 1) -> list[Record]:
+    """Synthetic records carrying every baseline's field, derived from the scores."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for r in synthetic_records(n, steps=steps, seed=seed, multi_label=True):
+        new_steps = []
+        for s in r.steps:
+            ranked = sorted(s.scores, key=lambda y: -s.scores[y])
+            top = ranked[0]
+            new_steps.append(Step(
+                scores=s.scores, true=s.true, not_listed=s.not_listed,
+                ensemble=_noisy(s.scores, rng, 1.0), rawprob=_noisy(s.scores, rng, 0.7),
+                perplexity=_noisy(s.scores, rng, 0.5), prompt_set=ranked[:int(rng.integers(1, 4))],
+                binary={"uncertain": bool(s.scores[top] < 0.6), "label": top}))
+        out.append(Record(id=r.id, steps=new_steps, meta={"setting": "sorting"}))
+    return out
+
+
+@pytest.fixture(scope="module")
+def records():
+    return baseline_records(90, seed=5, steps=2)
+
+
+def _run(records, out, executor, **kw):
+    return evaluate(records, METHODS, calibrate_on=50, epsilon=0.2, delta=None, seed=3, out=out,
+                    executor=executor, **kw)
+
+
+@pytest.fixture(scope="module")
+def serial(records, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    return out, _run(records, out, make_executor("serial"))
+
+
+def test_summary_has_every_method_and_metric(serial):
+    out, summary = serial
+    assert list(summary) == list(METHODS)
+    for m, s in summary.items():
+        assert all(k in s for k in KEYS) and s["n"] == 40
+        assert s["task_success"]["low"] <= s["task_success"]["value"] <= s["task_success"]["high"]
+    assert summary["nohelp"]["help_rate"]["value"] == 0.0
+    assert summary["binary"]["set_size"] is None
+    assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    report = (out / "report.md").read_text()
+    assert "| KnowNo |" in report and "CP w/ Perplexity" in report
+    for png in ("success_vs_set_size.png", "success_vs_help.png", "deviation.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_processes_and_ray_give_the_serial_numbers(records, serial, tmp_path):
+    import ray
+
+    _, expected = serial
+    assert _run(records, tmp_path / "p", make_executor("process", 2), chunk=7) == expected
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        assert _run(records, tmp_path / "r", make_executor("ray", 2), chunk=20) == expected
+    finally:
+        ray.shutdown()
+
+
+def test_resume_judges_only_what_is_missing(records, serial, tmp_path):
+    _, expected = serial
+    out = tmp_path / "resume"
+    _run(records, out, make_executor("serial"))
+    journal = out / "outcomes.jsonl"
+    lines = journal.read_text().splitlines()
+    journal.write_text("\n".join(lines[:100]) + "\n" + lines[100][:25])  # torn last line
+    calls = []
+    assert _run(records, out, make_executor("serial"), progress=calls.append) == expected
+    assert calls[0] == 100 and sum(calls) == len(METHODS) * 40
+    assert len(journal.read_text().splitlines()) == len(lines)
+    # another epsilon does not reuse these outcomes
+    other = evaluate(records, ["knowno"], calibrate_on=50, epsilon=0.3, delta=None, seed=3,
+                     out=out, executor=make_executor("serial"))
+    assert other["knowno"]["deviation"]["value"] == pytest.approx(
+        other["knowno"]["task_success"]["value"] - 0.7)
+
+
+def test_cli_end_to_end_and_errors(records, tmp_path, capsys):
+    path = tmp_path / "rec.jsonl"
+    path.write_text("".join(r.to_json_line() + "\n" for r in records))
+    base = ["evaluate", "--setting", "sorting", "--records", str(path), "--epsilon", "0.2",
+            "--executor", "serial", "--out", str(tmp_path / "o")]
+    assert main(base + ["--calibrate-on", "50", "--no-physics", "--methods", "knowno,simple"]) == 0
+    assert set(json.loads((tmp_path / "o" / "summary.json").read_text())) == {"knowno", "simple"}
+    assert main(base + ["--calibrate-on", "50"]) == 2
+    assert "physics episodes need the scenarios" in capsys.readouterr().err
+    assert main(base + ["--calibrate-on", "90", "--no-physics"]) == 2
+    assert "calibrate-on must be between 1 and 89" in capsys.readouterr().err
+    assert main(base + ["--calibrate-on", "50", "--no-physics", "--methods", "knowno,magic"]) == 2
+    assert main([*base[:2], "kitchen", *base[3:], "--calibrate-on", "50", "--no-physics"]) == 2
+    assert "records of setting 'sorting'" in capsys.readouterr().err
+    with pytest.raises(InputError, match="unknown executor"):
+        make_executor("slurm")
