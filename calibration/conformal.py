@@ -14,7 +14,6 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
-from scipy.stats import beta as beta_dist
 
 from calibration.atomic import atomic_write
 from calibration.errors import InputError
@@ -33,6 +32,12 @@ def _check_level(name: str, value: float) -> float:
     return float(value)
 
 
+def _beta_ppf(q: float, a: float, b: float) -> float:
+    from scipy.stats import beta  # imported on first use: it costs ~1 s at CLI start-up
+
+    return float(beta.ppf(q, a, b))
+
+
 def min_calibration_size(epsilon: float, delta: float | None = None) -> int:
     """The smallest N for which calibration at ``epsilon`` (and ``delta``) is possible."""
     if delta is None:  # need ceil((N+1)(1-eps)) <= N, i.e. N >= 1/eps - 1
@@ -41,7 +46,7 @@ def min_calibration_size(epsilon: float, delta: float | None = None) -> int:
             n += 1
         return n
     n = max(1, math.floor(math.log(delta) / math.log(1.0 - epsilon)) - 1)  # v = 1: delta^(1/N) >= 1-eps
-    while beta_dist.ppf(delta, n, 1) < 1.0 - epsilon:
+    while _beta_ppf(delta, n, 1) < 1.0 - epsilon:
         n += 1
     return n
 
@@ -70,7 +75,7 @@ def conformal_quantile(nonconformity: np.ndarray, epsilon: float) -> float:
 def conditional_epsilon(n: int, epsilon: float, delta: float) -> float:
     """Largest ``eps_hat = v/(N+1)`` with ``Beta^-1_{N+1-v, v}(delta) >= 1 - eps`` (eq. 2)."""
     def ok(v: int) -> bool:
-        return beta_dist.ppf(delta, n + 1 - v, v) >= 1.0 - epsilon
+        return _beta_ppf(delta, n + 1 - v, v) >= 1.0 - epsilon
 
     if n < 1 or not ok(1):
         raise _too_few(n, epsilon, delta)

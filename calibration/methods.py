@@ -16,6 +16,9 @@ from calibration.records import Record, Step
 METHODS = ("knowno", "simple", "ensemble", "prompt", "binary", "nohelp", "rawprob", "perplexity")
 # Methods whose sets depend on epsilon (the others ignore it, as in the paper).
 EPSILON_METHODS = ("knowno", "simple", "ensemble", "rawprob", "perplexity")
+# The step field each method reads.
+METHOD_FIELDS = {"knowno": "scores", "simple": "scores", "nohelp": "scores", "ensemble": "ensemble",
+                 "prompt": "prompt_set", "binary": "binary", "rawprob": "rawprob", "perplexity": "perplexity"}
 
 
 @dataclass(frozen=True)
@@ -127,6 +130,16 @@ class NoHelpRule:
     def decide(self, step: Step) -> StepDecision:
         best = max(step.scores, key=step.scores.__getitem__)
         return StepDecision((best,), False, best)
+
+
+def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
+    """Fail early, naming the first record, when a method's step field is missing."""
+    for method in methods:
+        field = METHOD_FIELDS[method]
+        for rec in records:
+            if any(getattr(step, field) is None for step in rec.steps):
+                raise InputError(f"method {method!r} needs the step field '{field}', which record "
+                                 f"{rec.id!r} lacks (collect with the baselines to get it)")
 
 
 def make_rule(method: str, *, epsilon: float, delta: float | None = None,

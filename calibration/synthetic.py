@@ -37,3 +37,24 @@ def synthetic_records(n: int, *, labels: str = "ABCDE", steps: int = 1, seed: in
             rec_steps.append(Step(scores=scores, true=true_labels, not_listed=not_listed))
         records.append(Record(id=f"synthetic-{seed}-{i}", steps=rec_steps, meta={"setting": "synthetic"}))
     return records
+
+
+def main() -> None:
+    """``python -m calibration.synthetic --n 300 --seed 0 --out FILE``: write example records."""
+    import argparse
+
+    from calibration.atomic import atomic_write
+
+    p = argparse.ArgumentParser(description=main.__doc__)
+    p.add_argument("--n", type=int, default=300)
+    p.add_argument("--steps", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    args = p.parse_args()
+    with atomic_write(args.out) as f:
+        for rec in synthetic_records(args.n, steps=args.steps, seed=args.seed):
+            f.write(rec.to_json_line() + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -6,10 +6,9 @@ import io
 from pathlib import Path
 
 from calibration.atomic import atomic_write
-from calibration.methods import EPSILON_METHODS
+from calibration.methods import EPSILON_METHODS, check_fields
 from calibration.records import load_records
 from calibration.sweep import parse_epsilons, parse_methods, split, sweep
-from knowno_drake.plots import plot_success_curves
 from knowno_drake.progress import progress_bar
 
 COLUMNS = ["method", "epsilon", "task_success", "plan_success", "set_size", "help_rate",
@@ -40,6 +39,7 @@ def run(args) -> int:
     epsilons = parse_epsilons(args.epsilons)
     methods = parse_methods(args.methods)
     records = load_records(args.records)
+    check_fields(records, methods)
     cal, test = split(records, calibrate_on=args.calibrate_on or len(records) // 2, seed=args.seed)
     total = sum(len(epsilons) if m in EPSILON_METHODS else 1 for m in methods)
     with progress_bar("sweep", total) as advance:
@@ -51,6 +51,8 @@ def run(args) -> int:
     writer.writerows(rows)
     with atomic_write(out / "sweep.csv") as f:
         f.write(buf.getvalue())
+    from knowno_drake.plots import plot_success_curves  # matplotlib only when plotting
+
     plots = plot_success_curves(rows, out)
     skipped = total - len(rows)
     print(f"{len(rows)} rows ({len(cal)} calibration / {len(test)} test records) -> {out / 'sweep.csv'}")

@@ -1,0 +1,76 @@
+"""`knowno calibrate / predict / sweep` end to end, and their handling of bad input."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from calibration.synthetic import synthetic_records
+from knowno_drake.cli import main
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "records.jsonl"
+
+
+def test_calibrate_predict_roundtrip(tmp_path, capsys):
+    cal = tmp_path / "cal.json"
+    assert main(["calibrate", str(EXAMPLE), "--epsilon", "0.15", "--delta", "0.01", "--out", str(cal)]) == 0
+    art = json.loads(cal.read_text())
+    assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method",
+                        "coverage_guarantee", "dataset_sha256", "created_by"}
+    assert art["n"] == 300 and art["epsilon_hat"] < 0.15
+    assert "eps_hat=" in capsys.readouterr().out
+    sets = tmp_path / "sets.jsonl"
+    assert main(["predict", str(EXAMPLE), "--calibration", str(cal), "--out", str(sets)]) == 0
+    lines = [json.loads(l) for l in sets.read_text().splitlines()]
+    assert len(lines) == 300 and set(lines[0]) == {"id", "steps", "help", "covered"}
+    assert sum(l["covered"] for l in lines) / 300 >= 0.85 - 0.05  # in-sample, sanity only
+    assert "coverage=" in capsys.readouterr().out
+
+
+def test_sweep_writes_csv_and_plots(tmp_path):
+    assert main(["sweep", str(EXAMPLE), "--epsilons", "0.05:0.3:0.05", "--methods", "knowno,simple,nohelp",
+                 "--out", str(tmp_path)]) == 0
+    rows = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert rows[0].startswith("method,epsilon,task_success") and len(rows) == 1 + 6 + 6 + 1
+    for png in ("success_vs_set_size.png", "success_vs_help.png"):
+        assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "knowno_drake.cli", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["calibrate", "{bad}", "--epsilon", "0.1"], "bad.jsonl:2: invalid JSON"),
+    (["calibrate", "{good}", "--epsilon", "1.5"], "epsilon must be a number strictly between 0 and 1"),
+    (["calibrate", "{small}", "--epsilon", "0.01"], "too few for epsilon=0.01: need at least 99"),
+    (["calibrate", "{small}", "--epsilon", "0.1", "--delta", "0.01"], "need at least 44"),
+    (["predict", "{good}", "--calibration", "{bad}"], "bad.jsonl"),
+    (["sweep", "{good}", "--methods", "knowno,magic"], "unknown method(s) ['magic']"),
+    (["sweep", "{good}", "--epsilons", "0.1:x"], "cannot read epsilons"),
+    (["sweep", "{good}", "--methods", "ensemble"], "needs the step field 'ensemble'"),
+])
+def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, message):
+    good = tmp_path / "good.jsonl"
+    good.write_text(EXAMPLE.read_text())
+    small = tmp_path / "small.jsonl"
+    small.write_text("".join(r.to_json_line() + "\n" for r in synthetic_records(20)))
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text(EXAMPLE.read_text().splitlines()[0] + "\n{oops\n")
+    out = tmp_path / "out"
+    args = [a.format(bad=bad, good=good, small=small) for a in args] + ["--out", str(out)]
+    res = run_cli(*args)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_help_lists_every_command():
+    res = run_cli("--help")
+    assert res.returncode == 0
+    for cmd in ("calibrate", "predict", "sweep"):
+        assert cmd in res.stdout
+        sub = run_cli(cmd, "--help")
+        assert sub.returncode == 0 and "--out" in sub.stdout
