@@ -1,0 +1,51 @@
+"""The one LLM interface the planner uses, and the error every backend raises."""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Sequence
+
+from calibration.errors import InputError
+
+
+class BackendError(InputError):
+    """The LLM backend cannot answer (server down, timeout, bad model, missing label)."""
+
+
+def normalise(logprobs: dict[str, float]) -> dict[str, float]:
+    """Softmax over the labels' log-probabilities: probabilities summing to 1."""
+    top = max(logprobs.values())
+    weights = {k: math.exp(v - top) for k, v in logprobs.items()}
+    total = sum(weights.values())
+    return {k: w / total for k, w in weights.items()}
+
+
+class LLMBackend(ABC):
+    """Next-token label scores, text generation and per-token log-probs of a continuation."""
+
+    @abstractmethod
+    def label_logprobs(self, prompt: str, labels: Sequence[str]) -> dict[str, float]:
+        """Log-probability of the token ``" " + label`` right after ``prompt``, per label."""
+
+    def score_labels(self, prompt: str, labels: Sequence[str]) -> dict[str, float]:
+        """Next-token probabilities of " A", " B", ... after ``prompt``, normalised over labels."""
+        if not labels or len(set(labels)) != len(labels):
+            raise InputError(f"labels must be distinct and non-empty, got {list(labels)}",
+                             field="labels")
+        return normalise(self.label_logprobs(prompt, labels))
+
+    @abstractmethod
+    def generate(self, prompt: str, max_tokens: int = 64, temperature: float = 0.0,
+                 stop: Sequence[str] = (), seed: int = 0) -> str:
+        """The completion of ``prompt`` (greedy at temperature 0; seeded sampling otherwise)."""
+
+    @abstractmethod
+    def continuation_logprob(self, prompt: str, text: str) -> list[float]:
+        """Natural-log probability of each token of ``text`` following ``prompt``."""
+
+    def cache_prefix(self, prefix: str) -> None:
+        """Hint that many prompts start with ``prefix`` (evaluate it once and keep it)."""
+
+    def describe(self) -> dict:
+        """Identification for record metadata (backend kind, model, ...)."""
+        return {"backend": type(self).__name__}

@@ -1,0 +1,79 @@
+"""Prompt data: one YAML file per setting (scene text, grammar words, few-shot pool) and
+``templates.yaml`` (the prompt formats shared by every setting)."""
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from calibration.errors import InputError
+
+_DIR = Path(__file__).parent
+SETTINGS = ("tabletop", "sorting", "bimanual", "kitchen")
+
+
+class Example(BaseModel):
+    """One few-shot scenario: the options it shows and which of them are acceptable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    objects: list[str] | None = None
+    instruction: str
+    history: list[str] = []
+    options: list[str] = Field(min_length=4, max_length=4)
+    correct: list[int] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not all(0 <= i < 4 for i in self.correct):
+            raise ValueError(f"correct indices must be in 0..3, got {self.correct}")
+        return self
+
+
+class SettingConfig(BaseModel):
+    """A setting's scene description, action grammar words and few-shot pool."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    name: str
+    description: str
+    objects: list[str]
+    places: list[str]
+    arms: bool = False
+    aliases: dict[str, list[str]] = {}
+    render: dict[str, str] = {}
+    surfaces: list[str] = []
+    fixed: list[str] = []
+    groupable: list[str] = []
+    relations: list[str] = []
+    plain_object_targets: bool = False
+    synonyms: dict[str, list[str]] = {}
+    examples: list[Example] = Field(min_length=20)
+
+
+def _load_yaml(path: Path) -> dict:
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise InputError(f"invalid YAML: {e}", path=str(path)) from None
+
+
+@functools.lru_cache(maxsize=None)
+def load_setting(name: str) -> SettingConfig:
+    """The setting's config from ``prompts/<name>.yaml`` (InputError for unknown names)."""
+    if name not in SETTINGS:
+        raise InputError(f"unknown setting {name!r}; choose one of {', '.join(SETTINGS)}",
+                         field="setting")
+    path = _DIR / f"{name}.yaml"
+    try:
+        return SettingConfig(name=name, **_load_yaml(path))
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise InputError(err["msg"], path=str(path),
+                         field=".".join(str(x) for x in err["loc"])) from None
+
+
+@functools.lru_cache(maxsize=None)
+def templates() -> dict[str, str]:
+    """The prompt formats (``templates.yaml``), each a ``str.format`` template."""
+    return _load_yaml(_DIR / "templates.yaml")
