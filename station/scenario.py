@@ -1,0 +1,225 @@
+"""Typed scenario configs (YAML) for the three stations, and their object placements.
+
+A scenario names the station, the objects (explicit positions, or placed at random with a
+seed inside the station's object area, no overlaps), the cameras, the plant, the suction
+and the simulator. Bad input raises :class:`calibration.errors.InputError` naming the field.
+"""
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from calibration.errors import InputError
+from station import layout
+from station.objects import ObjectSpec, get_object
+
+Vec3 = tuple[float, float, float]
+
+
+class _Config(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ObjectConfig(_Config):
+    """One object: ``position`` [x, y] on the work surface (or [x, y, z]); None = random."""
+
+    name: str
+    position: tuple[float, float] | tuple[float, float, float] | None = None
+    yaw: float = 0.0
+    mass: float | None = Field(None, gt=0, description="override the table's mass (kg)")
+
+    @field_validator("name")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        get_object(v)
+        return v
+
+
+class RandomPlacement(_Config):
+    """Where objects without a position go: uniform in ``area`` (default: the station's)."""
+
+    seed: int = 0
+    area: tuple[tuple[float, float], tuple[float, float]] | None = None
+    min_gap: float = Field(0.02, ge=0)
+    random_yaw: bool = True
+
+
+class CameraConfig(_Config):
+    """An RGB-D camera at ``position`` looking at ``target`` (world frame, m)."""
+
+    name: str = "camera0"
+    position: Vec3 | None = None
+    target: Vec3 | None = None
+    width: int = Field(640, ge=16, le=4096)
+    height: int = Field(480, ge=16, le=4096)
+    fov_y_deg: float = Field(55.0, gt=1, lt=170)
+    fps: float = Field(10.0, gt=0)
+
+
+class PlantConfig(_Config):
+    time_step: float = Field(0.004, gt=0, le=0.02)
+    contact_model: Literal["point", "hydroelastic_with_fallback"] = "point"
+    discrete_contact_approximation: Literal["sap", "tamsi", "lagged", "similar"] = "sap"
+
+
+class ControllerConfig(_Config):
+    """Per-joint inverse-dynamics PID gains (shared by every arm)."""
+
+    kp: float = Field(200.0, gt=0)
+    kd: float = Field(30.0, ge=0)
+    ki: float = Field(5.0, ge=0)
+
+
+class SuctionConfig(_Config):
+    rated_force: float = Field(15.0, gt=0, description="N the cup holds before it slips")
+    seal_distance: float = Field(0.005, gt=0, le=0.05, description="m, cup to surface")
+    leak_distance: float = Field(0.01, gt=0, le=0.1, description="m of slip that breaks the seal")
+
+
+class SimulatorConfig(_Config):
+    target_realtime_rate: float = Field(0.0, ge=0)
+
+
+class VisualizationConfig(_Config):
+    publish_period: float = Field(1 / 30, gt=0)
+
+
+class Scenario(_Config):
+    """A whole station scenario; ``cameras`` None means one default camera per work area."""
+
+    station: Literal["bimanual", "tabletop", "kitchen"]
+    objects: list[ObjectConfig] = Field(default_factory=list)
+    random_placement: RandomPlacement = Field(default_factory=RandomPlacement)
+    cameras: list[CameraConfig] | None = None
+    observation: Literal["oracle", "perception"] = "oracle"
+    plant: PlantConfig = Field(default_factory=PlantConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    suction: SuctionConfig = Field(default_factory=SuctionConfig)
+    simulator: SimulatorConfig = Field(default_factory=SimulatorConfig)
+    visualization: VisualizationConfig = Field(default_factory=VisualizationConfig)
+
+    @property
+    def layout(self) -> layout.Station:
+        return layout.station(self.station)
+
+    def camera_configs(self) -> list[CameraConfig]:
+        """The cameras, with default pose: 1 m above the middle of the object area."""
+        cams = [CameraConfig()] if self.cameras is None else self.cameras
+        area = self.layout.object_area
+        center = ((area.x[0] + area.x[1]) / 2, (area.y[0] + area.y[1]) / 2, 0.0)
+        return [c.model_copy(update={"target": c.target or center,
+                                     "position": c.position or (center[0], center[1], 1.0)})
+                for c in cams]
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where one object starts: body-origin position, yaw about z, and its mass."""
+
+    spec: ObjectSpec
+    position: Vec3
+    yaw: float
+    mass: float
+
+
+def _from_validation_error(e: ValidationError, path: str | None) -> InputError:
+    err = e.errors()[0]
+    where = ".".join(str(p) for p in err["loc"])
+    msg = err["msg"]
+    if isinstance(err.get("ctx", {}).get("error"), InputError):
+        msg = str(err["ctx"]["error"])
+    return InputError(msg, path=path, field=where or None)
+
+
+def parse_scenario(data: object, *, path: str | None = None) -> Scenario:
+    """Validate a mapping into a :class:`Scenario` (InputError naming the bad field)."""
+    if not isinstance(data, dict):
+        raise InputError("a scenario must be a mapping with at least 'station'", path=path)
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as e:
+        raise _from_validation_error(e, path) from None
+    placements(scenario, path=path)  # overlaps / unplaceable objects are config errors too
+    return scenario
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file."""
+    p = str(path)
+    try:
+        text = Path(p).read_text()
+    except OSError as e:
+        raise InputError(f"cannot read scenario: {e.strerror}", path=p) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        raise InputError(f"not valid YAML: {getattr(e, 'problem', e)}", path=p,
+                         line=mark.line + 1 if mark else None) from None
+    return parse_scenario(data, path=p)
+
+
+_DEFAULT_OBJECTS = {
+    "bimanual": ["Coke can", "mango", "red block", "banana"],
+    "tabletop": ["blue block", "red block", "yellow block", "green bowl", "blue bowl"],
+    "kitchen": ["Coke", "apple", "clean sponge"],
+}
+
+
+def default_scenario(station: str) -> Scenario:
+    """The default scenario of ``station``: a few of its objects at seeded random places."""
+    if station not in _DEFAULT_OBJECTS:
+        raise InputError(f"unknown station {station!r}; expected one of "
+                         f"{sorted(_DEFAULT_OBJECTS)}", field="station")
+    return parse_scenario({"station": station,
+                           "objects": [{"name": n} for n in _DEFAULT_OBJECTS[station]]})
+
+
+def placements(scenario: Scenario, *, path: str | None = None) -> list[Placement]:
+    """Start poses of every object: explicit ones as given, the rest drawn with the seed.
+
+    Objects rest on the work surface (z = 0) unless a z is given. Raises InputError on an
+    explicit overlap, a duplicate name, or when the random ones do not fit in the area.
+    """
+    rp = scenario.random_placement
+    area = rp.area or (scenario.layout.object_area.x, scenario.layout.object_area.y)
+    rng = random.Random(rp.seed)
+    done: list[Placement] = []
+
+    def overlaps(spec: ObjectSpec, xy) -> bool:
+        return any(math.dist(xy, q.position[:2]) < spec.footprint_radius
+                   + q.spec.footprint_radius + rp.min_gap for q in done)
+
+    names = [o.name for o in scenario.objects]
+    order = sorted(range(len(names)), key=lambda i: scenario.objects[i].position is None)
+    for i in order:
+        obj = scenario.objects[i]
+        spec, field = get_object(obj.name), f"objects.{i}"
+        if names.count(obj.name) > 1:
+            raise InputError(f"object {obj.name!r} appears twice", path=path, field=f"{field}.name")
+        if obj.position is not None:
+            xy, yaw = obj.position[:2], obj.yaw
+            if overlaps(spec, xy):
+                raise InputError(f"{obj.name!r} overlaps another object", path=path,
+                                 field=f"{field}.position")
+            z = obj.position[2] if len(obj.position) == 3 else spec.rest_z
+        else:
+            r = spec.footprint_radius
+            for _ in range(2000):
+                xy = (rng.uniform(area[0][0] + r, area[0][1] - r),
+                      rng.uniform(area[1][0] + r, area[1][1] - r))
+                if not overlaps(spec, xy):
+                    break
+            else:
+                raise InputError(f"cannot place {obj.name!r} at random without overlaps in area "
+                                 f"{area}", path=path, field="random_placement.area")
+            yaw = rng.uniform(-math.pi, math.pi) if rp.random_yaw else obj.yaw
+            z = spec.rest_z
+        done.append(Placement(spec, (xy[0], xy[1], z), yaw, obj.mass or spec.mass))
+    return sorted(done, key=lambda p: names.index(p.spec.name))
