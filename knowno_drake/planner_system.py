@@ -213,6 +213,12 @@ class KnowNoPlanner(LeafSystem):
         return replace(s, phase="finished", decisions=s.decisions[:-1] + (d,), finish_reason=reason)
 
 
+def _answer_text(resp: HumanResponse | None) -> str | None:
+    if resp is None:
+        return None
+    return "halt" if resp.halt else (resp.label if resp.action is None else f"unlisted: {resp.action.describe()}")
+
+
 def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
                         true_labels: Callable[[Decision], list[str]], meta: dict | None = None) -> Record:
     """The episode's decisions as one calibration record (DESIGN.md), ready to re-calibrate.
@@ -222,7 +228,7 @@ def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
     """
     steps = [d.mcqa.to_step(true_labels(d)) for d in decisions]
     log = [{"step": d.step, "prompt_sha256": d.mcqa.prompt_sha256, "set": list(d.prediction_set),
-            "asked": d.asked, "answer": None if d.answer is None else (d.answer.label or "unlisted"),
+            "asked": d.asked, "answer": _answer_text(d.answer),
             "action": None if d.action is None else d.action.describe(), "outcome": d.outcome}
            for d in decisions]
     return Record(id=id, steps=steps, meta={**(meta or {}), "decisions": log})
