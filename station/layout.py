@@ -97,28 +97,28 @@ KITCHEN_BINS = {"landfill bin": 0.0, "recycling bin": 0.22, "compost bin": 0.44}
 def _kitchen() -> Station:
     robots = (RobotMount("ur5", "ur5", UR5_SDF, (0.0, 0.0, 0.0), home=UR5_HOME),)
     counter = Box("counter", (0.6, 0.6, 0.04), (0.45, 0.0, -0.02), rgba=(0.8, 0.8, 0.75, 1.0))
-    cabinet = Box("drawer cabinet", (0.3, 0.34, 0.5), (0.65, 0.47, -0.25), rgba=(0.7, 0.6, 0.5, 1.0))
-    top_drawer = open_box("top drawer", center_xy=(0.4, 0.47), floor_z=-0.13, outer=(0.2, 0.3), height=0.1,
+    cabinet = Box("drawer cabinet", (0.3, 0.34, 0.5), (0.69, 0.47, -0.25), rgba=(0.7, 0.6, 0.5, 1.0))
+    top_drawer = open_box("top drawer", center_xy=(0.44, 0.47), floor_z=-0.13, outer=(0.2, 0.3), height=0.1,
                           rgba=(0.75, 0.65, 0.55, 1.0))
-    bottom_drawer = open_box("bottom drawer", center_xy=(0.2, 0.47), floor_z=-0.4, outer=(0.2, 0.3),
+    bottom_drawer = open_box("bottom drawer", center_xy=(0.17, 0.47), floor_z=-0.4, outer=(0.26, 0.3),
                              height=0.12, rgba=(0.75, 0.65, 0.55, 1.0))
     bins = sum((open_box(n, center_xy=(x, -0.47), floor_z=-0.3, outer=(0.2, 0.2), height=0.28,
                          rgba=rgba) for (n, x), rgba in zip(KITCHEN_BINS.items(),
                                                             ((0.3, 0.3, 0.3, 1), (0.2, 0.4, 0.8, 1), (0.3, 0.6, 0.2, 1)))),
                ())
     microwave = (
-        Box("microwave/body", (0.3, 0.36, 0.22), (0.6, 0.18, 0.11), rgba=(0.85, 0.85, 0.85, 1.0)),
+        Box("microwave/body", (0.25, 0.36, 0.22), (0.65, 0.18, 0.11), rgba=(0.85, 0.85, 0.85, 1.0)),
     )
     cooktop = Box("cooktop", (0.24, 0.3, 0.02), (0.6, -0.15, 0.01), rgba=(0.1, 0.1, 0.1, 1.0))
     places = (
-        Place("top drawer", (0.4, 0.47, -0.12), release_height=0.12),
-        Place("bottom drawer", (0.2, 0.47, -0.39), release_height=0.15),
+        Place("top drawer", (0.44, 0.47, -0.12), release_height=0.12),
+        Place("bottom drawer", (0.15, 0.47, -0.39), release_height=0.15),
         Place("recycling bin", (0.22, -0.47, -0.29), release_height=0.35),
         Place("compost bin", (0.44, -0.47, -0.29), release_height=0.35),
         Place("landfill bin", (0.0, -0.47, -0.29), release_height=0.35),
         # The microwave is a closed box to a top-down suction tool; its place is the tray in
         # front of the open door (the object is put in by the door, outside this model).
-        Place("microwave", (0.4, 0.18, 0.0)),
+        Place("microwave", (0.4, 0.15, 0.0)),
         Place("cooktop", (0.6, -0.15, 0.02)),
         Place("pick-up", (0.3, 0.0, 0.3), hold=True),
     )

@@ -56,6 +56,8 @@ class Phase:
     robot: str
     trajectory: object
     gripper: bool
+    held: HeldObject | None = None
+    ee_path_length: float = 0.0
 
 
 @dataclass
@@ -70,6 +72,10 @@ class PlanResult:
     @property
     def duration(self) -> float:
         return sum(p.trajectory.end_time() for p in self.trajectories)
+
+    @property
+    def ee_path_length(self) -> float:
+        return sum(p.ee_path_length for p in self.trajectories)
 
 
 class _Failure(Exception):
@@ -144,9 +150,10 @@ class MotionPlanner:
         return solve_ik(scene or self.scene, robot, EETarget(tuple(p)), self._seeds(robot, q, p), min_distance=margin)
 
     def reachable(self, robot: str, q: np.ndarray, points) -> bool:
-        """True when ``robot`` reaches every point tool-down with joint and clearance margins."""
+        """True when ``robot`` reaches every point tool-down with 0.1 rad inside its joint limits
+        and 5 mm clear of obstacles (a grasp puts the fingertips 1 cm above the table)."""
         return all(solve_ik(self.scene, robot, EETarget(tuple(p)), self._seeds(robot, q, p),
-                            min_distance=0.02, limit_margin=0.1) is not None for p in points)
+                            min_distance=0.005, limit_margin=0.1) is not None for p in points)
 
     # -- planning -------------------------------------------------------------------------
     def candidate_robots(self, action: Action) -> list[str]:
@@ -224,7 +231,7 @@ class MotionPlanner:
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
             raise _Failure(res.reason, f"{name}: {res.stats}")
-        return self._add(phases, name, robot, res.trajectory, gripper)
+        return self._add(phases, name, scene, robot, res.trajectory, gripper, res.verification)
 
     def _vias(self, scene, robot, q, q_goal) -> list[list[np.ndarray]]:
         """Alternative initialisations: through the home posture, and through a raised midpoint."""
@@ -242,10 +249,11 @@ class MotionPlanner:
         check = verify(scene, robot, traj)
         if not check.ok:
             raise _Failure("verification_failed", f"{name}: {check.reason}")
-        return self._add(phases, name, robot, traj, gripper)
+        return self._add(phases, name, scene, robot, traj, gripper, check)
 
-    def _add(self, phases, name, robot, traj, gripper) -> np.ndarray:
-        phases.append(Phase(name, robot, _robot_rows(traj, self.scene.slice(robot)), gripper))
+    def _add(self, phases, name, scene, robot, traj, gripper, check) -> np.ndarray:
+        phases.append(Phase(name, robot, _robot_rows(traj, self.scene.slice(robot)), gripper, scene.held,
+                            check.ee_path_length))
         return traj.value(traj.end_time()).ravel()
 
 

@@ -2,7 +2,7 @@
 B-spline, solved by SNOPT) with a relaxed warm start and several initialisations."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
@@ -112,18 +112,22 @@ def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q
                     stats["relaxed_ok"] = True
                     return MotionResult(True, "ok", traj, check, stats)
                 guess = result_guess(kto, result)
-        kto, prog = _problem(scene, robot, q0, goal, q0, opts, collision=True, guess=guess)
-        result, info = _solve(kto, prog)
-        stats["solves"] += 1
-        stats["snopt_info"].append(info)
-        if not result.is_success():
-            continue
-        traj = kto.ReconstructTrajectory(result)
-        check = verify(scene, robot, traj)
-        if check.ok:
-            return MotionResult(True, "ok", traj, check, stats)
-        last = "verification_failed"
-        stats["verification"] = check.reason
+        # A solution that cuts a corner between collision samples is refined once with
+        # twice the samples and clearance, warm-started from itself.
+        for o in (opts, replace(opts, collision_samples=2 * opts.collision_samples, margin=2 * opts.margin)):
+            kto, prog = _problem(scene, robot, q0, goal, q0, o, collision=True, guess=guess)
+            result, info = _solve(kto, prog)
+            stats["solves"] += 1
+            stats["snopt_info"].append(info)
+            if not result.is_success():
+                break
+            traj = kto.ReconstructTrajectory(result)
+            check = verify(scene, robot, traj)
+            if check.ok:
+                return MotionResult(True, "ok", traj, check, stats)
+            last = "verification_failed"
+            stats["verification"] = check.reason
+            guess = result_guess(kto, result)
     return MotionResult(False, last, None, None, stats)
 
 

@@ -20,34 +20,63 @@ class Verification:
     joint_path_length: float
 
 
-def dense_samples(scene: PlanningScene, robot: str, traj, max_step: float = MAX_EE_STEP):
-    """Times and positions along ``traj`` whose consecutive EE positions are <= ``max_step`` apart."""
+def _embed(scene: PlanningScene, robot: str, traj, q_fixed):
+    """Evaluate ``traj`` as full position vectors (a robot-rows trajectory fills ``q_fixed``)."""
+    n = scene.plant.num_positions()
+    if traj.rows() == n:
+        return lambda t: traj.value(t).ravel()
+    sl = scene.slice(robot)
+
+    def full(t):
+        q = np.array(q_fixed, dtype=float)
+        q[sl] = traj.value(t).ravel()
+        return q
+    return full
+
+
+def dense_samples(scene: PlanningScene, robot: str, traj, q_fixed=None, max_step: float = MAX_EE_STEP):
+    """Times and full positions along ``traj`` whose consecutive EE positions are <= ``max_step`` apart."""
+    value = _embed(scene, robot, traj, q_fixed)
     n = max(16, int(np.ceil((traj.end_time() - traj.start_time()) * 50)))
     while True:
         t = np.linspace(traj.start_time(), traj.end_time(), n)
-        q = np.column_stack([traj.value(ti).ravel() for ti in t])
+        q = np.column_stack([value(ti) for ti in t])
         p = np.array([scene.ee_pose(robot, q[:, i]).translation() for i in range(n)])
         steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
         if steps.max(initial=0.0) <= max_step or n > 4000:
-            return t, q, p, steps
+            return t, q, steps
         n = int(n * steps.max() / max_step * 1.2) + 1
 
 
-def verify(scene: PlanningScene, robot: str, traj, *, check_velocity: bool = True) -> Verification:
-    """Check ``traj`` (over the full position vector) densely; the first violation is the reason."""
-    t, q, p, steps = dense_samples(scene, robot, traj)
+def verify(scene: PlanningScene, robot: str, traj, q_fixed=None) -> Verification:
+    """Check ``traj`` densely (over the full position vector, or over ``robot``'s joints with
+    the others at ``q_fixed``); the first violation is the reason."""
+    t, q, steps = dense_samples(scene, robot, traj, q_fixed)
     ee_len = float(steps.sum())
     joint_len = float(np.abs(np.diff(q, axis=1)).sum())
     tol = 1e-6
     if np.any(q < scene.lower[:, None] - tol) or np.any(q > scene.upper[:, None] + tol):
         return Verification(False, "joint position limit", len(t), ee_len, joint_len)
-    if check_velocity and traj.end_time() > traj.start_time():
+    if traj.end_time() > traj.start_time():
         deriv = traj.MakeDerivative()
         v = np.column_stack([deriv.value(ti).ravel() for ti in t])
-        if np.any(np.abs(v) > scene.velocity_limit[:, None] * 1.01 + tol):
+        vmax = scene.velocity_limit if traj.rows() == len(scene.velocity_limit) else \
+            scene.velocity_limit[scene.slice(robot)]
+        if np.any(np.abs(v) > vmax[:, None] * 1.01 + tol):
             return Verification(False, "joint velocity limit", len(t), ee_len, joint_len)
     for i in range(len(t)):
         if scene.in_collision(q[:, i]):
             pairs = scene.colliding_pairs(q[:, i])
             return Verification(False, f"collision at t={t[i]:.3f}s: {pairs[:2]}", len(t), ee_len, joint_len)
     return Verification(True, "ok", len(t), ee_len, joint_len)
+
+
+def verify_plan(scene: PlanningScene, phases, q_start: np.ndarray) -> list[Verification]:
+    """Re-verify every phase of a plan from the full start configuration ``q_start``, each
+    against the scene with that phase's held object."""
+    q = np.array(q_start, dtype=float)
+    out = []
+    for ph in phases:
+        out.append(verify(scene.with_held(ph.held), ph.robot, ph.trajectory, q))
+        q[scene.slice(ph.robot)] = ph.trajectory.value(ph.trajectory.end_time()).ravel()
+    return out

@@ -1,0 +1,61 @@
+"""The motion planner's interface: trajectory format, reachability, and clear errors."""
+import numpy as np
+import pytest
+
+from calibration.errors import InputError
+from planners.actions import Action
+from planners.motion.planner import MotionState, planner_for
+from station.layout import STATIONS, planning_scene, station
+
+
+@pytest.fixture(scope="module")
+def bimanual():
+    return planner_for("bimanual", planning_scene("bimanual"))
+
+
+STATE = MotionState({}, {"apple": (0.5, 0.3, 0.04)}, {"apple": (0.08, 0.08, 0.08)})
+
+
+def test_phases_are_continuous_and_grasp_at_the_object(bimanual):
+    result = bimanual.plan(Action(("apple",), "left bin"), STATE)
+    assert result.success, result.solver_stats
+    q = bimanual.scene.full_q({})
+    sl = bimanual.scene.slice("iiwa_left")
+    for prev, nxt in zip(result.trajectories, result.trajectories[1:]):
+        assert nxt.trajectory.start_time() == 0.0
+        assert np.allclose(prev.trajectory.value(prev.trajectory.end_time()), nxt.trajectory.value(0.0), atol=1e-6)
+    descend = result.trajectories[1].trajectory
+    q[sl] = descend.value(descend.end_time()).ravel()
+    grasp = bimanual.scene.ee_pose("iiwa_left", q)
+    assert np.allclose(grasp.translation()[:2], [0.5, 0.3], atol=0.003)
+    assert grasp.rotation().matrix()[2, 2] < -0.99  # tool axis down
+    assert result.trajectories[0].trajectory.rows() == 7
+
+
+def test_reachability_limits_each_arm(bimanual):
+    q = bimanual.scene.full_q({})
+    assert bimanual.reachable("iiwa_left", q, [(0.5, 0.4, 0.05)])
+    assert not bimanual.reachable("iiwa_left", q, [(0.5, -0.6, 0.05)])
+    assert not bimanual.reachable("iiwa_right", q, [(0.3, 0.88, 0.3)])  # the other arm's bin
+
+
+def test_bad_requests_raise(bimanual):
+    with pytest.raises(InputError, match="unknown object 'pear'"):
+        bimanual.plan(Action(("pear",), "left bin"), STATE)
+    with pytest.raises(InputError, match="unknown target 'sink'"):
+        bimanual.plan(Action(("apple",), "sink"), STATE)
+    bad = MotionState({"iiwa_left": np.zeros(6)}, STATE.object_poses, STATE.object_sizes)
+    with pytest.raises(ValueError, match="has 7 joints, got a joint vector of size 6"):
+        bimanual.plan(Action(("apple",), "left bin"), bad)
+    with pytest.raises(ValueError, match="unknown station"):
+        station("garage")
+
+
+def test_layouts_name_every_place_and_start_collision_free():
+    names = {p.name for s in STATIONS.values() for p in s.places}
+    assert names >= {"left bin", "right bin", "hand-over", "front of table", "blue plate", "green plate",
+                     "top drawer", "bottom drawer", "recycling bin", "compost bin", "landfill bin",
+                     "microwave", "cooktop", "pick-up"}
+    for name in STATIONS:
+        scene = planning_scene(name)
+        assert not scene.in_collision(scene.full_q({})), name
