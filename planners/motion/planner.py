@@ -227,7 +227,7 @@ class MotionPlanner:
         if q_goal is None:
             raise _Failure("ik_infeasible", f"{name}: no collision-free IK for {robot} at {np.round(p, 3)}")
         res = optimize_motion(scene, robot, q, EETarget(tuple(p)), q_goal_guess=q_goal,
-                              via=self._vias(scene, robot, q, q_goal), opts=self.opts)
+                              via=lambda: self._vias(scene, robot, q, q_goal), opts=self.opts)
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
             raise _Failure(res.reason, f"{name}: {res.stats}")

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
 from pydrake.planning import KinematicTrajectoryOptimization
-from pydrake.solvers import SnoptSolver
+from pydrake.solvers import SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from planners.motion.ik import EETarget, add_ee_constraints, robot_bounds
@@ -80,25 +80,35 @@ def straight_guess(q_points: list[np.ndarray], opts: TrajOptOptions) -> BsplineT
 
 
 def _solve(kto, prog):
-    result = _SOLVER.Solve(prog)
+    # The costs only shape a motion verified afterwards: a loose optimality tolerance and an
+    # iteration cap keep SNOPT from polishing (feasibility stays tight).
+    options = SolverOptions()
+    for key, value in (("Major optimality tolerance", 1e-3), ("Major feasibility tolerance", 1e-6),
+                       ("Major iterations limit", 300)):
+        options.SetOption(_SOLVER.solver_id(), key, value)
+    result = _SOLVER.Solve(prog, None, options)
     info = int(result.get_solver_details().info)
     return result, info
 
 
 def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q_goal_guess: np.ndarray,
-                    via: list[list[np.ndarray]] = (), opts: TrajOptOptions = TrajOptOptions()) -> MotionResult:
+                    via=(), opts: TrajOptOptions = TrajOptOptions()) -> MotionResult:
     """Optimize a motion of ``robot`` from ``q0`` to ``goal`` (an :class:`EETarget` or a full
     position vector); other robots stay at their ``q0`` values.
 
     First the relaxed problem (no collision constraints) from the straight-line guess; if
     its solution passes dense verification it is the answer, else it warm-starts the full
     problem with minimum-distance constraints. Then the ``via`` initialisations (lists of
-    intermediate configurations) are tried in turn. The first verified solution wins.
+    intermediate configurations, or a callable returning them, called only when needed)
+    are tried in turn. The first verified solution wins.
     """
     stats = {"solves": 0, "snopt_info": [], "relaxed_ok": False}
     last = "not_converged"
-    guesses = [[q0, q_goal_guess]] + [[q0, *v, q_goal_guess] for v in via]
-    for k, points in enumerate(guesses):
+    def guesses():
+        yield [q0, q_goal_guess]
+        yield from ([q0, *v, q_goal_guess] for v in (via() if callable(via) else via))
+
+    for k, points in enumerate(guesses()):
         guess = straight_guess(points, opts)
         if k == 0:
             kto, prog = _problem(scene, robot, q0, goal, q0, opts, collision=False, guess=guess)
