@@ -12,15 +12,9 @@ median_s: whole-task planning time).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
-# Running as a script puts benchmarks/ first on sys.path, where benchmarks/calibration.py
-# would shadow the calibration package.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-
-import numpy as np  # noqa: E402
+import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou

@@ -7,18 +7,13 @@ Prints both thresholds and ``calibration: n=... ours_s=... mapie_s=... speedup=.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
-# This script's own name would shadow the calibration package: look from the repo root.
-sys.path[0] = str(Path(__file__).resolve().parents[1])
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
 
-import numpy as np  # noqa: E402
-from sklearn.base import BaseEstimator, ClassifierMixin  # noqa: E402
-
-from calibration.conformal import ConformalCalibrator, prediction_sets_array  # noqa: E402
-from calibration.synthetic import synthetic_scores  # noqa: E402
+from calibration.conformal import ConformalCalibrator, prediction_sets_array
+from calibration.synthetic import synthetic_scores
 
 
 class ScoresAsClassifier(ClassifierMixin, BaseEstimator):
