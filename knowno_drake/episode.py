@@ -132,6 +132,16 @@ def _record(scenario: Scenario, decisions: tuple[Decision, ...], history: tuple[
                                meta={"setting": scenario.setting, "category": scenario.category})
 
 
+def backend_mcqa(backend) -> Callable:
+    """The planner's MCQA function on ``backend``: done actions go to the prompt as text."""
+    from planners.llm.grammar import render_action
+    from planners.llm.mcqa import run_mcqa
+
+    def mcqa(*, setting: str, history: tuple[Action, ...] = (), **kw):
+        return run_mcqa(backend, setting=setting, history=[render_action(a, setting) for a in history], **kw)
+    return mcqa
+
+
 def run_episode(scenario: Scenario, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
                 human: HumanSystem | None = None, meshcat: Meshcat | None = None,
                 recording: Path | None = None, seed: int = 0) -> EpisodeResult:
@@ -148,7 +158,7 @@ def run_episode(scenario: Scenario, *, artifact: CalibrationArtifact, mcqa: Call
     sd = b.AddSystem(station.diagram)
     planner = b.AddSystem(KnowNoPlanner(PlannerConfig(
         setting=scenario.setting, artifact=artifact, mcqa=mcqa, question=question,
-        max_steps=max(setting.STEPS, 1), seed=seed)))
+        places=tuple(scenario.places or setting.PLACES), max_steps=max(setting.STEPS, 1), seed=seed)))
     executive = b.AddSystem(Executive(planner_for(name, planning_scene(name)),
                                       [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
                                       object_sizes(scenario.objects)))

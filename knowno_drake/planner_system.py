@@ -113,6 +113,7 @@ class PlannerConfig:
     artifact: CalibrationArtifact
     mcqa: MCQAFunction
     question: QuestionFunction
+    places: tuple[str, ...] | None = None  # the setting's places; None: the observation's
     max_steps: int = 1
     seed: int = 0
     period_s: float = 0.05
@@ -123,7 +124,7 @@ def decide(cfg: PlannerConfig, observation: Observation, instruction: str,
     """Score the options with MCQA and build the conformal set; ask unless it is actionable."""
     t0 = time.perf_counter()
     result = cfg.mcqa(setting=cfg.setting, objects=list(observation.object_names),
-                      instruction=instruction, places=list(observation.places) or None,
+                      instruction=instruction, places=list(cfg.places or observation.places) or None,
                       history=tuple(history), seed=cfg.seed + step)
     t1 = time.perf_counter()
     pred = cfg.artifact.prediction_set(result.scores)

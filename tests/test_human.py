@@ -1,0 +1,79 @@
+"""The humans: appendix A4's choice rule, the console parser, and the systems in a Diagram."""
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from planners.actions import Action
+from knowno_drake.human import (ConsoleHuman, ScriptedHuman, SimulatedHuman, acceptable_labels,
+                                parse_console_answer, simulated_choice)
+from knowno_drake.planner_system import HelpQuery
+
+ACTIONS = {"A": Action(("Coke can",), "hand-over", "left"), "B": Action(("Coke can",), "hand-over", "right"),
+           "C": Action(("mango",), "left bin", "left"), "D": None, "E": Action(("Coke can",), "left bin", "left")}
+OPTIONS = {k: (a.describe() if a else "an option not listed here") for k, a in ACTIONS.items()}
+
+
+def query(ranked, qid=7) -> HelpQuery:
+    return HelpQuery(id=qid, step=0, question="?", ranked=tuple(ranked), options=tuple(OPTIONS.items()),
+                     actions=tuple(ACTIONS.items()), not_listed="D")
+
+
+def test_picks_the_highest_ranked_acceptable_option():
+    ok = [{"object": "Coke can", "target": "hand-over"}]  # either arm is fine
+    assert simulated_choice(query(["C", "B", "A"]), ok).label == "B"
+    assert simulated_choice(query(["A", "B"]), ok).label == "A"
+
+
+def test_halts_when_no_acceptable_option_is_offered():
+    ok = [{"object": "Coke can", "target": "hand-over", "arm": "right"}]
+    resp = simulated_choice(query(["A", "C", "D"]), ok)  # B is acceptable but not in the set
+    assert resp.halt and resp.label is None and resp.query_id == 7
+
+
+def test_supplies_the_action_when_not_listed_is_true():
+    ok = [{"object": "mango", "target": "pick-up", "arm": "right"}]
+    assert acceptable_labels(ACTIONS, "D", ok) == ["D"]
+    resp = simulated_choice(query(["C", "D"]), ok)
+    assert resp.label == "D" and resp.action == Action(("mango",), "pick-up", "right")
+
+
+def test_not_listed_is_false_when_a_listed_option_is_acceptable():
+    ok = [{"object": "Coke can", "target": "left bin"}]  # E is listed but not in the set
+    assert simulated_choice(query(["D", "C"]), ok).halt
+
+
+def test_console_parser():
+    q = query(["A", "B"])
+    assert parse_console_answer(" b ", q).label == "B"
+    assert parse_console_answer("q", q).halt
+    unlisted = parse_console_answer("mango -> pick-up", q)
+    assert unlisted.action == Action(("mango",), "pick-up") and unlisted.label == "D"
+    assert parse_console_answer("Z", q) is None
+    assert parse_console_answer("mango ->", q) is None
+
+
+def _answer_in_diagram(human, queries):
+    b = DiagramBuilder()
+    h = b.AddSystem(human)
+    src = b.AddSystem(ConstantValueSource(AbstractValue.Make(queries[0])))
+    b.Connect(src.get_output_port(), h.GetInputPort("help_query"))
+    sim = Simulator(b.Build())
+    ctx = h.GetMyContextFromRoot(sim.get_mutable_context())
+    sim.AdvanceTo(0.2)
+    first = h.GetOutputPort("human_response").Eval(ctx)
+    return first, h.answers
+
+
+def test_systems_answer_each_query_once():
+    ok = [{"object": "Coke can", "target": "hand-over", "arm": "right"}]
+    resp, answers = _answer_in_diagram(SimulatedHuman(lambda done: ok), [query(["A", "B"])])
+    assert resp.label == "B" and len(answers) == 1  # answered once over four update events
+    resp, _ = _answer_in_diagram(ScriptedHuman([Action(("mango",), "pick-up")]), [query(["A", "B"])])
+    assert resp.action == Action(("mango",), "pick-up") and resp.label == "D"
+    typed, said = iter(["nonsense", "a"]), []
+    resp, _ = _answer_in_diagram(ConsoleHuman(read=lambda prompt: next(typed), write=said.append),
+                                 [query(["A", "B"])])
+    assert resp.label == "A" and any("not understood" in s for s in said)
