@@ -38,6 +38,9 @@ _TOOL_FRAME = {"iiwa": "iiwa_grasp", "ur5": "suction_tip"}
 _FRICTION = CoulombFriction(0.8, 0.6)
 _PLATE_RGBA = {"blue plate": (0.15, 0.35, 0.85, 1.0), "green plate": (0.2, 0.7, 0.3, 1.0)}
 _SKY_RGB = (0.8, 0.9, 1.0)
+# VTK rasterizes with the principal point half a pixel before CameraInfo's centre
+# (measured: a centred block spans pixels 310..328 of 640).
+_VTK_PIXEL_SHIFT = 0.5
 
 
 @dataclass
@@ -161,8 +164,9 @@ def _add_cameras(builder, scene_graph, scenario: Scenario) -> list[CameraView]:
         builder.ExportOutput(cam.color_image_output_port(), f"{cfg.name}.rgb_image")
         builder.ExportOutput(cam.depth_image_32F_output_port(), f"{cfg.name}.depth_image")
         views.append((cam, CameraView(cfg.name, Intrinsics(
-            cfg.width, cfg.height, info.focal_x(), info.focal_y(), info.center_x(),
-            info.center_y()), X_WC.GetAsMatrix4())))
+            cfg.width, cfg.height, info.focal_x(), info.focal_y(),
+            info.center_x() - _VTK_PIXEL_SHIFT, info.center_y() - _VTK_PIXEL_SHIFT),
+            X_WC.GetAsMatrix4())))
     return views
 
 

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 from calibration.errors import InputError
 
-# Point-contact "feet" radius under flat bottoms (m).
+# Point-contact "feet" radius under flat bottoms (m), and a bowl's wall thickness.
 _FOOT = 0.001
+_BOWL_WALL = 0.006
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,14 @@ class ObjectSpec:
     def rest_z(self) -> float:
         """Height of the body origin above a surface it rests on (feet included)."""
         return self.height / 2 + (0.0 if self.shape == "sphere" else _FOOT)
+
+    @property
+    def suction_z(self) -> float:
+        """Height above the body origin of the surface a suction cup grips from above (the
+        top, or a bowl's inner bottom)."""
+        if self.shape == "bowl":
+            return -self.height / 2 + _FOOT + _BOWL_WALL
+        return self.height / 2
 
     @property
     def footprint_radius(self) -> float:
@@ -112,7 +121,7 @@ OBJECTS: tuple[ObjectSpec, ...] = (
     _o("Pepsi", "cylinder", (0.033, 0.122), (0.00, 0.20, 0.75), 0.37, "kitchen"),
     _o("Sprite", "cylinder", (0.033, 0.122), (0.00, 0.60, 0.30), 0.37, "kitchen"),
     _o("rice chips", "box", (0.18, 0.13, 0.04), (0.95, 0.90, 0.60), 0.05, "kitchen"),
-    _o("jalapeno chips", "box", (0.18, 0.13, 0.04), (0.30, 0.60, 0.10), 0.05, "kitchen"),
+    _o("jalapeno chips", "box", (0.18, 0.13, 0.04), (0.65, 0.85, 0.10), 0.05, "kitchen"),
     _o("kettle chips", "box", (0.18, 0.13, 0.04), (0.90, 0.70, 0.20), 0.05, "kitchen"),
     _o("multigrain chips", "box", (0.18, 0.13, 0.04), (0.55, 0.40, 0.70), 0.05, "kitchen"),
     _o("energy bar", "box", (0.13, 0.04, 0.015), (0.60, 0.20, 0.15), 0.05, "kitchen"),
@@ -163,7 +172,7 @@ def _parts(spec: ObjectSpec) -> list[tuple[str, tuple[float, ...], str]]:
     if spec.shape != "bowl":
         return [(spec.shape, s, "0 0 0 0 0 0")]
     radius, height = s
-    wall, n = 0.006, 10
+    wall, n = _BOWL_WALL, 10
     # Base and walls clear the table by one foot radius more: only the feet touch it.
     lift = _FOOT
     parts = [("cylinder", (radius * 0.6, wall), f"0 0 {-height / 2 + lift + wall / 2} 0 0 0")]

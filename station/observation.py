@@ -27,7 +27,8 @@ class CameraView:
 
 
 class OracleObservation(LeafSystem):
-    """Object positions (body origins) and top-centre suction points from ``body_poses``."""
+    """Object positions (body origins) and suction points (above the origin, at
+    ``ObjectSpec.suction_z``) from ``body_poses``."""
 
     def __init__(self, objects: list[tuple], places: tuple[str, ...]):
         """``objects``: (ObjectSpec, BodyIndex) pairs."""
@@ -42,7 +43,7 @@ class OracleObservation(LeafSystem):
         seen = []
         for spec, index in self._objects:
             p = poses[int(index)].translation()
-            top = p + np.array([0.0, 0.0, spec.height / 2])
+            top = p + np.array([0.0, 0.0, spec.suction_z])
             seen.append(ObservedObject(spec.name, tuple(map(float, p)), tuple(map(float, top))))
         output.set_value(Observation(tuple(seen), self._places))
 

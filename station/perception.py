@@ -39,22 +39,26 @@ def to_lab(rgb: np.ndarray) -> np.ndarray:
 
 
 def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.ndarray]:
-    """One uint8 mask per entry of ``object_rgb`` (colours in [0, 1])."""
+    """One uint8 mask per entry of ``object_rgb`` (colours in [0, 1]).
+
+    Labels are computed once per distinct pixel colour (rendered images have few). A mask
+    keeps its components of at least ``_MIN_PIXELS`` (a bowl's rim and its inner bottom are
+    separate components of one object).
+    """
+    pixels = np.ascontiguousarray(rgb[..., :3]).reshape(-1, 3).astype(np.int32)
+    packed = (pixels[:, 0] << 16) | (pixels[:, 1] << 8) | pixels[:, 2]
+    colors, inverse = np.unique(packed, return_inverse=True)
+    unique_rgb = np.stack([(colors >> 16) & 255, (colors >> 8) & 255, colors & 255], axis=1)
     palette = to_lab(np.array(list(object_rgb) + list(background_rgb)) * 255.0)
-    lab = to_lab(rgb[..., :3]).reshape(-1, 3)
-    dist = np.linalg.norm(lab[:, None, :] - palette[None, :, :], axis=2)
+    dist = np.linalg.norm(to_lab(unique_rgb)[:, None, :] - palette[None, :, :], axis=2)
     label = np.argmin(dist, axis=1)
     label[dist[np.arange(len(label)), label] > _MAX_LAB_DISTANCE] = -1
-    label = label.reshape(rgb.shape[:2])
-    kernel = np.ones((3, 3), np.uint8)
+    label = label[inverse.ravel()].reshape(rgb.shape[:2])
     masks = []
     for k in range(len(object_rgb)):
-        mask = cv2.morphologyEx((label == k).astype(np.uint8), cv2.MORPH_OPEN, kernel)
-        n, comp, stats, _ = cv2.connectedComponentsWithStats(mask)
-        if n > 1:
-            best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-            mask = (comp == best).astype(np.uint8)
-        masks.append(mask)
+        n, comp, stats, _ = cv2.connectedComponentsWithStats((label == k).astype(np.uint8))
+        keep = [c for c in range(1, n) if stats[c, cv2.CC_STAT_AREA] >= _MIN_PIXELS]
+        masks.append(np.isin(comp, keep).astype(np.uint8))
     return masks
 
 
@@ -65,19 +69,55 @@ def deproject(u: np.ndarray, v: np.ndarray, depth: np.ndarray, K: Intrinsics,
     return p_C @ X_WC[:3, :3].T + X_WC[:3, 3]
 
 
+def _fit_sphere(pts: np.ndarray, radius: float, guess: np.ndarray) -> np.ndarray:
+    """Centre of the sphere of known ``radius`` through ``pts`` (Gauss-Newton)."""
+    c = guess.copy()
+    for _ in range(10):
+        d = pts - c
+        n = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+        step = np.linalg.lstsq(-d / n[:, None], -(n - radius), rcond=None)[0]
+        c += step
+        if np.linalg.norm(step) < 1e-5:
+            break
+    return c
+
+
+def _suction_pixel(mask: np.ndarray) -> tuple[int, int]:
+    """The most distant internal pixel of ``mask``; among near-ties (a rectangle's ridge)
+    the one nearest the mask's centroid, so the choice is central and repeatable."""
+    inner = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
+    v, u = np.nonzero(inner >= inner.max() - 0.5)
+    cv_, cu = np.mean(np.nonzero(mask), axis=1)
+    k = int(np.argmin((v - cv_) ** 2 + (u - cu) ** 2))
+    return int(v[k]), int(u[k])
+
+
 def locate(mask: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray,
-           height: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """(centre, suction point) in the world of the object under ``mask``, or None."""
-    valid = (mask > 0) & np.isfinite(depth) & (depth > 0)
-    if valid.sum() < _MIN_PIXELS:
+           spec) -> tuple[np.ndarray, np.ndarray] | None:
+    """(centre, suction point) in the world of object ``spec`` (an ObjectSpec) under
+    ``mask``, or None when too little of it is visible. Mask pixels farther than the
+    object's footprint from the largest component (another object's shading) are dropped."""
+    valid = ((mask > 0) & np.isfinite(depth) & (depth > 0)).astype(np.uint8)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(valid)
+    if n < 2 or stats[1:, cv2.CC_STAT_AREA].max() < _MIN_PIXELS:
         return None
     v, u = np.nonzero(valid)
     pts = deproject(u.astype(float), v.astype(float), depth[v, u], K, X_WC)
+    largest = comp[v, u] == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    near = np.linalg.norm(pts[:, :2] - pts[largest, :2].mean(axis=0), axis=1) \
+        < 1.2 * spec.footprint_radius
+    v, u, pts = v[near], u[near], pts[near]
     z_top = np.percentile(pts[:, 2], 95)
-    top = pts[pts[:, 2] >= z_top - max(0.003, 0.25 * height)]  # side faces would bias x, y
-    center = np.array([*top[:, :2].mean(axis=0), z_top - height / 2])
-    inner = cv2.distanceTransform(valid.astype(np.uint8), cv2.DIST_L2, 5)
-    sv, su = np.unravel_index(int(np.argmax(inner)), inner.shape)
+    top = pts[:, 2] >= z_top - max(0.003, 0.25 * spec.height)  # side faces bias x, y
+    center = np.array([*pts[top, :2].mean(axis=0), z_top - spec.height / 2])
+    if spec.shape == "sphere":  # its visible cap leans towards the camera
+        fit = _fit_sphere(pts, spec.size[0], center)
+        center = fit if np.linalg.norm(fit - center) < spec.size[0] else center
+    # Grip the top surface (a bowl: its inner bottom, the largest flat region it shows).
+    grip = np.zeros_like(valid)
+    sel = np.ones(len(v), bool) if spec.shape == "bowl" else pts[:, 2] >= z_top - 0.004
+    grip[v[sel], u[sel]] = 1
+    sv, su = _suction_pixel(grip)
     suction = deproject(np.array([float(su)]), np.array([float(sv)]),
                         np.array([depth[sv, su]]), K, X_WC)[0]
     return center, suction
@@ -89,7 +129,7 @@ def detect(rgb: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray, 
     masks = segment(rgb, [o.rgb for o in objects], background_rgb)
     found = []
     for spec, mask in zip(objects, masks):
-        loc = locate(mask, depth, K, X_WC, spec.height)
+        loc = locate(mask, depth, K, X_WC, spec)
         if loc is not None:
             found.append((ObservedObject(spec.name, tuple(map(float, loc[0])),
                                          tuple(map(float, loc[1]))), int(mask.sum())))

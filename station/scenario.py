@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from calibration.errors import InputError
 from station import layout
@@ -90,6 +90,12 @@ class VisualizationConfig(_Config):
     publish_period: float = Field(1 / 30, gt=0)
 
 
+# Default camera offset (m) from the middle of the object area: the bimanual and tabletop
+# arms stand at x = 0, the kitchen's microwave is beyond the counter (+x) and its bins are
+# below the counter (-y).
+_CAMERA_OFFSET = {"bimanual": (0.45, 0.0), "tabletop": (0.45, 0.0), "kitchen": (0.05, -0.45)}
+
+
 class Scenario(_Config):
     """A whole station scenario; ``cameras`` None means one default camera per work area."""
 
@@ -104,18 +110,25 @@ class Scenario(_Config):
     simulator: SimulatorConfig = Field(default_factory=SimulatorConfig)
     visualization: VisualizationConfig = Field(default_factory=VisualizationConfig)
 
+    @model_validator(mode="after")
+    def _perception_needs_cameras(self):
+        if self.observation == "perception" and self.cameras == []:
+            raise ValueError("observation 'perception' needs at least one camera")
+        return self
+
     @property
     def layout(self) -> layout.Station:
         return layout.station(self.station)
 
     def camera_configs(self) -> list[CameraConfig]:
-        """The cameras, with default pose: 1 m above the middle of the object area."""
+        """The cameras; by default one aimed at the middle of the object area from 0.9 m
+        above it and offset to a side where neither the arms nor the fixtures hide objects."""
         cams = [CameraConfig()] if self.cameras is None else self.cameras
         area = self.layout.object_area
         center = ((area.x[0] + area.x[1]) / 2, (area.y[0] + area.y[1]) / 2, 0.0)
-        return [c.model_copy(update={"target": c.target or center,
-                                     "position": c.position or (center[0], center[1], 1.0)})
-                for c in cams]
+        dx, dy = _CAMERA_OFFSET[self.station]
+        return [c.model_copy(update={"target": c.target or center, "position": c.position
+                                     or (center[0] + dx, center[1] + dy, 0.9)}) for c in cams]
 
 
 @dataclass(frozen=True)
@@ -184,7 +197,8 @@ def default_scenario(station: str) -> Scenario:
 def placements(scenario: Scenario, *, path: str | None = None) -> list[Placement]:
     """Start poses of every object: explicit ones as given, the rest drawn with the seed.
 
-    Objects rest on the work surface (z = 0) unless a z is given. Raises InputError on an
+    Random centres lie in the area (the arm's reach); footprints plus ``min_gap`` do not
+    overlap. Objects rest on the work surface (z = 0) unless a z is given. Raises InputError on an
     explicit overlap, a duplicate name, or when the random ones do not fit in the area.
     """
     rp = scenario.random_placement
@@ -201,7 +215,7 @@ def placements(scenario: Scenario, *, path: str | None = None) -> list[Placement
     for i in order:
         obj = scenario.objects[i]
         spec, field = get_object(obj.name), f"objects.{i}"
-        if names.count(obj.name) > 1:
+        if obj.name in names[:i]:
             raise InputError(f"object {obj.name!r} appears twice", path=path, field=f"{field}.name")
         if obj.position is not None:
             xy, yaw = obj.position[:2], obj.yaw
@@ -210,10 +224,8 @@ def placements(scenario: Scenario, *, path: str | None = None) -> list[Placement
                                  field=f"{field}.position")
             z = obj.position[2] if len(obj.position) == 3 else spec.rest_z
         else:
-            r = spec.footprint_radius
-            for _ in range(2000):
-                xy = (rng.uniform(area[0][0] + r, area[0][1] - r),
-                      rng.uniform(area[1][0] + r, area[1][1] - r))
+            for _ in range(2000):  # centres (where the tool goes) inside the area
+                xy = (rng.uniform(*area[0]), rng.uniform(*area[1]))
                 if not overlaps(spec, xy):
                     break
             else:

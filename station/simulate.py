@@ -1,0 +1,60 @@
+"""Run a station: an idle wrapper (arms hold home, suction off), timed simulation, and the
+Meshcat HTML recording."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from calibration.atomic import atomic_write
+from station.builder import Station
+
+
+def idle_diagram(station: Station) -> Diagram:
+    """``station.diagram`` with every arm commanded to its home pose and suction off."""
+    builder = DiagramBuilder()
+    inner = builder.AddSystem(station.diagram)
+    for r in station.robots:
+        src = builder.AddSystem(ConstantVectorSource(np.array(r.home, dtype=float)))
+        builder.Connect(src.get_output_port(), inner.GetInputPort(f"{r.name}.position"))
+    for g in station.grippers.values():
+        src = builder.AddSystem(ConstantVectorSource(np.zeros(1)))
+        builder.Connect(src.get_output_port(), inner.GetInputPort(f"{g}.command"))
+    return builder.Build()
+
+
+@dataclass(frozen=True)
+class SimResult:
+    sim_time: float
+    wall_time: float
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_time / max(self.wall_time, 1e-9)
+
+
+def simulate(station: Station, diagram: Diagram, duration: float, *,
+             html: str | None = None) -> tuple[Simulator, SimResult]:
+    """Simulate ``diagram`` (containing ``station``) for ``duration`` s; with ``html``, record
+    the run on the station's Meshcat and write the self-contained page there."""
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(station.scenario.simulator.target_realtime_rate)
+    recording = html is not None and station.visualizer is not None
+    if html is not None and not recording:
+        raise ValueError("an HTML recording needs a station built with meshcat=")
+    if recording:
+        station.visualizer.StartRecording(False)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    result = SimResult(duration, time.perf_counter() - start)
+    if recording:
+        station.visualizer.StopRecording()
+        station.visualizer.PublishRecording()
+        with atomic_write(html) as f:
+            f.write(station.meshcat.StaticHtml())
+    return simulator, result

@@ -1,0 +1,76 @@
+"""Scenario configs: defaults, YAML loading, random placement, and errors naming the field."""
+import math
+
+import pytest
+
+from calibration.errors import InputError
+from station.scenario import default_scenario, load_scenario, parse_scenario, placements
+
+
+@pytest.mark.parametrize("station", ["bimanual", "tabletop", "kitchen"])
+def test_default_scenarios_place_objects_in_the_area_without_overlap(station):
+    scenario = default_scenario(station)
+    area = scenario.layout.object_area
+    done = placements(scenario)
+    assert [p.spec.name for p in done] == [o.name for o in scenario.objects]
+    for i, p in enumerate(done):
+        assert area.x[0] <= p.position[0] <= area.x[1] and area.y[0] <= p.position[1] <= area.y[1]
+        for q in done[i + 1:]:
+            gap = math.dist(p.position[:2], q.position[:2])
+            assert gap >= p.spec.footprint_radius + q.spec.footprint_radius
+
+
+def test_seed_decides_the_random_placement():
+    def at(seed):
+        return [p.position for p in placements(parse_scenario(
+            {"station": "tabletop", "objects": [{"name": "red block"}, {"name": "blue bowl"}],
+             "random_placement": {"seed": seed}}))]
+    assert at(1) == at(1) and at(1) != at(2)
+
+
+def test_yaml_file_with_explicit_pose_and_mass(tmp_path):
+    f = tmp_path / "s.yaml"
+    f.write_text("station: kitchen\nobjects:\n  - {name: Coke, position: [0.3, 0.0], mass: 2.0}\n"
+                 "plant: {time_step: 0.002}\n")
+    (p,) = placements(load_scenario(f))
+    assert p.position[:2] == (0.3, 0.0) and p.mass == 2.0
+    assert abs(p.position[2] - p.spec.rest_z) < 1e-12
+
+
+@pytest.mark.parametrize("data, field", [
+    ({"station": "garage"}, "station"),
+    ({"station": "tabletop", "objects": [{"name": "unicorn"}]}, "objects.0.name"),
+    ({"station": "tabletop", "plant": {"time_step": -1}}, "plant.time_step"),
+    ({"station": "tabletop", "plant": {"contact_model": "magic"}}, "plant.contact_model"),
+    ({"station": "tabletop", "cameras": [{"fps": 0}]}, "cameras.0.fps"),
+    ({"station": "tabletop", "suction": {"rated_force": 0}}, "suction.rated_force"),
+    ({"station": "tabletop", "bogus": 1}, "bogus"),
+    ({"station": "tabletop", "objects": [{"name": "red block", "position": [0.4, 0]},
+                                        {"name": "blue block", "position": [0.41, 0]}]},
+     "objects.1.position"),
+    ({"station": "tabletop", "objects": [{"name": "red block"}, {"name": "red block"}]},
+     "objects.1.name"),
+    ({"station": "kitchen", "objects": [{"name": "rice chips"}, {"name": "kettle chips"},
+                                       {"name": "jalapeno chips"}, {"name": "multigrain chips"}]},
+     "random_placement.area"),
+])
+def test_bad_config_names_the_field(data, field):
+    with pytest.raises(InputError) as e:
+        parse_scenario(data)
+    assert e.value.field == field, str(e.value)
+
+
+def test_bad_yaml_names_file_and_line(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("station: tabletop\nobjects: [\n")
+    with pytest.raises(InputError) as e:
+        load_scenario(f)
+    assert e.value.path == str(f) and e.value.line is not None
+    with pytest.raises(InputError):
+        load_scenario(tmp_path / "missing.yaml")
+
+
+def test_perception_without_cameras_is_an_error():
+    with pytest.raises(InputError) as e:
+        parse_scenario({"station": "tabletop", "observation": "perception", "cameras": []})
+    assert "camera" in str(e.value)
