@@ -59,7 +59,7 @@ class CameraConfig(_Config):
     width: int = Field(640, ge=16, le=4096)
     height: int = Field(480, ge=16, le=4096)
     fov_y_deg: float = Field(55.0, gt=1, lt=170)
-    fps: float = Field(10.0, gt=0)
+    fps: float = Field(4.0, gt=0, description="image updates per simulated second")
 
 
 class PlantConfig(_Config):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -27,6 +28,12 @@ def idle_diagram(station: Station) -> Diagram:
     return builder.Build()
 
 
+def chunk_ends(duration: float, chunk: float) -> list[float]:
+    """Times at which a run of ``duration`` s split into ``chunk`` s pieces pauses."""
+    n = max(1, int(np.ceil(duration / chunk - 1e-9)))
+    return [min(duration, (k + 1) * chunk) for k in range(n)]
+
+
 @dataclass(frozen=True)
 class SimResult:
     sim_time: float
@@ -37,10 +44,12 @@ class SimResult:
         return self.sim_time / max(self.wall_time, 1e-9)
 
 
-def simulate(station: Station, diagram: Diagram, duration: float, *,
-             html: str | None = None) -> tuple[Simulator, SimResult]:
+def simulate(station: Station, diagram: Diagram, duration: float, *, html: str | None = None,
+             on_chunk: Callable[[], None] | None = None,
+             chunk: float = 0.1) -> tuple[Simulator, SimResult]:
     """Simulate ``diagram`` (containing ``station``) for ``duration`` s; with ``html``, record
-    the run on the station's Meshcat and write the self-contained page there."""
+    the run on the station's Meshcat and write the self-contained page there. ``on_chunk``
+    is called after every ``chunk`` s of simulated time (progress bars)."""
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(station.scenario.simulator.target_realtime_rate)
     recording = html is not None and station.visualizer is not None
@@ -50,7 +59,10 @@ def simulate(station: Station, diagram: Diagram, duration: float, *,
         station.visualizer.StartRecording(False)
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(duration)
+    for t in chunk_ends(duration, chunk):
+        simulator.AdvanceTo(t)
+        if on_chunk is not None:
+            on_chunk()
     result = SimResult(duration, time.perf_counter() - start)
     if recording:
         station.visualizer.StopRecording()

@@ -93,15 +93,16 @@ class SuctionGrippers(LeafSystem):
         return poses[int(frame.body().index())].multiply(frame.GetFixedPoseInBodyFrame())
 
     def _update(self, context, discrete_state):
-        poses = self._poses.Eval(context)
         for k in range(len(self._grippers)):
             on = self._commands[k].Eval(context)[0] > 0.5
             held = self._held(context, k)
             x = discrete_state.get_mutable_vector(self._state[k])
-            X_WT = self._tool_pose(context, k)
             if not on:
                 x.SetAtIndex(0, -1.0)
-            elif held >= 0:
+                continue
+            poses = self._poses.Eval(context)
+            X_WT = self._tool_pose(context, k)
+            if held >= 0:
                 X_WO = poses[int(self._objects[held].index())]
                 p_des = X_WT.multiply(RigidTransform(
                     Quaternion(x.value()[4:8]), x.value()[1:4])).translation()
@@ -124,11 +125,12 @@ class SuctionGrippers(LeafSystem):
 
     def _calc_forces(self, context, output):
         forces = []
-        poses, vels = self._poses.Eval(context), self._velocities.Eval(context)
-        for k in range(len(self._grippers)):
-            i = self._held(context, k)
-            if i >= 0:
-                forces.extend(self._seal_forces(context, k, i, poses, vels))
+        held = [(k, self._held(context, k)) for k in range(len(self._grippers))]
+        if any(i >= 0 for _, i in held):  # skip the pose lists when nothing is held
+            poses, vels = self._poses.Eval(context), self._velocities.Eval(context)
+            for k, i in held:
+                if i >= 0:
+                    forces.extend(self._seal_forces(context, k, i, poses, vels))
         output.set_value(forces)
 
     def _seal_forces(self, context, k, i, poses, vels):

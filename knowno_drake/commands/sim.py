@@ -1,0 +1,59 @@
+"""``knowno sim``: simulate an idle station, write its Meshcat recording, print the speed."""
+from __future__ import annotations
+
+import argparse
+
+from calibration.errors import InputError
+from knowno_drake.progress import progress_bar
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sim", help="simulate an idle station and record it as HTML",
+        description="Build a station (Drake Diagram) from its default scenario or a scenario "
+        "YAML file, simulate it idle (arms holding home, suction off) and write a "
+        "self-contained Meshcat HTML recording. Prints realtime_factor=SIM_TIME/WALL_TIME.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--station", choices=["bimanual", "tabletop", "kitchen"], required=True,
+                   help="which station to build")
+    p.add_argument("--scenario", metavar="FILE",
+                   help="scenario YAML (its 'station' must match --station); default: the "
+                   "station's default scenario")
+    p.add_argument("--duration", type=float, default=2.0, metavar="T",
+                   help="simulated seconds")
+    p.add_argument("--html", metavar="OUT", required=True,
+                   help="where to write the self-contained HTML recording")
+    p.add_argument("--meshcat", action="store_true",
+                   help="also show the run live in Meshcat (prints its URL; runs at real time)")
+    p.add_argument("--no-cameras", action="store_true",
+                   help="drop the scenario's cameras (faster)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from pydrake.geometry import Meshcat
+
+    from station.builder import build_station
+    from station.scenario import default_scenario, load_scenario
+    from station.simulate import chunk_ends, idle_diagram, simulate
+
+    if not args.duration > 0:
+        raise InputError("must be positive", field="--duration")
+    scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.station)
+    if scenario.station != args.station:
+        raise InputError(f"scenario is for station {scenario.station!r}, not {args.station!r}",
+                         path=args.scenario, field="station")
+    updates = {"cameras": []} if args.no_cameras else {}
+    if args.meshcat:
+        updates["simulator"] = scenario.simulator.model_copy(update={"target_realtime_rate": 1.0})
+    scenario = scenario.model_copy(update=updates)
+    meshcat = Meshcat()
+    if args.meshcat:
+        print(f"meshcat: {meshcat.web_url()}")
+    station = build_station(scenario, meshcat=meshcat)
+    with progress_bar(f"sim {args.station}", len(chunk_ends(args.duration, 0.1))) as advance:
+        _, result = simulate(station, idle_diagram(station), args.duration, html=args.html,
+                             on_chunk=advance)
+    print(f"wrote {args.html}")
+    print(f"realtime_factor={result.realtime_factor:.2f}")
+    return 0
