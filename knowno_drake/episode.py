@@ -109,12 +109,15 @@ def _relation_satisfied(station: Station, context, target: str, p: np.ndarray) -
     return bool(np.hypot(*(p[:2] - r[:2])) < 0.07 and p[2] > r[2] - 0.01)
 
 
-def _judge(scenario: Scenario, history: tuple[Action, ...],
+def _judge(scenario: Scenario, decisions: tuple[Decision, ...], history: tuple[Action, ...],
            finished: str, station: Station, context) -> tuple[bool, bool]:
+    """Plan success: every step chose an acceptable action (carried out or not). Task
+    success: the episode completed and the final state satisfies each step's goal."""
     setting = get_setting(scenario.setting)
     steps = max(setting.STEPS, 1)
-    plan_ok = len(history) == steps and all(
-        is_acceptable(a, setting.acceptable_at(scenario, history[:t])) for t, a in enumerate(history))
+    chosen = tuple(d.action for d in decisions)
+    plan_ok = len(chosen) == steps and all(
+        is_acceptable(a, setting.acceptable_at(scenario, chosen[:t])) for t, a in enumerate(chosen))
     task_ok = all(any(entry_satisfied(station, context, e) for e in setting.acceptable_at(scenario, history[:t]))
                   for t in range(steps)) and finished == "all steps done"
     return plan_ok, task_ok
@@ -180,7 +183,7 @@ def run_episode(scenario: Scenario, *, artifact: CalibrationArtifact, mcqa: Call
     finished = ps.finish_reason or f"cut off after {limit:g} s of simulated time"
     if recording is not None:
         _save_recording(station, meshcat, recording)
-    plan_ok, task_ok = _judge(scenario, ps.history, finished, station, context)
+    plan_ok, task_ok = _judge(scenario, ps.decisions, ps.history, finished, station, context)
     llm = sum(d.llm_s for d in ps.decisions)
     cp = sum(d.cp_s for d in ps.decisions)
     plan = sum(p.solve_time_s for p in es.plans)

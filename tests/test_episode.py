@@ -1,0 +1,75 @@
+"""Episodes through the real station physics: the planner's choice ends up in the bin, and a
+failed motion plan ends the episode as a report. The LLM's answer is fixed here (a real
+MCQAResult with chosen scores) so that these tests check the Diagram, not the model."""
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+
+from calibration.conformal import CalibrationArtifact
+from planners.actions import Action
+from planners.llm.mcqa import MCQAResult
+from planners.llm.questions import help_question
+from station.layout import station
+from knowno_drake.episode import run_episode
+from knowno_drake.scenarios.base import Scenario
+
+NOT_LISTED = "an option not listed here"
+
+
+def fixed_mcqa(options: dict[str, Action | None], scores: dict[str, float]):
+    texts = {k: a.describe() if a else NOT_LISTED for k, a in options.items()}
+    result = MCQAResult(setting="bimanual", prompt="fixed", prompt_sha256=hashlib.sha256(b"fixed").hexdigest(),
+                        options=texts, actions=dict(options), not_listed="E", scores=scores,
+                        options_mode="fixed")
+    calls = []
+
+    def mcqa(**kw):
+        calls.append(kw)
+        return result
+    return mcqa, calls
+
+
+def artifact(qhat: float) -> CalibrationArtifact:
+    return CalibrationArtifact(qhat=qhat, epsilon=0.2, delta=None, epsilon_hat=0.2, n=10,
+                               coverage_guarantee="fixed for the test", dataset_sha256="0" * 64,
+                               created_by="test")
+
+
+SCENARIO = Scenario(id="test-bin", setting="bimanual", objects=("Coke can", "mango", "red block"),
+                    instruction="Put the Coke can in the bin.",
+                    acceptable=[{"object": "Coke can", "target": "left bin"}], category="closer_bin",
+                    meta={"positions": {"Coke can": [-0.2, 0.4], "mango": [0.3, 0.4], "red block": [0.25, 0.55]}})
+
+
+def test_asked_episode_puts_the_object_in_the_expected_bin():
+    options = {"A": Action(("Coke can",), "right bin", "right"), "B": Action(("Coke can",), "left bin", "left"),
+               "C": Action(("mango",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"),
+               "E": None}
+    mcqa, calls = fixed_mcqa(options, {"A": 0.4, "B": 0.35, "C": 0.1, "D": 0.1, "E": 0.05})
+    r = run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question)
+    assert [d.prediction_set for d in r.decisions] == [("A", "B")] and r.asked
+    (query, answer), = r.answers
+    assert query.ranked == ("A", "B") and answer.label == "B"  # the acceptable one, not the top one
+    assert calls[0]["objects"] == list(SCENARIO.objects) and "left bin" in calls[0]["places"]
+    assert r.finish_reason == "all steps done" and r.plan_success and r.task_success
+    left_bin = station("bimanual").place("left bin").position
+    x, y, z = r.final_positions["Coke can"]
+    assert abs(x - left_bin[0]) < 0.14 and abs(y - left_bin[1]) < 0.14 and z < 0.15
+    assert r.plans[0].robot == "iiwa_left" and r.timings["plan_s"] > 0
+    assert r.record.steps[0].true == ["B"] and r.record.meta["decisions"][0]["answer"] == "B"
+
+
+def test_failed_plan_is_reported_not_raised():
+    # The singleton set names the right arm, which cannot reach the left bin.
+    options = {"A": Action(("Coke can",), "left bin", "right"), "B": Action(("mango",), "right bin", "right"),
+               "C": Action(("red block",), "right bin", "right"), "D": Action(("mango",), "hand-over", "right"),
+               "E": None}
+    mcqa, _ = fixed_mcqa(options, {"A": 0.8, "B": 0.05, "C": 0.05, "D": 0.05, "E": 0.05})
+    r = run_episode(SCENARIO, artifact=artifact(0.5), mcqa=mcqa, question=help_question)
+    assert not r.asked and r.plans[0].success is False and r.plans[0].reason == "unreachable"
+    assert r.finish_reason.startswith("execution failed: unreachable")
+    assert r.decisions[0].outcome.startswith("failed: unreachable")
+    assert r.plan_success and not r.task_success  # an acceptable plan that the robot could not carry out
+    assert np.allclose(r.final_positions["Coke can"][:2], (0.4, 0.2), atol=0.01)  # never moved
