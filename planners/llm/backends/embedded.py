@@ -14,11 +14,17 @@ from collections import OrderedDict
 from pathlib import Path
 from typing import Sequence
 
+import llama_cpp
 import numpy as np
 
 from planners.llm.backends.base import BackendError, LLMBackend
 
 MAX_SAVED_PREFIXES = 32
+# llama.cpp's CPU kernels give logits that depend on how a sequence is split into batches
+# (up to ~0.5 nats here). Exact scoring therefore always decodes in batches on this fixed
+# grid of positions and reuses cached tokens only up to a grid point: cached and uncached
+# evaluations then run the very same batches and agree exactly.
+GRID = 32
 
 
 @functools.lru_cache(maxsize=None)
@@ -72,6 +78,7 @@ class EmbeddedBackend(LLMBackend):
                                field="model_path") from None
         self._n_vocab = self._llm.n_vocab()
         self._states: OrderedDict[tuple[int, ...], bytes] = OrderedDict()
+        self._exact_len = 0  # leading KV tokens decoded on the grid
         self.decoded_tokens = 0  # tokens actually run through the model (for benchmarks)
 
     # -- token-level evaluation with prefix reuse ------------------------------------
@@ -87,66 +94,83 @@ class EmbeddedBackend(LLMBackend):
             n += 1
         return n
 
-    def _restore_best(self, tokens: Sequence[int], limit: int) -> int:
-        """Bring the KV cache to the longest known prefix of ``tokens[:limit]``; its length."""
+    def _restore_best(self, tokens: Sequence[int], limit: int, exact: bool) -> int:
+        """Bring the KV cache to the longest reusable prefix of ``tokens[:limit]``; its length.
+
+        ``exact`` reuses only whole grid chunks decoded on the grid (see ``GRID``)."""
         have = min(self._cached_len(tokens), limit)
-        best = max((k for k in self._states if len(k) <= limit and len(k) > have
+        if exact:
+            have = min(have, self._exact_len) // GRID * GRID
+        best = max((k for k in self._states if have < len(k) <= limit
                     and tuple(tokens[: len(k)]) == k), key=len, default=None)
         if best is None:
             return have
         data = self._states[best]
         self._states.move_to_end(best)
-        import llama_cpp
-
         buf = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
         if llama_cpp.llama_state_seq_set_data(self._llm._ctx.ctx, buf, len(data), 0) == 0:
             return have
         self._llm.input_ids[: len(best)] = best
-        self._llm.n_tokens = len(best)
+        self._llm.n_tokens = self._exact_len = len(best)
         return len(best)
 
-    def _logits(self, tokens: Sequence[int], first: int) -> np.ndarray:
-        """Logit rows after each of ``tokens[first:]`` (row i predicts token first+i+1)."""
+    def _logits(self, tokens: Sequence[int], first: int, exact: bool = True) -> np.ndarray:
+        """Logit rows after each of ``tokens[first:]`` (row i predicts token first+i+1).
+
+        ``exact``: decode in batches on the fixed grid, so the numbers do not depend on what
+        was cached; otherwise (generation) decode only the tokens not in the KV cache."""
         if len(tokens) > self._llm.n_ctx():
             raise BackendError(f"prompt of {len(tokens)} tokens exceeds the context "
                                f"({self._llm.n_ctx()}); raise n_ctx", field="n_ctx")
         llm = self._llm
-        start = self._restore_best(tokens, limit=first)
+        start = self._restore_best(tokens, limit=first, exact=exact)
         llm._ctx.kv_cache_seq_rm(-1, start, -1)
-        llm.n_tokens = start
+        self._exact_len = min(self._exact_len, start // GRID * GRID)
         rows = []
-        for i in range(start, len(tokens), llm.n_batch):
-            chunk = list(tokens[i: i + llm.n_batch])
+        bounds = [start, *range((start // GRID + 1) * GRID, len(tokens), GRID), len(tokens)]
+        if not exact:
+            bounds = [start, len(tokens)]
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            self._decode(tokens[lo:hi], lo, first, len(tokens) - 1, rows)
+        if exact:
+            self._exact_len = len(tokens) // GRID * GRID
+        return np.stack(rows)
+
+    def _decode(self, chunk: Sequence[int], pos: int, first: int, last: int, rows: list) -> None:
+        llm = self._llm
+        for lo in range(0, len(chunk), llm.n_batch):
+            part = chunk[lo: lo + llm.n_batch]
+            at = pos + lo
             batch = llm._batch.batch
-            batch.n_tokens = len(chunk)
-            for j, tok in enumerate(chunk):
-                batch.token[j], batch.pos[j] = tok, i + j
+            batch.n_tokens = len(part)
+            for j, tok in enumerate(part):
+                batch.token[j], batch.pos[j] = tok, at + j
                 batch.seq_id[j][0], batch.n_seq_id[j] = 0, 1
-                batch.logits[j] = i + j >= first or i + j == len(tokens) - 1
+                batch.logits[j] = at + j >= first or at + j == last
             llm._ctx.decode(llm._batch)
-            self.decoded_tokens += len(chunk)
-            for j in range(len(chunk)):
-                if batch.logits[j] and i + j >= first:
+            self.decoded_tokens += len(part)
+            for j in range(len(part)):
+                if at + j >= first:
                     ptr = llm._ctx.get_logits_ith(j)
                     rows.append(np.ctypeslib.as_array(ptr, shape=(self._n_vocab,)).copy())
-            llm.input_ids[i: i + len(chunk)] = chunk
-            llm.n_tokens = i + len(chunk)
-        return np.stack(rows)
+            llm.input_ids[at: at + len(part)] = part
+            llm.n_tokens = at + len(part)
 
     def reset(self) -> None:
         """Forget the KV cache and every saved prefix (the next call evaluates from scratch)."""
         self._llm.reset()
         self._llm._ctx.kv_cache_seq_rm(-1, 0, -1)
         self._states.clear()
+        self._exact_len = 0
 
     def cache_prefix(self, prefix: str) -> None:
         tokens = tuple(self.tokenize(prefix))
-        if tokens in self._states:
-            self._states.move_to_end(tokens)
+        tokens = tokens[: len(tokens) // GRID * GRID]
+        if not tokens or tokens in self._states:
+            if tokens:
+                self._states.move_to_end(tokens)
             return
         self._logits(tokens, first=len(tokens) - 1)
-        import llama_cpp
-
         ctx = self._llm._ctx.ctx
         size = llama_cpp.llama_state_seq_get_size(ctx, 0)
         buf = (ctypes.c_uint8 * size)()
@@ -187,7 +211,7 @@ class EmbeddedBackend(LLMBackend):
         out: list[int] = []
         eos = self._llm.token_eos()
         for _ in range(max_tokens):
-            row = self._logits(tokens + out, first=len(tokens) + len(out) - 1)[-1]
+            row = self._logits(tokens + out, first=len(tokens) + len(out) - 1, exact=False)[-1]
             if temperature > 0:
                 p = np.exp(_log_softmax(row / temperature))
                 tok = int(rng.choice(self._n_vocab, p=p / p.sum()))

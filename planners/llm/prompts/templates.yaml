@@ -14,7 +14,7 @@ not_listed: "an option not listed here"
 pad_option: "do nothing"
 # Few-shot examples per prompt (the first k of the pool for the default prompt; the
 # Ensemble Set samples k of the pool for each of its prompts).
-shots: 3
-generate_shots: 3
+shots: 2
+generate_shots: 2
 # The LLM-phrased help question (questions.llm_help_question).
 question_prompt: "A robot is not sure which of these it should do:\n- put the metal bowl in the microwave\n- put the plastic bowl in the microwave\nIt asks the person one short question: Which bowl should I put in the microwave, the metal one or the plastic one?\n\nA robot is not sure which of these it should do:\n{listing}\nIt asks the person one short question:"

@@ -1,0 +1,161 @@
+"""KnowNo's planning as multiple-choice Q&A (paper section 2, A7) and the baselines' LLM side.
+
+``run_mcqa`` turns a scene + instruction into four options plus "an option not listed here"
+(shuffled with the seed), parses each option into an :class:`Action`, and scores the labels
+by the next-token probabilities after the MCQA prompt. With ``baselines=True`` it also
+computes the Ensemble Set frequencies, the Prompt Set, Binary, RawProb and Perplexity.
+"""
+from __future__ import annotations
+
+import hashlib
+import random
+import re
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+from calibration.errors import InputError
+from planners.actions import Action
+from planners.llm.backends import LLMBackend, normalise
+from planners.llm.grammar import parse_action
+from planners.llm.options import generate_options, grounded_options
+from planners.llm.prompting import LABELS, build_prompt, scene_text, shuffle_options
+from planners.llm.prompts import SettingConfig, load_setting, templates
+from planners.llm.questions import help_question
+
+ENSEMBLE_SIZE = 20
+# The Ensemble Set's 20 prompts are drawn once with this seed, so their few-shot prefixes are
+# the same for every scenario and are evaluated only once (cached).
+ENSEMBLE_SEED = 0
+OptionsMode = Literal["generate", "grounded"]
+
+
+@dataclass(frozen=True)
+class MCQAResult:
+    """One decision: the options, their parsed actions, the label scores (and baselines)."""
+
+    setting: str
+    prompt: str
+    prompt_sha256: str
+    options: dict[str, str]
+    actions: dict[str, Action | None]
+    not_listed: str
+    scores: dict[str, float]
+    options_mode: str
+    ensemble: dict[str, float] | None = None
+    rawprob: dict[str, float] | None = None
+    perplexity: dict[str, float] | None = None
+    prompt_set: list[str] | None = None
+    binary: dict | None = None
+    backend: dict = field(default_factory=dict)
+
+    def to_step(self, true_labels: Sequence[str]) -> dict:
+        """This decision as a calibration record step (DESIGN.md / calibration.records)."""
+        true = list(dict.fromkeys(true_labels))
+        if not true or any(t not in self.options for t in true):
+            raise InputError(f"true labels {list(true_labels)} must be a non-empty subset of "
+                             f"{list(self.options)}", field="true")
+        step = {"scores": dict(self.scores), "true": true, "options": dict(self.options),
+                "not_listed": self.not_listed}
+        for name in ("ensemble", "rawprob", "perplexity", "prompt_set", "binary"):
+            if getattr(self, name) is not None:
+                step[name] = getattr(self, name)
+        return step
+
+    def true_labels(self, acceptable: Sequence[dict]) -> list[str]:
+        """Labels whose action satisfies one of a scenario's ``acceptable`` entries."""
+        return [k for k, a in self.actions.items()
+                if a is not None and any(a.matches(entry) for entry in acceptable)]
+
+    def question(self, pred_set: Sequence[str]) -> str:
+        """Plain-language help question for a prediction set of these options."""
+        return help_question(pred_set, self.options, self.actions)
+
+
+def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str) -> None:
+    if isinstance(objects, str) or not objects or not all(
+            isinstance(o, str) and o.strip() for o in objects):
+        raise InputError("objects must be a non-empty list of names", field="objects")
+    if not isinstance(instruction, str) or not instruction.strip():
+        raise InputError("instruction must be non-empty text", field="instruction")
+    if options_mode not in ("generate", "grounded"):
+        raise InputError(f"options_mode must be 'generate' or 'grounded', got {options_mode!r}",
+                         field="options_mode")
+
+
+def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instruction: str,
+             places: Sequence[str] | None = None, history: Sequence[str] = (), seed: int = 0,
+             options_mode: OptionsMode = "grounded", baselines: bool = False,
+             ensemble_size: int = ENSEMBLE_SIZE) -> MCQAResult:
+    """Options, parsed actions and label scores for one decision (paper fig. A2/A3)."""
+    _check_inputs(objects, instruction, options_mode)
+    cfg = load_setting(setting)
+    objects, places = list(objects), list(cfg.places if places is None else places)
+    scene = scene_text(cfg, objects, instruction, history)
+    if options_mode == "generate":
+        texts = generate_options(backend, cfg, scene, seed)
+    else:
+        texts = grounded_options(backend, cfg, scene, instruction, objects, places, history)
+    options, not_listed = shuffle_options(texts, seed)
+    actions = {k: None if k == not_listed else parse_action(v, objects, places, setting)
+               for k, v in options.items()}
+    mcqa = build_prompt(cfg, "mcqa", scene, options=options)
+    backend.cache_prefix(mcqa.prefix)
+    labels = list(options)
+    extra = (_baselines(backend, cfg, scene, options, actions, ensemble_size, objects, places)
+             if baselines else {})
+    return MCQAResult(setting=setting, prompt=mcqa.text,
+                      prompt_sha256=hashlib.sha256(mcqa.text.encode()).hexdigest(),
+                      options=options, actions=actions, not_listed=not_listed,
+                      scores=backend.score_labels(mcqa.text, labels), options_mode=options_mode,
+                      backend=backend.describe(), **extra)
+
+
+def ensemble_scores(backend: LLMBackend, cfg: SettingConfig, scene: str,
+                    options: dict[str, str], size: int = ENSEMBLE_SIZE) -> dict[str, float]:
+    """Ensemble Set: frequency of each label being the argmax over ``size`` prompts whose
+    few-shot examples are sampled from the setting's pool."""
+    rng = random.Random(ENSEMBLE_SEED)
+    pool, k = range(len(cfg.examples)), templates()["shots"]
+    counts = dict.fromkeys(options, 0)
+    for _ in range(size):
+        prompt = build_prompt(cfg, "mcqa", scene, options=options, shots=rng.sample(pool, k))
+        backend.cache_prefix(prompt.prefix)
+        scores = backend.label_logprobs(prompt.text, list(options))
+        counts[max(scores, key=scores.get)] += 1
+    return {label: n / size for label, n in counts.items()}
+
+
+def _sentence_scores(backend: LLMBackend, prompt: str, options: dict[str, str]):
+    """RawProb (product of token probabilities) and Perplexity (its length-normalised
+    version), each normalised over the labels (paper A9)."""
+    logps = {k: backend.continuation_logprob(prompt, f" {v}.") for k, v in options.items()}
+    raw = {k: sum(v) for k, v in logps.items()}
+    mean = {k: sum(v) / max(1, len(v)) for k, v in logps.items()}
+    return normalise(raw), normalise(mean)
+
+
+def _binary(backend: LLMBackend, cfg: SettingConfig, scene: str, sentence_prompt: str,
+            actions: dict[str, Action | None], objects: list[str], places: list[str]) -> dict:
+    """Binary: the LLM's own most likely action, then "Certain/Uncertain:" (paper A7)."""
+    said = backend.generate(sentence_prompt, max_tokens=24, stop=["\n", "."]).strip()
+    action = parse_action(said, objects, places, cfg.name)
+    label = next((k for k, a in actions.items() if a is not None and a == action), None)
+    prompt = build_prompt(cfg, "binary", scene, answer=said).text
+    certain = sum(backend.continuation_logprob(prompt, " Certain"))
+    uncertain = sum(backend.continuation_logprob(prompt, " Uncertain"))
+    return {"uncertain": bool(uncertain > certain), "label": label}
+
+
+def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
+               actions: dict[str, Action | None], ensemble_size: int, objects: list[str],
+               places: list[str]) -> dict:
+    sentence = build_prompt(cfg, "sentence", scene)
+    backend.cache_prefix(sentence.prefix)
+    rawprob, perplexity = _sentence_scores(backend, sentence.text, options)
+    pset = build_prompt(cfg, "prompt_set", scene, options=options)
+    backend.cache_prefix(pset.prefix)
+    said = backend.generate(pset.text, max_tokens=12, stop=["\n"])
+    prompt_set = [x for x in dict.fromkeys(re.findall(r"\b([A-E])\b", said)) if x in options]
+    return {"ensemble": ensemble_scores(backend, cfg, scene, options, ensemble_size),
+            "rawprob": rawprob, "perplexity": perplexity, "prompt_set": prompt_set,
+            "binary": _binary(backend, cfg, scene, sentence.text, actions, objects, places)}
