@@ -18,8 +18,6 @@ station = build_station(scenario)
 simulator, _ = simulate(station, idle_diagram(station), 0.3)
 ctx = station.diagram.GetMyContextFromRoot(simulator.get_context())
 seen = station.diagram.GetOutputPort("observation").Eval(ctx)  # from the camera
-truth = station.diagram.GetOutputPort("oracle.observation").Eval(ctx)
-for obj in truth.objects:
-    err = np.linalg.norm(np.subtract(seen.find(obj.name).position, obj.position))
-    print(f"{obj.name:>12}: perception error {1000 * err:.1f} mm, suction point "
-          f"{np.round(seen.find(obj.name).suction_point, 3)}")
+for name, err in station.perception_error(simulator.get_context()).items():
+    print(f"{name:>12}: perception error {1000 * err:.1f} mm, suction point "
+          f"{np.round(seen.find(name).suction_point, 3)}")

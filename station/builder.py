@@ -55,6 +55,7 @@ class Station:
     grippers: dict[str, str]  # robot name -> suction tool (port prefix)
     object_bodies: dict[str, object]  # object name -> RigidBody
     suction: SuctionGrippers
+    background_rgb: list = field(default_factory=list)  # non-object colours seen by cameras
     meshcat: Meshcat | None = None
     visualizer: MeshcatVisualizer | None = None
     _keep: list = field(default_factory=list, repr=False)
@@ -72,6 +73,16 @@ class Station:
         k = list(self.grippers).index(robot)
         body = self.suction.held_object(self.suction.GetMyContextFromRoot(root_context), k)
         return None if body is None else next(n for n, b in self.object_bodies.items() if b == body)
+
+    def perception_error(self, root_context) -> dict[str, float]:
+        """Per object, the distance (m) between the perceived and the plant's position; inf
+        for an object perception did not find."""
+        ctx = self.diagram.GetMyContextFromRoot(root_context)
+        seen = self.diagram.GetOutputPort("perception.observation").Eval(ctx)
+        truth = self.diagram.GetOutputPort("oracle.observation").Eval(ctx)
+        found = {o.name: np.array(o.position) for o in seen.objects}
+        return {o.name: float(np.linalg.norm(found[o.name] - o.position)) if o.name in found
+                else float("inf") for o in truth.objects}
 
     def home(self, robot: str) -> np.ndarray:
         return np.array(next(r.home for r in self.robots if r.name == robot))
@@ -225,10 +236,10 @@ def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Stat
     builder.ExportOutput(oracle.GetOutputPort("observation"), "oracle.observation")
     observation = oracle
     cameras = _add_cameras(builder, scene_graph, scenario) if scenario.camera_configs() else []
+    background = _background_colors(plant, scene_graph, bodies)
     if cameras:
         perception = builder.AddSystem(PerceptionObservation(
-            [v for _, v in cameras], [s for s, _ in specs],
-            _background_colors(plant, scene_graph, bodies), lay.place_names))
+            [v for _, v in cameras], [s for s, _ in specs], background, lay.place_names))
         perception.set_name("perception")
         for cam, view in cameras:
             builder.Connect(cam.color_image_output_port(),
@@ -250,4 +261,4 @@ def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Stat
     diagram = builder.Build()
     diagram.set_name(f"{scenario.station}_station")
     return Station(diagram, plant, scene_graph, scenario, lay.robots, names, bodies, suction,
-                   meshcat, visualizer, keep)
+                   background, meshcat, visualizer, keep)

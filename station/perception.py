@@ -39,11 +39,13 @@ def to_lab(rgb: np.ndarray) -> np.ndarray:
 
 
 def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.ndarray]:
-    """One uint8 mask per entry of ``object_rgb`` (colours in [0, 1]).
+    """One uint8 mask per entry of ``object_rgb`` (colours in [0, 1]): 2 on its anchor
+    component, 1 on its other components of at least ``_MIN_PIXELS``, 0 elsewhere.
 
-    Labels are computed once per distinct pixel colour (rendered images have few). A mask
-    keeps its components of at least ``_MIN_PIXELS`` (a bowl's rim and its inner bottom are
-    separate components of one object).
+    Labels are computed once per distinct pixel colour (rendered images have few). The
+    anchor is the component with the most pixels discounted by their mean colour distance,
+    so an object's lit top beats a larger, shaded crescent of a similar-coloured neighbour;
+    other components (a bowl's rim around its inner bottom) are kept for :func:`locate`.
     """
     pixels = np.ascontiguousarray(rgb[..., :3]).reshape(-1, 3).astype(np.int32)
     packed = (pixels[:, 0] << 16) | (pixels[:, 1] << 8) | pixels[:, 2]
@@ -52,13 +54,20 @@ def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.
     palette = to_lab(np.array(list(object_rgb) + list(background_rgb)) * 255.0)
     dist = np.linalg.norm(to_lab(unique_rgb)[:, None, :] - palette[None, :, :], axis=2)
     label = np.argmin(dist, axis=1)
-    label[dist[np.arange(len(label)), label] > _MAX_LAB_DISTANCE] = -1
+    nearest = dist[np.arange(len(label)), label]
+    label[nearest > _MAX_LAB_DISTANCE] = -1
     label = label[inverse.ravel()].reshape(rgb.shape[:2])
+    nearest = nearest[inverse.ravel()].reshape(rgb.shape[:2])
     masks = []
     for k in range(len(object_rgb)):
         n, comp, stats, _ = cv2.connectedComponentsWithStats((label == k).astype(np.uint8))
         keep = [c for c in range(1, n) if stats[c, cv2.CC_STAT_AREA] >= _MIN_PIXELS]
-        masks.append(np.isin(comp, keep).astype(np.uint8))
+        mask = np.isin(comp, keep).astype(np.uint8)
+        if keep:
+            score = [stats[c, cv2.CC_STAT_AREA] / (1.0 + nearest[comp == c].mean() / 3.0)
+                     for c in keep]
+            mask[comp == keep[int(np.argmax(score))]] = 2
+        masks.append(mask)
     return masks
 
 
@@ -95,16 +104,15 @@ def _suction_pixel(mask: np.ndarray) -> tuple[int, int]:
 def locate(mask: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray,
            spec) -> tuple[np.ndarray, np.ndarray] | None:
     """(centre, suction point) in the world of object ``spec`` (an ObjectSpec) under
-    ``mask``, or None when too little of it is visible. Mask pixels farther than the
-    object's footprint from the largest component (another object's shading) are dropped."""
+    ``mask`` (from :func:`segment`), or None when too little of it is visible. Mask pixels
+    farther than the object's footprint from the anchor component are dropped."""
     valid = ((mask > 0) & np.isfinite(depth) & (depth > 0)).astype(np.uint8)
-    n, comp, stats, _ = cv2.connectedComponentsWithStats(valid)
-    if n < 2 or stats[1:, cv2.CC_STAT_AREA].max() < _MIN_PIXELS:
+    if (valid & (mask == 2)).sum() < _MIN_PIXELS:
         return None
     v, u = np.nonzero(valid)
     pts = deproject(u.astype(float), v.astype(float), depth[v, u], K, X_WC)
-    largest = comp[v, u] == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    near = np.linalg.norm(pts[:, :2] - pts[largest, :2].mean(axis=0), axis=1) \
+    anchor = mask[v, u] == 2
+    near = np.linalg.norm(pts[:, :2] - pts[anchor, :2].mean(axis=0), axis=1) \
         < 1.2 * spec.footprint_radius
     v, u, pts = v[near], u[near], pts[near]
     z_top = np.percentile(pts[:, 2], 95)

@@ -198,40 +198,53 @@ def placements(scenario: Scenario, *, path: str | None = None) -> list[Placement
     """Start poses of every object: explicit ones as given, the rest drawn with the seed.
 
     Random centres lie in the area (the arm's reach); footprints plus ``min_gap`` do not
-    overlap. Objects rest on the work surface (z = 0) unless a z is given. Raises InputError on an
-    explicit overlap, a duplicate name, or when the random ones do not fit in the area.
+    overlap (the random ones are redrawn together up to ``_RESTARTS`` times). Objects rest
+    on the work surface (z = 0) unless a z is given. Raises InputError on an explicit
+    overlap, a duplicate name, or when the random ones do not fit in the area.
     """
     rp = scenario.random_placement
     area = rp.area or (scenario.layout.object_area.x, scenario.layout.object_area.y)
     rng = random.Random(rp.seed)
-    done: list[Placement] = []
-
-    def overlaps(spec: ObjectSpec, xy) -> bool:
-        return any(math.dist(xy, q.position[:2]) < spec.footprint_radius
-                   + q.spec.footprint_radius + rp.min_gap for q in done)
-
     names = [o.name for o in scenario.objects]
-    order = sorted(range(len(names)), key=lambda i: scenario.objects[i].position is None)
-    for i in order:
-        obj = scenario.objects[i]
+    fixed: list[Placement] = []
+    for i, obj in enumerate(scenario.objects):
         spec, field = get_object(obj.name), f"objects.{i}"
         if obj.name in names[:i]:
             raise InputError(f"object {obj.name!r} appears twice", path=path, field=f"{field}.name")
         if obj.position is not None:
-            xy, yaw = obj.position[:2], obj.yaw
-            if overlaps(spec, xy):
+            if _overlaps(spec, obj.position[:2], fixed, rp.min_gap):
                 raise InputError(f"{obj.name!r} overlaps another object", path=path,
                                  field=f"{field}.position")
             z = obj.position[2] if len(obj.position) == 3 else spec.rest_z
+            fixed.append(Placement(spec, (*obj.position[:2], z), obj.yaw, obj.mass or spec.mass))
+    free = [o for o in scenario.objects if o.position is None]
+    for _ in range(_RESTARTS):
+        done = _draw(free, fixed, area, rp, rng)
+        if done is not None:
+            return sorted(done, key=lambda p: names.index(p.spec.name))
+    raise InputError(f"cannot place {', '.join(o.name for o in free)} at random without "
+                     f"overlaps in area {area}", path=path, field="random_placement.area")
+
+
+_RESTARTS = 50
+
+
+def _overlaps(spec: ObjectSpec, xy, done: list[Placement], gap: float) -> bool:
+    return any(math.dist(xy, q.position[:2]) < spec.footprint_radius + q.spec.footprint_radius
+               + gap for q in done)
+
+
+def _draw(free, fixed, area, rp: RandomPlacement, rng) -> list[Placement] | None:
+    """One attempt at placing ``free`` objects around ``fixed`` ones (None: no room)."""
+    done = list(fixed)
+    for obj in free:
+        spec = get_object(obj.name)
+        for _ in range(200):  # centres (where the tool goes) inside the area
+            xy = (rng.uniform(*area[0]), rng.uniform(*area[1]))
+            if not _overlaps(spec, xy, done, rp.min_gap):
+                break
         else:
-            for _ in range(2000):  # centres (where the tool goes) inside the area
-                xy = (rng.uniform(*area[0]), rng.uniform(*area[1]))
-                if not overlaps(spec, xy):
-                    break
-            else:
-                raise InputError(f"cannot place {obj.name!r} at random without overlaps in area "
-                                 f"{area}", path=path, field="random_placement.area")
-            yaw = rng.uniform(-math.pi, math.pi) if rp.random_yaw else obj.yaw
-            z = spec.rest_z
-        done.append(Placement(spec, (xy[0], xy[1], z), yaw, obj.mass or spec.mass))
-    return sorted(done, key=lambda p: names.index(p.spec.name))
+            return None
+        yaw = rng.uniform(-math.pi, math.pi) if rp.random_yaw else obj.yaw
+        done.append(Placement(spec, (xy[0], xy[1], spec.rest_z), yaw, obj.mass or spec.mass))
+    return done

@@ -6,6 +6,7 @@ import pytest
 
 from station.builder import build_station
 from station.objects import objects_of
+from station.perception import to_lab
 from station.scenario import parse_scenario
 from station.simulate import idle_diagram, simulate
 
@@ -26,12 +27,29 @@ def test_perception_matches_the_plant_on_a_random_table(station_name, setting, s
     inner = station.diagram.GetMyContextFromRoot(ctx)
     seen = station.diagram.GetOutputPort("observation").Eval(inner)
     truth = station.diagram.GetOutputPort("oracle.observation").Eval(inner)
+    errors = station.perception_error(ctx)
+    assert sorted(errors) == sorted(names) and max(errors.values()) < 0.01, errors
     assert sorted(seen.object_names) == sorted(truth.object_names)
     for obj in truth.objects:
         found = seen.find(obj.name)
-        assert np.linalg.norm(np.subtract(found.position, obj.position)) < 0.01, obj.name
         # The suction point lies on the object's top, well inside its outline.
         spec = next(o for o in objects_of(setting) if o.name == obj.name)
         assert abs(found.suction_point[2] - obj.suction_point[2]) < 0.01, obj.name
         assert np.linalg.norm(np.subtract(found.suction_point[:2], obj.position[:2])) \
             < 0.6 * spec.footprint_radius, obj.name
+
+
+@pytest.mark.parametrize("station_name, setting", [
+    ("tabletop", "tabletop"), ("tabletop", "food"), ("kitchen", "kitchen"),
+    ("bimanual", "bimanual")])
+def test_object_colours_are_separable(station_name, setting):
+    """Colour segmentation needs each object apart from its peers and its station."""
+    station = build_station(parse_scenario({"station": station_name, "cameras": []}))
+    objs = objects_of(setting)
+    lab = {o.name: to_lab(np.array([o.rgb]) * 255.0)[0] for o in objs}
+    background = to_lab(np.array(station.background_rgb) * 255.0)
+    for o in objs:
+        assert np.linalg.norm(background - lab[o.name], axis=1).min() >= 20, o.name
+        for p in objs:
+            if p is not o:
+                assert np.linalg.norm(lab[p.name] - lab[o.name]) >= 15, (o.name, p.name)
