@@ -3,7 +3,9 @@ objects, suction, cameras and perception, Meshcat.
 
 Exported ports are ``"{model_instance}.{port}"``: per arm ``<arm>.position`` (input,
 joint positions to track) and ``<arm>.state_estimated``; per suction tool
-``<tool>.command`` (input, 1 = on) and ``<tool>.grasped``; per camera ``<cam>.rgb_image``
+``<tool>.command`` (input, 1 = on) and ``<tool>.grasped`` -- the tool is ``suction`` on a
+one-arm station, ``suction_left``/``suction_right`` on the iiwa hands (``Station.grippers``
+maps arm to tool); per camera ``<cam>.rgb_image``
 and ``<cam>.depth_image``; ``query_object``, ``body_poses``, ``observation`` (oracle or
 perception, as the scenario says), ``oracle.observation`` and, with cameras,
 ``perception.observation``.

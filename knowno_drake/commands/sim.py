@@ -1,8 +1,6 @@
 """``knowno sim``: simulate an idle station, write its Meshcat recording, print the speed."""
 from __future__ import annotations
 
-import argparse
-
 from calibration.errors import InputError
 from knowno_drake.progress import progress_bar
 
@@ -12,15 +10,14 @@ def register(sub) -> None:
         "sim", help="simulate an idle station and record it as HTML",
         description="Build a station (Drake Diagram) from its default scenario or a scenario "
         "YAML file, simulate it idle (arms holding home, suction off) and write a "
-        "self-contained Meshcat HTML recording. Prints realtime_factor=SIM_TIME/WALL_TIME.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        "self-contained Meshcat HTML recording. Prints realtime_factor=SIM_TIME/WALL_TIME.")
     p.add_argument("--station", choices=["bimanual", "tabletop", "kitchen"], required=True,
                    help="which station to build")
     p.add_argument("--scenario", metavar="FILE",
                    help="scenario YAML (its 'station' must match --station); default: the "
                    "station's default scenario")
     p.add_argument("--duration", type=float, default=2.0, metavar="T",
-                   help="simulated seconds")
+                   help="simulated seconds (default 2)")
     p.add_argument("--html", metavar="OUT", required=True,
                    help="where to write the self-contained HTML recording")
     p.add_argument("--meshcat", action="store_true",
