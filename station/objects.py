@@ -194,8 +194,8 @@ def _feet(spec: ObjectSpec) -> list[tuple[float, float, float]]:
                 for sx in (-1, 1) for sy in (-1, 1)]
     if spec.shape in ("cylinder", "bowl"):
         r = (s[0] * (0.6 if spec.shape == "bowl" else 1.0)) - _FOOT
-        return [(r * math.cos(a), r * math.sin(a), z)
-                for a in (k * math.pi / 3 for k in range(6))]
+        return [(r * math.cos(a), r * math.sin(a), z)  # a tripod: fewest contacts, stable
+                for a in (k * 2 * math.pi / 3 for k in range(3))]
     if spec.shape == "rod":
         return [(sx * (s[1] / 2 - _FOOT), sy * s[0] * 0.3, z)
                 for sx in (-1, 1) for sy in (-1, 1)]
