@@ -17,6 +17,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import yaml
+from pydantic import ValidationError
+
 from calibration.errors import InputError
 from calibration.records import Record
 from knowno_drake.human import acceptable_labels
@@ -39,14 +42,14 @@ def read_journal(path: Path, parse: Callable[[str, int], object]) -> list:
 
 
 class Journal:
-    """Append-only JSONL file: each line is durable once :meth:`append` returns."""
+    """Append-only JSONL file: lines are durable once :meth:`append` returns."""
 
     def __init__(self, path: Path):
         path.parent.mkdir(parents=True, exist_ok=True)
         self._f = open(path, "a", encoding="utf-8")
 
-    def append(self, line: str) -> None:
-        self._f.write(line.rstrip("\n") + "\n")
+    def append(self, *lines: str) -> None:
+        self._f.write("".join(line.rstrip("\n") + "\n" for line in lines))
         self._f.flush()
         os.fsync(self._f.fileno())
 
@@ -65,16 +68,37 @@ class CollectTask:
     """One scenario to label; picklable, so any executor can run it."""
 
     scenario: Scenario
-    backend: str
+    backend: str  # a BackendConfig as JSON
     seed: int
+    baselines: bool = True
+
+
+def backend_config(spec: str) -> str:
+    """``"embedded"`` or a backend config YAML file, validated, as BackendConfig JSON."""
+    from planners.llm.backends import BackendConfig
+
+    if spec == "embedded":
+        return BackendConfig().model_dump_json()
+    try:
+        data = yaml.safe_load(Path(spec).read_text())
+    except OSError as e:
+        raise InputError(f"cannot read backend config: {e.strerror}", path=spec) from None
+    except yaml.YAMLError as e:
+        raise InputError(f"not valid YAML: {e}", path=spec) from None
+    try:
+        return BackendConfig.model_validate(data or {}).model_dump_json()
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise InputError(err["msg"], path=spec,
+                         field=".".join(str(p) for p in err["loc"]) or None) from None
 
 
 @lru_cache(maxsize=2)
-def _backend(spec: str):
-    """One LLM backend per process and spec (loading the model is the slow part)."""
-    from planners.llm.backends import make_backend
+def backend_for(config_json: str):
+    """One LLM backend per process and config (loading the model is the slow part)."""
+    from planners.llm.backends import BackendConfig, make_backend
 
-    return make_backend(spec)
+    return make_backend(BackendConfig.model_validate_json(config_json))
 
 
 def scenario_seed(seed: int, scenario_id: str) -> int:
@@ -82,20 +106,32 @@ def scenario_seed(seed: int, scenario_id: str) -> int:
     return (seed * 1_000_003 + zlib.crc32(scenario_id.encode())) % 2**31
 
 
-def label_scenario(task: CollectTask) -> str:
-    """Run MCQA along the scenario's A4 branch; the record as one JSON line."""
+def llm_mcqa(task: CollectTask) -> Callable:
+    """``mcqa(**kw)`` on the task's backend: run_mcqa with its baselines setting."""
     from planners.llm.mcqa import run_mcqa
 
+    backend = backend_for(task.backend)
+    return lambda **kw: run_mcqa(backend, baselines=task.baselines, **kw)
+
+
+def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
+    """Run MCQA along the scenario's A4 branch; the record as one JSON line.
+
+    ``mcqa(setting=, objects=, instruction=, places=, history=, seed=)`` -> MCQAResult
+    defaults to the task's LLM backend.
+    """
+    from planners.llm.grammar import render_action
+
     s, module = task.scenario, SETTINGS[task.scenario.setting]
-    backend = _backend(task.backend)
+    mcqa = mcqa or llm_mcqa(task)
     done, steps, prompts = (), [], []
     for t in range(module.STEPS):
         acceptable = module.acceptable_at(s, done)
         if not acceptable:
             break
-        result = run_mcqa(backend, setting=s.setting, objects=list(s.objects),
-                          instruction=s.instruction, places=list(s.places or module.PLACES),
-                          history=done, seed=task.seed + t, baselines=True)
+        result = mcqa(setting=s.setting, objects=list(s.objects), instruction=s.instruction,
+                      places=list(s.places or module.PLACES),
+                      history=[render_action(a, s.setting) for a in done], seed=task.seed + t)
         true = acceptable_labels(result.actions, result.not_listed, acceptable)
         steps.append(result.to_step(true))
         prompts.append(result.prompt_sha256)
@@ -119,19 +155,21 @@ def _parse_line(path: Path) -> Callable[[str, int], str]:
 
 
 def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: str,
-            seed: int = 0, executor, progress: Callable[[int], None] = lambda n=1: None) -> int:
-    """Label every scenario not yet in ``out``; returns how many were added.
+            seed: int = 0, executor, baselines: bool = True,
+            label: Callable[[CollectTask], str] = label_scenario,
+            progress: Callable[[int], None] = lambda n=1: None) -> int:
+    """Label every scenario not yet in ``out`` with ``label``; returns how many were added.
 
     ``progress(n)`` is told of the scenarios already present, then of each one done.
     """
     out = Path(out)
     have = set(read_journal(out, _parse_line(out)))
-    scenarios = list(scenarios)
-    todo = [CollectTask(s, backend, scenario_seed(seed, s.id)) for s in scenarios
+    scenarios, config = list(scenarios), backend_config(backend)
+    todo = [CollectTask(s, config, scenario_seed(seed, s.id), baselines) for s in scenarios
             if s.id not in have]
     progress(len(scenarios) - len(todo))
     with Journal(out) as journal:
-        for _, line in executor.run(label_scenario, todo):
+        for _, line in executor.run(label, todo):
             journal.append(line)
             progress(1)
     return len(todo)

@@ -2,9 +2,9 @@
 
 The work is split into :class:`JudgeTask` chunks (a fitted rule and some test records)
 that any executor runs; each judged record is journalled at once (``outcomes.jsonl``),
-so a rerun with the same inputs resumes. Without ``physics`` success is judged at plan
-level from the chosen action; with it, every plan that succeeds is also run as an episode
-in the station (:func:`episode_success`), which decides task success.
+so a rerun with the same inputs resumes. At plan level success is judged from the chosen
+action; with physics, each test scenario of KnowNo also runs as an episode in the
+station (:func:`episode_success`), whose final physical state decides task success.
 """
 from __future__ import annotations
 
@@ -28,24 +28,31 @@ from knowno_drake.scenarios.base import Scenario
 SWEEP_EPSILONS = tuple(round(0.02 * i, 2) for i in range(1, 31))  # 0.02 .. 0.60, as figure 3
 
 
+PHYSICS_METHODS = ("knowno",)  # the station's planner runs the KnowNo set
+
+
 @dataclass(frozen=True)
 class JudgeTask:
-    """Judge ``records`` with ``rule``; run episodes when ``scenarios`` are given."""
+    """Judge ``records`` with ``rule``; with ``scenarios``, run each plan in the station."""
 
     method: str
     rule: object
     records: tuple[Record, ...]
     scenarios: tuple[Scenario, ...] | None = None
+    backend: str | None = None  # BackendConfig JSON for the episodes' LLM
+    seed: int = 0
 
 
-def episode_success(scenario: Scenario, record: Record, outcome: RecordOutcome) -> bool:
-    """Whether the decided plan succeeds when executed in the station (physics hook)."""
-    try:
-        from knowno_drake.episode import run_episode
-    except ImportError:
-        raise InputError("physics episodes need knowno_drake.episode, which this install lacks; "
-                         "use --no-physics", field="no-physics") from None
-    return bool(run_episode(scenario=scenario, record=record, decisions=outcome.steps).success)
+def episode_success(task: JudgeTask, scenario: Scenario) -> bool:
+    """Task success of one episode: the KnowNo planner, live MCQA, the simulated human."""
+    from knowno_drake.collect import backend_for, scenario_seed
+    from knowno_drake.episode import backend_mcqa, run_episode
+    from planners.llm.questions import help_question
+
+    result = run_episode(scenario, artifact=task.rule.artifact,
+                         mcqa=backend_mcqa(backend_for(task.backend)), question=help_question,
+                         seed=scenario_seed(task.seed, scenario.id))
+    return bool(result.task_success)
 
 
 def judge_chunk(task: JudgeTask) -> list[dict]:
@@ -54,9 +61,8 @@ def judge_chunk(task: JudgeTask) -> list[dict]:
     for i, record in enumerate(task.records):
         outcome = judge(record, task.rule)
         if task.scenarios is not None:
-            ok = outcome.plan_success and episode_success(task.scenarios[i], record, outcome)
             outcome = RecordOutcome(outcome.id, outcome.steps, outcome.plan_success,
-                                    outcome.covered, task_success=ok)
+                                    outcome.covered, episode_success(task, task.scenarios[i]))
         rows.append({"method": task.method, **asdict(outcome)})
     return rows
 
@@ -79,11 +85,13 @@ def run_key(records: Sequence[Record], **config) -> str:
 
 def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
-             scenarios: dict[str, Scenario] | None = None, chunk: int | None = None,
-             progress: Callable[[int], None] = lambda n=1: None) -> dict:
+             scenarios: dict[str, Scenario] | None = None, backend: str | None = None,
+             chunk: int | None = None, progress: Callable[[int], None] = lambda n=1: None) -> dict:
     """Judge every method on the test split; write and return the summary keyed by method.
 
-    ``scenarios`` (by record id) turns on physics episodes for the test records.
+    ``scenarios`` (by record id) with ``backend`` (BackendConfig JSON) turn on physics
+    episodes for the test records of the methods in PHYSICS_METHODS; the others stay at
+    plan level (their task success is their plan success).
     """
     out = Path(out)
     cal, test = split(records, calibrate_on=calibrate_on, seed=seed)
@@ -100,18 +108,19 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
         if missing:
             raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
                              "none (pass its --scenarios file, or use --no-physics)")
-    size = chunk or (1 if scenarios is not None else max(1, math.ceil(len(test) / 8)))
     tasks = []
     for m in methods:
+        physics = scenarios is not None and m in PHYSICS_METHODS
         todo = [r for r in test if (m, r.id) not in done]
-        for part in _chunks(todo, size):
-            tasks.append(JudgeTask(m, rules[m], part, None if scenarios is None
-                                   else tuple(scenarios[r.id] for r in part)))
+        for part in _chunks(todo, chunk or (1 if physics else max(1, math.ceil(len(test) / 8)))):
+            tasks.append(JudgeTask(m, rules[m], part, backend=backend, seed=seed,
+                                   scenarios=tuple(scenarios[r.id] for r in part) if physics
+                                   else None))
     progress(len(methods) * len(test) - sum(len(t.records) for t in tasks))
     with Journal(journal_path) as journal:
         for _, rows in executor.run(judge_chunk, tasks):
+            journal.append(*(json.dumps({"key": key, **row}) for row in rows))
             for row in rows:
-                journal.append(json.dumps({"key": key, **row}))
                 done[(row.pop("method"), row["id"])] = outcome_from_dict(row)
             progress(len(rows))
     summary = {}
@@ -123,7 +132,9 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
         summary[m] = s
     write_outputs(out, summary, cal, test, methods, epsilon=epsilon, delta=delta,
                   config={"calibrate_on": calibrate_on, "epsilon": epsilon, "delta": delta,
-                          "seed": seed, "physics": scenarios is not None, "n_test": len(test)})
+                          "seed": seed, "n_test": len(test),
+                          "physics": [m for m in methods if m in PHYSICS_METHODS]
+                          if scenarios is not None else []})
     return summary
 
 

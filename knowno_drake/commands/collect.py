@@ -27,6 +27,10 @@ def add_scenario_options(p) -> None:
                    help="where the work runs: serial, local processes, or Ray (default process)")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes / Ray CPUs (default: the CPU count)")
+    p.add_argument("--no-baselines", action="store_true",
+                   help="skip the baselines' extra LLM calls (ensemble, prompt set, binary, "
+                   "sentence scores: about 20x the cost); the records then serve knowno, "
+                   "simple and nohelp only")
     p.add_argument("--ray-address", default=None,
                    help="address of a running Ray cluster for --executor ray "
                    "(default: start a local one)")
@@ -60,6 +64,6 @@ def run(args) -> int:
     executor = make_executor(args.executor, args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
-                        executor=executor, progress=advance)
+                        executor=executor, baselines=not args.no_baselines, progress=advance)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0

@@ -6,7 +6,7 @@ from pathlib import Path
 from calibration.errors import InputError
 from calibration.records import load_records
 from calibration.sweep import parse_methods
-from knowno_drake.collect import collect
+from knowno_drake.collect import backend_config, collect
 from knowno_drake.commands.collect import add_scenario_options, load_scenarios
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
@@ -37,7 +37,9 @@ def register(sub) -> None:
                    help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, "
                    "rawprob, perplexity (default knowno,simple,nohelp)")
     p.add_argument("--no-physics", action="store_true",
-                   help="judge success from the chosen action (plan level), without simulating")
+                   help="judge success from the chosen action (plan level), without simulating; "
+                   "otherwise KnowNo's test scenarios run as episodes in the station (the other "
+                   "methods stay at plan level)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(run=run)
 
@@ -52,7 +54,7 @@ def _inputs(args, out: Path, executor):
     else:
         with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
             collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
-                    executor=executor, progress=advance)
+                    executor=executor, baselines=not args.no_baselines, progress=advance)
         records = load_records(out / "records.jsonl")
         wanted = {s.id for s in scenarios}
         records = [r for r in records if r.id in wanted]
@@ -73,11 +75,12 @@ def run(args) -> int:
     out = Path(args.out)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     records, scenarios = _inputs(args, out, executor)
+    backend = None if scenarios is None else backend_config(args.backend)
     n_test = len(records) - args.calibrate_on
     with progress_bar(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance:
         summary = evaluate(records, methods, calibrate_on=args.calibrate_on, epsilon=args.epsilon,
                            delta=args.delta, seed=args.seed, out=out, executor=executor,
-                           scenarios=scenarios, progress=advance)
+                           scenarios=scenarios, backend=backend, progress=advance)
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
         print(f"{LABELS.get(m, m):>16}: task success {s['task_success']['value']:.3f}, "

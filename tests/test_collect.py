@@ -1,0 +1,148 @@
+"""knowno collect: A4 labelling along the best true branch, durable journal, resume after kill."""
+from __future__ import annotations
+
+import hashlib
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from calibration.errors import InputError
+from calibration.records import load_records
+from knowno_drake.cli import main
+from knowno_drake.collect import CollectTask, backend_config, label_scenario
+from knowno_drake.scenarios import sample, sorting
+from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.io import write_scenarios
+from planners.actions import Action
+from planners.llm.mcqa import MCQAResult
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sorting_mcqa(scores_for, calls):
+    """MCQA whose options put each unmoved item on either plate (a real MCQAResult)."""
+    def mcqa(*, objects, history, seed, **kw):
+        calls.append(list(history))
+        moved = {o for o in objects if any(f"the {o} " in h for h in history)}
+        actions = {}
+        for o in objects:
+            if o not in moved:
+                for p in sorting.PLACES:
+                    actions[f"{o}>{p}"] = Action((o,), p)
+        actions["none"] = None
+        scores = scores_for(actions)
+        return MCQAResult(setting="sorting", prompt="p", prompt_sha256=hashlib.sha256(b"p").hexdigest(),
+                          options={k: a.describe() if a else "an option not listed here"
+                                   for k, a in actions.items()},
+                          actions=actions, not_listed="none", scores=scores, options_mode="fixed")
+    return mcqa
+
+
+def test_sorting_record_follows_the_best_true_branch():
+    s = Scenario(id="s1", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
+                 acceptable=sorting.RULE, category="2like1dislike")
+    weight = {"pizza>green plate": 5.0, "egg>blue plate": 3.0, "corn>blue plate": 2.0,
+              "corn>green plate": 4.0}
+
+    def scores_for(actions):
+        raw = {k: weight.get(k, 1.0) for k in actions}
+        return {k: v / sum(raw.values()) for k, v in raw.items()}
+
+    calls = []
+    record = json.loads(label_scenario(CollectTask(s, backend_config("embedded"), 7),
+                                       mcqa=sorting_mcqa(scores_for, calls)))
+    steps = record["steps"]
+    assert [sorted(st["true"]) for st in steps] == [
+        ["corn>blue plate", "egg>blue plate", "pizza>green plate"],
+        ["corn>blue plate", "egg>blue plate"], ["corn>blue plate"]]
+    # pizza (highest true score) first, then egg; corn>green scores higher but is not true
+    assert calls == [[], ["put the pizza in the green plate"],
+                     ["put the pizza in the green plate", "put the egg in the blue plate"]]
+    assert record["meta"]["setting"] == "sorting" and record["meta"]["seed"] == 7
+
+
+def test_nothing_acceptable_makes_not_listed_true_and_ends_the_branch():
+    s = Scenario(id="s2", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
+                 acceptable=[[{"object": "corn", "target": "green plate"}], [], []],
+                 category="2like1dislike")
+    calls = []
+    uniform = sorting_mcqa(lambda a: {k: 1 / len(a) for k in a}, calls)
+    record = json.loads(label_scenario(CollectTask(s, "{}", 0), mcqa=uniform))
+    assert [st["true"] for st in record["steps"]] == [["corn>green plate"]]
+    s = Scenario(id="s3", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
+                 acceptable=[[{"object": "corn", "target": "top drawer"}]], category="2like1dislike")
+    record = json.loads(label_scenario(CollectTask(s, "{}", 0), mcqa=uniform))
+    assert [st["true"] for st in record["steps"]] == [["none"]] and len(calls) == 2
+
+
+SLOW_COLLECT = textwrap.dedent("""
+    import json, sys, time
+    sys.path.insert(0, {root!r})
+    from knowno_drake.collect import collect
+    from knowno_drake.executors import make_executor
+    from knowno_drake.scenarios import sample
+
+    def label(task):  # a slow labeller: the journal, not the LLM, is under test here
+        time.sleep(0.15)
+        step = {{"scores": {{"A": 0.7, "B": 0.3}}, "true": ["A"]}}
+        return json.dumps({{"id": task.scenario.id, "steps": [step], "meta": {{"setting": "kitchen"}}}})
+
+    collect(sample("kitchen", 30, 4), sys.argv[1], backend="embedded",
+            executor=make_executor("serial"), label=label)
+""")
+
+
+def test_collect_resumes_after_a_kill_without_duplicates_or_losses(tmp_path):
+    script, out = tmp_path / "slow.py", tmp_path / "rec.jsonl"
+    script.write_text(SLOW_COLLECT.format(root=str(ROOT)))
+    proc = subprocess.Popen([sys.executable, str(script), str(out)])
+    deadline = time.monotonic() + 60
+    while (not out.exists() or out.read_text().count("\n") < 5) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = out.read_text().splitlines()
+    assert 5 <= len(before) < 30
+    with open(out, "a") as f:  # a write torn by the kill
+        f.write('{"id": "kitchen-4-29", "ste')
+    subprocess.run([sys.executable, str(script), str(out)], check=True, timeout=60)
+    after = out.read_text().splitlines()
+    assert after[:len(before)] == before
+    ids = [r.id for r in load_records(out)]
+    assert sorted(ids) == sorted(s.id for s in sample("kitchen", 30, 4))
+
+
+def test_collect_cli_with_the_real_llm_then_nothing_to_redo(tmp_path, capsys):
+    (scenario,) = [s for s in sample("kitchen", 40, 2) if s.category == "single_label"][:1]
+    scenarios, out = tmp_path / "one.yaml", tmp_path / "rec.jsonl"
+    write_scenarios(scenarios, [scenario])
+    args = ["collect", "--setting", "kitchen", "--scenarios", str(scenarios), "--no-baselines",
+            "--executor", "serial", "--out", str(out)]
+    assert main(args) == 0
+    (record,) = load_records(out)
+    (step,) = record.steps
+    assert record.id == scenario.id and step.ensemble is None and len(step.options) == 5
+    entry = scenario.acceptable[0]
+    listed = [k for k, text in step.options.items() if k != step.not_listed
+              and entry["object"] in text]
+    assert set(step.true) <= set(listed) or step.true == [step.not_listed]
+    assert main(args) == 0
+    assert "0 records added, 1 already present" in capsys.readouterr().out
+
+
+def test_collect_errors(tmp_path, capsys):
+    bad = tmp_path / "b.yaml"
+    bad.write_text("kind: openai\n")
+    with pytest.raises(InputError, match="base_url and model"):
+        backend_config(str(bad))
+    journal = tmp_path / "x.jsonl"
+    journal.write_text("not json\n")
+    assert main(["collect", "--setting", "kitchen", "--n", "1", "--out", str(journal)]) == 2
+    assert "x.jsonl:1: not a record line" in capsys.readouterr().err
+    assert main(["collect", "--setting", "kitchen", "--n", "0", "--out", str(journal)]) == 2
