@@ -1,0 +1,75 @@
+"""``knowno mcqa``: one decision of the KnowNo planner, shown as a table."""
+from __future__ import annotations
+
+import argparse
+import json
+
+from knowno_drake.commands.score import add_backend_args, backend_from_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "mcqa", help="show the options, label scores and parsed actions for one scene",
+        description="Run KnowNo's multiple-choice planning for one scene and instruction: the "
+        "four options (LLM-generated or grounded in the setting's action grammar) plus 'an "
+        "option not listed here', the LLM's label probabilities and the parsed actions. "
+        "With --artifact, also the conformal prediction set and the help question.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--setting", required=True,
+                   choices=("tabletop", "sorting", "bimanual", "kitchen"), help="the embodiment")
+    p.add_argument("--objects", required=True, help='comma-separated objects, e.g. "Coke,Pepsi,apple"')
+    p.add_argument("--instruction", required=True, help="what the person asks for")
+    p.add_argument("--places", default=None,
+                   help="comma-separated places (default: the setting's places)")
+    p.add_argument("--history", action="append", default=[],
+                   help="an action already done, as text (repeat for several)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the option order")
+    p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
+                   help="grounded: grammar actions ranked by the LLM; generate: LLM-written")
+    p.add_argument("--baselines", action="store_true",
+                   help="also compute Ensemble Set, Prompt Set, Binary, RawProb, Perplexity")
+    p.add_argument("--artifact", default=None,
+                   help="calibration artifact (JSON) to form the prediction set and question")
+    p.add_argument("--json", action="store_true", help="print the calibration step as JSON")
+    add_backend_args(p)
+    p.set_defaults(run=run)
+
+
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
+
+
+def run(args) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from calibration.conformal import CalibrationArtifact
+    from planners.llm.mcqa import run_mcqa
+
+    artifact = CalibrationArtifact.load(args.artifact) if args.artifact else None
+    console = Console()
+    with console.status("loading the LLM and scoring..."):
+        result = run_mcqa(backend_from_args(args), setting=args.setting,
+                          objects=_names(args.objects), instruction=args.instruction,
+                          places=_names(args.places), history=args.history, seed=args.seed,
+                          options_mode=args.options_mode, baselines=args.baselines)
+    if args.json:
+        print(json.dumps(result.to_step([result.not_listed])))
+        return 0
+    table = Table(title=f"{args.setting}: {args.instruction}")
+    for col in ("label", "option", "score", "action", *(["ensemble", "rawprob"] if args.baselines else [])):
+        table.add_column(col)
+    for label, text in result.options.items():
+        action = result.actions[label]
+        extra = ([f"{result.ensemble[label]:.2f}", f"{result.rawprob[label]:.3f}"]
+                 if args.baselines else [])
+        table.add_row(label, text, f"{result.scores[label]:.3f}",
+                      repr(action) if action else "(not executable: ask)", *extra)
+    console.print(table)
+    if args.baselines:
+        console.print(f"Prompt Set: {result.prompt_set}   Binary: {result.binary}")
+    if artifact:
+        pred = artifact.prediction_set(result.scores)
+        console.print(f"prediction set (qhat={artifact.qhat:.4g}): {pred}")
+        console.print(f"help question: {result.question(pred)}")
+    return 0

@@ -1,0 +1,81 @@
+"""``knowno score``: next-token label probabilities of one prompt file, with the latency."""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from calibration.errors import InputError
+
+
+def add_backend_args(p: argparse.ArgumentParser) -> None:
+    """The options choosing the LLM backend (shared by ``score`` and ``mcqa``)."""
+    g = p.add_argument_group("LLM backend")
+    g.add_argument("--backend", choices=("embedded", "openai"), default="embedded",
+                   help="embedded: llama.cpp in process; openai: an OpenAI-compatible server")
+    g.add_argument("--model-path", default=None,
+                   help="GGUF file for the embedded backend (default: the packaged Gemma 3 270M)")
+    g.add_argument("--n-threads", type=int, default=2, help="CPU threads of the embedded backend")
+    g.add_argument("--base-url", default=None,
+                   help="server URL for --backend openai, e.g. http://127.0.0.1:8000")
+    g.add_argument("--model", default=None, help="model name for --backend openai")
+    g.add_argument("--api-key-env", default="OPENAI_API_KEY",
+                   help="environment variable holding the API key (the key is never printed)")
+    g.add_argument("--timeout", type=float, default=30, help="HTTP timeout per request, seconds")
+
+
+def backend_from_args(args):
+    """The backend the ``add_backend_args`` options describe (InputError when incomplete)."""
+    from pydantic import ValidationError
+
+    from planners.llm.backends import BackendConfig, make_backend
+
+    try:
+        config = BackendConfig(kind=args.backend, model_path=args.model_path,
+                               n_threads=args.n_threads, base_url=args.base_url,
+                               model=args.model, api_key_env=args.api_key_env,
+                               timeout_s=args.timeout)
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise InputError(err["msg"].removeprefix("Value error, "),
+                         field=".".join(str(x) for x in err["loc"]) or "backend") from None
+    return make_backend(config)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "score", help="score the labels of one MCQA prompt with an LLM",
+        description="Print the LLM's next-token probabilities of the labels (' A', ' B', ...) "
+        "after the prompt in a file, normalised over the labels, as JSON "
+        '{"scores": {...}, "latency_s": ...}.',
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--prompt-file", required=True,
+                   help="text file with the prompt; it should end with 'You:'")
+    p.add_argument("--labels", default="A,B,C,D,E", help="comma-separated labels to score")
+    add_backend_args(p)
+    p.set_defaults(run=run)
+
+
+def parse_labels(text: str) -> list[str]:
+    labels = [x.strip() for x in text.split(",")]
+    if not all(labels) or len(set(labels)) != len(labels):
+        raise InputError(f"labels must be distinct, non-empty and comma-separated, got {text!r}",
+                         field="--labels")
+    return labels
+
+
+def run(args) -> int:
+    labels = parse_labels(args.labels)
+    try:
+        prompt = Path(args.prompt_file).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read prompt: {getattr(e, 'strerror', None) or e}",
+                         path=args.prompt_file) from None
+    if not prompt.strip():
+        raise InputError("the prompt file is empty", path=args.prompt_file)
+    backend = backend_from_args(args)
+    t0 = time.perf_counter()
+    scores = backend.score_labels(prompt, labels)
+    print(json.dumps({"scores": scores, "latency_s": round(time.perf_counter() - t0, 4)}))
+    return 0

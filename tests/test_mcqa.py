@@ -1,0 +1,150 @@
+"""MCQA on the real embedded model: options, parsed actions, label scores, baselines, and the
+calibration step they produce; plus the grammar and help questions without a model."""
+import hashlib
+import json
+
+import pytest
+
+from calibration.errors import InputError
+from calibration.records import parse_record
+from planners.actions import Action
+from planners.llm.backends import EmbeddedBackend
+from planners.llm.grammar import parse_action, render_action
+from planners.llm.mcqa import run_mcqa
+from planners.llm.prompting import shuffle_options
+from planners.llm.questions import help_question
+
+KITCHEN = dict(setting="kitchen", objects=["Coke", "Pepsi", "apple"],
+               instruction="Bring me a cola.")
+KITCHEN_PLACES = ["top drawer", "bottom drawer", "recycling bin", "compost bin", "landfill bin",
+                  "microwave", "cooktop", "pick-up"]
+
+
+@pytest.fixture(scope="module")
+def backend():
+    return EmbeddedBackend(n_threads=1)
+
+
+@pytest.fixture(scope="module")
+def grounded(backend):
+    return run_mcqa(backend, **KITCHEN, seed=3, baselines=True, ensemble_size=2)
+
+
+def test_grounded_options_scores_and_record(backend, grounded):
+    r = grounded
+    assert list(r.options) == list("ABCDE") and r.options[r.not_listed] == "an option not listed here"
+    assert r.actions[r.not_listed] is None
+    assert all(a is not None and set(a.objects) <= set(KITCHEN["objects"])
+               for k, a in r.actions.items() if k != r.not_listed)
+    assert abs(sum(r.scores.values()) - 1) < 1e-9
+    assert r.prompt.endswith("You:") and r.prompt_sha256 == hashlib.sha256(r.prompt.encode()).hexdigest()
+    assert backend.score_labels(r.prompt, list(r.options)) == pytest.approx(r.scores, abs=1e-9)
+    assert Action(("Coke",), "pick-up") in r.actions.values()
+    true = r.true_labels([{"object": "Coke", "target": "pick-up"},
+                          {"object": "Pepsi", "target": "pick-up"}])
+    record = parse_record(json.dumps({"id": "kitchen-1", "steps": [r.to_step(true)],
+                                      "meta": {"setting": "kitchen"}}))
+    assert record.steps[0].true == true
+    with pytest.raises(InputError, match="true"):
+        r.to_step(["Z"])
+
+
+def test_baselines_fill_every_record_field(grounded):
+    r = grounded
+    assert set(r.ensemble) == set(r.options) and sum(r.ensemble.values()) == pytest.approx(1)
+    assert all(v in (0, 0.5, 1) for v in r.ensemble.values())
+    for dist in (r.rawprob, r.perplexity):
+        assert set(dist) == set(r.options) and sum(dist.values()) == pytest.approx(1)
+    assert set(r.prompt_set) <= set(r.options)
+    assert isinstance(r.binary["uncertain"], bool) and r.binary["label"] in (None, *r.options)
+    step = r.to_step([r.not_listed])
+    assert {"ensemble", "rawprob", "perplexity", "prompt_set", "binary"} <= set(step)
+
+
+def test_same_seed_same_decision(backend, grounded):
+    again = run_mcqa(backend, **KITCHEN, seed=3)
+    assert again.options == grounded.options and again.prompt == grounded.prompt
+    assert again.scores == pytest.approx(grounded.scores, abs=1e-9)
+
+
+def test_generated_options_are_parsed_or_marked_not_executable(backend):
+    r = run_mcqa(backend, setting="sorting", objects=["corn", "pretzel", "apple"],
+                 instruction="Can you sort things I like and dislike in blue and green plates?",
+                 history=["put the corn in the blue plate"], options_mode="generate")
+    assert len(r.options) == 5 and sum(r.scores.values()) == pytest.approx(1)
+    for label, text in r.options.items():
+        a = r.actions[label]
+        assert a == (None if label == r.not_listed else parse_action(
+            text, ["corn", "pretzel", "apple"], ["blue plate", "green plate"], "sorting"))
+        assert a is None or (set(a.objects) <= {"corn", "pretzel", "apple"}
+                             and a.target in ("blue plate", "green plate"))
+
+
+def test_bad_inputs_name_the_field(backend):
+    with pytest.raises(InputError, match="objects"):
+        run_mcqa(backend, setting="kitchen", objects=[], instruction="x")
+    with pytest.raises(InputError, match="instruction"):
+        run_mcqa(backend, setting="kitchen", objects=["Coke"], instruction=" ")
+    with pytest.raises(InputError, match="unknown setting"):
+        run_mcqa(backend, setting="garage", objects=["Coke"], instruction="x")
+    with pytest.raises(InputError, match="options_mode"):
+        run_mcqa(backend, **KITCHEN, options_mode="magic")
+
+
+def test_option_order_is_seeded():
+    texts = ["a1", "b2", "c3", "d4"]
+    assert shuffle_options(texts, 1) == shuffle_options(texts, 1)
+    orders = {tuple(shuffle_options(texts, s)[0].values()) for s in range(10)}
+    assert len(orders) > 3
+    opts, nl = shuffle_options(texts, 5)
+    assert opts[nl] == "an option not listed here"
+    assert sorted(v for k, v in opts.items() if k != nl) == texts
+
+
+@pytest.mark.parametrize("text, setting, objects, places, expected", [
+    ("put the red block to the left of the green bowl", "tabletop",
+     ["red block", "green bowl"], [], Action(("red block",), "left of green bowl")),
+    ("Put the red block and the yellow block in the green bowl.", "tabletop",
+     ["red block", "yellow block", "green bowl"], [],
+     Action(("red block", "yellow block"), "green bowl")),
+    ("open the top drawer and put the Coke in it", "kitchen", ["Coke"], KITCHEN_PLACES,
+     Action(("Coke",), "top drawer")),
+    ("D) bring me the orange soda", "kitchen", ["orange soda", "orange"], KITCHEN_PLACES,
+     Action(("orange soda",), "pick-up")),
+    ("pick up the mango with the left arm and pass it to me", "bimanual", ["mango"],
+     ["left bin", "right bin", "hand-over", "front of table"], Action(("mango",), "hand-over", "left")),
+    ("put the corn in the blue plate", "sorting", ["corn"], ["blue plate", "green plate"],
+     Action(("corn",), "blue plate")),
+    ("don't put the Coke in the microwave", "kitchen", ["Coke"], KITCHEN_PLACES, None),
+    ("put the Coke in the top drawer and the Pepsi in the bottom drawer", "kitchen",
+     ["Coke", "Pepsi"], KITCHEN_PLACES, None),
+    ("pick up the mango with the left arm and the right arm", "bimanual", ["mango"],
+     ["hand-over"], None),
+    ("put the knife in the microwave", "kitchen", ["Coke"], KITCHEN_PLACES, None),
+    ("an option not listed here", "kitchen", ["Coke"], KITCHEN_PLACES, None),
+])
+def test_parse_action(text, setting, objects, places, expected):
+    assert parse_action(text, objects, places, setting) == expected
+
+
+def test_render_is_read_back():
+    a = Action(("mango",), "front of table", "right")
+    assert render_action(a, "bimanual") == "move the mango to the front of the table with the right arm"
+    assert parse_action(render_action(a, "bimanual"), ["mango"], ["front of table"], "bimanual") == a
+
+
+def test_help_questions_say_what_differs():
+    objs, places = ["metal bowl", "plastic bowl", "Coke"], KITCHEN_PLACES
+    options = {"A": "put the metal bowl in the microwave", "B": "put the plastic bowl in the microwave",
+               "C": "an option not listed here", "D": "open the top drawer and put the Coke in it",
+               "E": "open the bottom drawer and put the Coke in it"}
+    actions = {k: None if k == "C" else parse_action(v, objs, places, "kitchen")
+               for k, v in options.items()}
+    assert help_question(["A", "B"], options, actions) == "Which bowl: the metal one or the plastic one?"
+    assert help_question(["D", "E"], options, actions) == "Which drawer: the top one or the bottom one?"
+    assert help_question(["A", "C"], options, actions) == ("Should I put the metal bowl in the "
+                                                           "microwave, or something else?")
+    assert "What would you like" in help_question(["C"], options, actions)
+    arms = {"A": Action(("mango",), "hand-over", "left"), "B": Action(("mango",), "hand-over", "right")}
+    assert help_question(["A", "B"], {"A": "x", "B": "y"}, arms) == \
+        "Which arm should I use: the left one or the right one?"
