@@ -1,9 +1,11 @@
 """Real-time factor of each idle station over 5 s of simulated time, without and with cameras.
 
-Baseline in the same run: each station without its objects (arms, fixtures, controllers,
-suction only), so the ratio shows what object contact costs; the camera ratio shows what
-rendering costs. Prints one line: ``sim_rtf: bimanual=... tabletop=... kitchen=...
-bimanual_cam=... ... bimanual_empty=... ... contact_cost=... camera_cost=...``.
+``<station>`` is simulated / wall-clock seconds; ``<station>_cpu`` is simulated / CPU seconds
+of this process (the speed on an otherwise idle core: other jobs on a shared machine move
+the wall-clock figure, not this one). Baseline in the same run: each station without its
+objects (arms, fixtures, controllers, suction only); ``contact_cost`` and ``camera_cost``
+are median CPU-time ratios. Prints one line: ``sim_rtf: bimanual=... bimanual_cpu=...
+bimanual_cam=... bimanual_empty=... ... contact_cost=...x camera_cost=...x``.
 """
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ from station.simulate import idle_diagram, simulate
 STATIONS = ("bimanual", "tabletop", "kitchen")
 
 
-def rtf(name: str, *, cameras: bool, objects: bool, duration: float) -> float:
+def run(name: str, *, cameras: bool, objects: bool, duration: float):
     scenario = default_scenario(name)
     updates = {} if cameras else {"cameras": []}
     if not objects:
@@ -25,21 +27,23 @@ def rtf(name: str, *, cameras: bool, objects: bool, duration: float) -> float:
     station = build_station(scenario.model_copy(update=updates))
     diagram = idle_diagram(station)
     simulate(station, diagram, 0.05)  # warm-up (first contact, first render)
-    _, result = simulate(station, diagram, duration)
-    return result.realtime_factor
+    return simulate(station, diagram, duration)[1]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
     args = parser.parse_args()
-    out = {}
+    out, cpu = {}, {}
     for name in STATIONS:
-        out[name] = rtf(name, cameras=False, objects=True, duration=args.duration)
-        out[f"{name}_cam"] = rtf(name, cameras=True, objects=True, duration=args.duration)
-        out[f"{name}_empty"] = rtf(name, cameras=False, objects=False, duration=args.duration)
-    contact = statistics.median(out[f"{n}_empty"] / out[n] for n in STATIONS)
-    camera = statistics.median(out[n] / out[f"{n}_cam"] for n in STATIONS)
+        for suffix, cameras, objects in (("", False, True), ("_cam", True, True),
+                                         ("_empty", False, False)):
+            r = run(name, cameras=cameras, objects=objects, duration=args.duration)
+            out[name + suffix], cpu[name + suffix] = r.realtime_factor, r.cpu_realtime_factor
+            if not suffix:
+                out[f"{name}_cpu"] = r.cpu_realtime_factor
+    contact = statistics.median(cpu[f"{n}_empty"] / cpu[n] for n in STATIONS)
+    camera = statistics.median(cpu[n] / cpu[f"{n}_cam"] for n in STATIONS)
     fields = " ".join(f"{k}={v:.2f}" for k, v in out.items())
     print(f"sim_rtf: {fields} contact_cost={contact:.2f}x camera_cost={camera:.2f}x")
 

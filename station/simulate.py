@@ -36,12 +36,20 @@ def chunk_ends(duration: float, chunk: float) -> list[float]:
 
 @dataclass(frozen=True)
 class SimResult:
+    """Simulated seconds and the wall-clock and CPU (this process) seconds they took."""
+
     sim_time: float
     wall_time: float
+    cpu_time: float
 
     @property
     def realtime_factor(self) -> float:
         return self.sim_time / max(self.wall_time, 1e-9)
+
+    @property
+    def cpu_realtime_factor(self) -> float:
+        """Simulated per CPU second: the speed on an otherwise idle core."""
+        return self.sim_time / max(self.cpu_time, 1e-9)
 
 
 def simulate(station: Station, diagram: Diagram, duration: float, *, html: str | None = None,
@@ -58,12 +66,13 @@ def simulate(station: Station, diagram: Diagram, duration: float, *, html: str |
     if recording:
         station.visualizer.StartRecording(False)
     simulator.Initialize()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
+    t0 = simulator.get_context().get_time()
     for t in chunk_ends(duration, chunk):
-        simulator.AdvanceTo(t)
+        simulator.AdvanceTo(t0 + t)
         if on_chunk is not None:
             on_chunk()
-    result = SimResult(duration, time.perf_counter() - start)
+    result = SimResult(duration, time.perf_counter() - start, time.process_time() - cpu)
     if recording:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()

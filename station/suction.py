@@ -69,15 +69,18 @@ class SuctionGrippers(LeafSystem):
         # Per gripper: [object index or -1, p_TO (3), quaternion R_TO (4)].
         self._state = [self.DeclareDiscreteState(np.array([-1.0, 0, 0, 0, 1, 0, 0, 0]))
                        for _ in grippers]
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        # The forces live in state, computed by the one per-step update: the plant reads them
+        # without a Python call (they lag the poses by one step, within the spring's margin).
+        none = AbstractValue.Make([ExternallyAppliedSpatialForce()])
+        none.set_value([])
+        self._forces = self.DeclareAbstractState(none)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         for k, g in enumerate(grippers):
             self.DeclareVectorOutputPort(
                 f"{g.name}.grasped", 1,
                 lambda ctx, out, k=k: out.SetAtIndex(0, float(self._held(ctx, k) >= 0)),
                 {self.discrete_state_ticket(self._state[k])})
-        self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_forces)
+        self.DeclareStateOutputPort("spatial_forces", self._forces)
 
     def held_object(self, context, k: int):
         """The body held by gripper ``k`` (None when not sealed)."""
@@ -92,24 +95,28 @@ class SuctionGrippers(LeafSystem):
         frame = self._frames[k]
         return poses[int(frame.body().index())].multiply(frame.GetFixedPoseInBodyFrame())
 
-    def _update(self, context, discrete_state):
+    def _update(self, context, state):
+        forces, poses = [], None
         for k in range(len(self._grippers)):
-            on = self._commands[k].Eval(context)[0] > 0.5
-            held = self._held(context, k)
-            x = discrete_state.get_mutable_vector(self._state[k])
-            if not on:
+            x = state.get_mutable_discrete_state(self._state[k])
+            if self._commands[k].Eval(context)[0] <= 0.5:
                 x.SetAtIndex(0, -1.0)
                 continue
-            poses = self._poses.Eval(context)
+            poses = poses or self._poses.Eval(context)
+            held = self._held(context, k)
             X_WT = self._tool_pose(context, k)
-            if held >= 0:
-                X_WO = poses[int(self._objects[held].index())]
-                p_des = X_WT.multiply(RigidTransform(
-                    Quaternion(x.value()[4:8]), x.value()[1:4])).translation()
-                if np.linalg.norm(p_des - X_WO.translation()) > self._leak:
-                    x.SetAtIndex(0, -1.0)
-            else:
+            if held < 0:
                 self._try_seal(context, k, X_WT, x, poses)
+                continue
+            X_WO = poses[int(self._objects[held].index())]
+            p_des = X_WT.multiply(RigidTransform(
+                Quaternion(x.value()[4:8]), x.value()[1:4])).translation()
+            if np.linalg.norm(p_des - X_WO.translation()) > self._leak:
+                x.SetAtIndex(0, -1.0)
+            else:
+                forces.extend(self._seal_forces(context, k, held, poses,
+                                                self._velocities.Eval(context)))
+        state.get_mutable_abstract_state(self._forces).set_value(forces)
 
     def _try_seal(self, context, k, X_WT, x, poses):
         query = self._query.Eval(context)
@@ -122,16 +129,6 @@ class SuctionGrippers(LeafSystem):
         X_TO = X_WT.inverse().multiply(poses[int(self._objects[obj].index())])
         x.SetFromVector(np.concatenate([[obj], X_TO.translation(),
                                         X_TO.rotation().ToQuaternion().wxyz()]))
-
-    def _calc_forces(self, context, output):
-        forces = []
-        held = [(k, self._held(context, k)) for k in range(len(self._grippers))]
-        if any(i >= 0 for _, i in held):  # skip the pose lists when nothing is held
-            poses, vels = self._poses.Eval(context), self._velocities.Eval(context)
-            for k, i in held:
-                if i >= 0:
-                    forces.extend(self._seal_forces(context, k, i, poses, vels))
-        output.set_value(forces)
 
     def _seal_forces(self, context, k, i, poses, vels):
         x = context.get_discrete_state(self._state[k]).value()
