@@ -44,6 +44,13 @@ class ObjectSpec:
                 "bowl": s[1] if len(s) > 1 else 0}[self.shape]
 
     @property
+    def extent(self) -> tuple[float, float, float]:
+        """Full size along the body's x, y, z axes (m)."""
+        s = self.size
+        return {"box": (s[0], s[1], s[2] if len(s) > 2 else 0), "rod": (s[-1], 2 * s[0], 2 * s[0]),
+                "sphere": (2 * s[0],) * 3}.get(self.shape, (2 * s[0], 2 * s[0], self.height))
+
+    @property
     def rest_z(self) -> float:
         """Height of the body origin above a surface it rests on (feet included)."""
         return self.height / 2 + (0.0 if self.shape == "sphere" else _FOOT)
