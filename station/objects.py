@@ -47,8 +47,11 @@ class ObjectSpec:
     def extent(self) -> tuple[float, float, float]:
         """Full size along the body's x, y, z axes (m)."""
         s = self.size
-        return {"box": (s[0], s[1], s[2] if len(s) > 2 else 0), "rod": (s[-1], 2 * s[0], 2 * s[0]),
-                "sphere": (2 * s[0],) * 3}.get(self.shape, (2 * s[0], 2 * s[0], self.height))
+        if self.shape == "box":
+            return (s[0], s[1], s[2])
+        if self.shape == "rod":
+            return (s[1], 2 * s[0], 2 * s[0])
+        return (2 * s[0], 2 * s[0], self.height)  # sphere, upright cylinder, bowl
 
     @property
     def rest_z(self) -> float:
