@@ -39,9 +39,9 @@ class ObjectSpec:
     def height(self) -> float:
         """Extent along z when resting on a flat surface (the body origin is its middle)."""
         s = self.size
-        return {"box": s[2] if len(s) > 2 else 0, "cylinder": s[1] if len(s) > 1 else 0,
-                "rod": 2 * s[0], "sphere": 2 * s[0],
-                "bowl": s[1] if len(s) > 1 else 0}[self.shape]
+        if self.shape == "box":
+            return s[2]
+        return 2 * s[0] if self.shape in ("rod", "sphere") else s[1]  # cylinder, bowl: length
 
     @property
     def extent(self) -> tuple[float, float, float]:
