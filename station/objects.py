@@ -197,18 +197,20 @@ def _parts(spec: ObjectSpec) -> list[tuple[str, tuple[float, ...], str]]:
 
 
 def _feet(spec: ObjectSpec) -> list[tuple[float, float, float]]:
-    """Contact spheres protruding _FOOT under a flat bottom (none for spheres)."""
+    """Contact spheres protruding _FOOT under a flat bottom (none for spheres): three per
+    object, a tripod around the centre of mass -- statically stable with the fewest contacts
+    (contact Jacobians dominate the solver's cost)."""
     s, z = spec.size, -spec.height / 2
     if spec.shape == "box":
-        return [(sx * (s[0] / 2 - _FOOT), sy * (s[1] / 2 - _FOOT), z)
-                for sx in (-1, 1) for sy in (-1, 1)]
+        hx, hy = s[0] / 2 - _FOOT, s[1] / 2 - _FOOT
+        return [(-hx, -hy, z), (-hx, hy, z), (hx, 0.0, z)]
     if spec.shape in ("cylinder", "bowl"):
         r = (s[0] * (0.6 if spec.shape == "bowl" else 1.0)) - _FOOT
-        return [(r * math.cos(a), r * math.sin(a), z)  # a tripod: fewest contacts, stable
+        return [(r * math.cos(a), r * math.sin(a), z)
                 for a in (k * 2 * math.pi / 3 for k in range(3))]
     if spec.shape == "rod":
-        return [(sx * (s[1] / 2 - _FOOT), sy * s[0] * 0.3, z)
-                for sx in (-1, 1) for sy in (-1, 1)]
+        hx, hy = s[1] / 2 - _FOOT, s[0] * 0.3
+        return [(-hx, -hy, z), (-hx, hy, z), (hx, 0.0, z)]
     return []
 
 
