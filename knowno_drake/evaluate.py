@@ -86,8 +86,12 @@ def run_key(records: Sequence[Record], **config) -> str:
 def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
              scenarios: dict[str, Scenario] | None = None, backend: str | None = None,
-             chunk: int | None = None, progress: Callable[[int], None] = lambda n=1: None) -> dict:
+             chunk: int | None = None, plots: bool = True,
+             progress: Callable[[int], None] = lambda n=1: None) -> dict:
     """Judge every method on the test split; write and return the summary keyed by method.
+
+    Writes ``summary.json`` and ``report.md`` to ``out``, and the plots unless ``plots``
+    is false (the epsilon sweep behind them is the costly part on large test sets).
 
     ``scenarios`` (by record id) with ``backend`` (BackendConfig JSON) turn on physics
     episodes for the test records of the methods in PHYSICS_METHODS; the others stay at
@@ -96,18 +100,15 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
     out = Path(out)
     cal, test = split(records, calibrate_on=calibrate_on, seed=seed)
     rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal) for m in methods}
-    key = run_key(records, calibrate_on=calibrate_on, epsilon=epsilon, delta=delta, seed=seed,
-                  physics=scenarios is not None)
-    journal_path = out / "outcomes.jsonl"
-    done = {}
-    for row in read_journal(journal_path, lambda line, n: json.loads(line)):
-        if row.pop("key", None) == key:
-            done[(row.pop("method"), row["id"])] = outcome_from_dict(row)
     if scenarios is not None:
         missing = [r.id for r in test if r.id not in scenarios]
         if missing:
             raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
                              "none (pass its --scenarios file, or use --no-physics)")
+    key = run_key(records, calibrate_on=calibrate_on, epsilon=epsilon, delta=delta, seed=seed,
+                  physics=scenarios is not None)
+    journal_path = out / "outcomes.jsonl"
+    done = _journalled(journal_path, key)
     tasks = []
     for m in methods:
         physics = scenarios is not None and m in PHYSICS_METHODS
@@ -120,34 +121,55 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
     with Journal(journal_path) as journal:
         for _, rows in executor.run(judge_chunk, tasks):
             journal.append(*(json.dumps({"key": key, **row}) for row in rows))
-            for row in rows:
-                done[(row.pop("method"), row["id"])] = outcome_from_dict(row)
+            done.update(_keyed(row) for row in rows)
             progress(len(rows))
-    summary = {}
-    for m in methods:
-        s = summarize([done[(m, r.id)] for r in test], epsilon)
-        artifact = getattr(rules[m], "artifact", None)
-        if artifact is not None:
-            s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat)
-        summary[m] = s
-    write_outputs(out, summary, cal, test, methods, epsilon=epsilon, delta=delta,
-                  config={"calibrate_on": calibrate_on, "epsilon": epsilon, "delta": delta,
-                          "seed": seed, "n_test": len(test),
-                          "physics": [m for m in methods if m in PHYSICS_METHODS]
-                          if scenarios is not None else []})
+    summary = {m: _summary([done[(m, r.id)] for r in test], rules[m], epsilon) for m in methods}
+    config = {"calibrate_on": calibrate_on, "epsilon": epsilon, "delta": delta, "seed": seed,
+              "n_test": len(test), "physics": [m for m in methods if m in PHYSICS_METHODS]
+              if scenarios is not None else []}
+    write_outputs(out, summary, cal if plots else None, test, methods, epsilon=epsilon,
+                  delta=delta, config=config)
     return summary
+
+
+def _keyed(row: dict) -> tuple[tuple[str, str], RecordOutcome]:
+    row = dict(row)
+    return (row.pop("method"), row["id"]), outcome_from_dict(row)
+
+
+def _journalled(path: Path, key: str) -> dict:
+    """Outcomes already in the journal for this run (other runs' lines are ignored)."""
+    def parse(line: str, n: int):
+        try:
+            row = json.loads(line)
+            return _keyed(row) if row.pop("key") == key else None
+        except (json.JSONDecodeError, KeyError, TypeError):
+            raise InputError("not an outcome line (the file is not an evaluate journal)",
+                             path=str(path), line=n) from None
+    return dict(kv for kv in read_journal(path, parse) if kv is not None)
+
+
+def _summary(outcomes: list[RecordOutcome], rule, epsilon: float) -> dict:
+    s = summarize(outcomes, epsilon)
+    artifact = getattr(rule, "artifact", None)
+    if artifact is not None:
+        s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat)
+    return s
 
 
 def write_outputs(out: Path, summary: dict, cal, test, methods, *, epsilon: float,
                   delta: float | None, config: dict) -> None:
-    """summary.json, report.md and the paper-style plots (sweeps are plan level)."""
+    """summary.json, report.md and, given ``cal``, the paper-style plots (plan level)."""
     with atomic_write(out / "summary.json") as f:
         json.dump(summary, f, indent=2)
-    rows = sweep(cal, test, methods, list(SWEEP_EPSILONS), delta=delta)
-    plots = plot_success_curves(rows, out, target=1 - epsilon)
     setting = (test[0].meta.get("setting") if test else None) or "scenarios"
-    plots.append(plot_deviation({setting: {m: summary[m]["deviation"]["value"] for m in methods}},
-                                out / "deviation.png", 1 - epsilon))
+    plots = []
+    if cal is not None:
+        rows = sweep(cal, test, methods, list(SWEEP_EPSILONS), delta=delta)
+        plots = plot_success_curves(rows, out, target=1 - epsilon)
+        plots.append(plot_deviation({setting: {m: summary[m]["deviation"]["value"]
+                                               for m in methods}}, out / "deviation.png",
+                                    1 - epsilon))
     with atomic_write(out / "report.md") as f:
         f.write(report(summary, config, [p.name for p in plots], setting))
 

@@ -45,15 +45,15 @@ def records():
     return baseline_records(90, seed=5, steps=2)
 
 
-def _run(records, out, executor, **kw):
+def _run(records, out, executor, plots=False, **kw):
     return evaluate(records, METHODS, calibrate_on=50, epsilon=0.2, delta=None, seed=3, out=out,
-                    executor=executor, **kw)
+                    executor=executor, plots=plots, **kw)
 
 
 @pytest.fixture(scope="module")
 def serial(records, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    return out, _run(records, out, make_executor("serial"))
+    return out, _run(records, out, make_executor("serial"), plots=True)
 
 
 def test_summary_has_every_method_and_metric(serial):
@@ -96,7 +96,7 @@ def test_resume_judges_only_what_is_missing(records, serial, tmp_path):
     assert len(journal.read_text().splitlines()) == len(lines)
     # another epsilon does not reuse these outcomes
     other = evaluate(records, ["knowno"], calibrate_on=50, epsilon=0.3, delta=None, seed=3,
-                     out=out, executor=make_executor("serial"))
+                     out=out, executor=make_executor("serial"), plots=False)
     assert other["knowno"]["deviation"]["value"] == pytest.approx(
         other["knowno"]["task_success"]["value"] - 0.7)
 

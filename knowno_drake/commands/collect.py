@@ -6,7 +6,7 @@ from knowno_drake.collect import collect
 from knowno_drake.executors import KINDS, make_executor
 from knowno_drake.progress import progress_bar
 from knowno_drake.scenarios import SETTINGS, get_setting, sample
-from knowno_drake.scenarios.io import read_scenarios
+from knowno_drake.scenarios.io import read_scenarios, write_scenarios
 
 
 def add_scenario_options(p) -> None:
@@ -29,7 +29,7 @@ def add_scenario_options(p) -> None:
                    help="worker processes / Ray CPUs (default: the CPU count)")
     p.add_argument("--no-baselines", action="store_true",
                    help="skip the baselines' extra LLM calls (ensemble, prompt set, binary, "
-                   "sentence scores: about 20x the cost); the records then serve knowno, "
+                   "sentence scores: several times the cost); the records then serve knowno, "
                    "simple and nohelp only")
     p.add_argument("--ray-address", default=None,
                    help="address of a running Ray cluster for --executor ray "
@@ -56,11 +56,16 @@ def register(sub) -> None:
     add_scenario_options(p)
     p.add_argument("--out", required=True, metavar="RECORDS.jsonl",
                    help="calibration records file (appended to; created if missing)")
+    p.add_argument("--save-scenarios", metavar="FILE",
+                   help="also write the scenarios (JSONL or .yaml), e.g. to run their physics "
+                   "episodes later with 'knowno evaluate --records ... --scenarios FILE'")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     scenarios = load_scenarios(args)
+    if args.save_scenarios:
+        write_scenarios(args.save_scenarios, scenarios)
     executor = make_executor(args.executor, args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
