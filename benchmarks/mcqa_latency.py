@@ -1,0 +1,87 @@
+"""MCQA scoring latency: cached few-shot prefix vs. the naive whole-prompt call.
+
+The default kitchen MCQA prompt (fixed few-shot prefix) with 50 different scenario suffixes,
+scored (1) by the embedded backend, which evaluates the prefix once and then only each
+scenario's tokens, and (2) naively, ``create_completion`` on the whole prompt after
+``reset()`` (no KV reuse), with the same model in the same run. Also the Ensemble Set
+(20 prompts with sampled few-shot examples, prefixes cached) relative to one naive call.
+Prints ``mcqa_latency: cached_ms=... naive_ms=... speedup=... prompt_tokens_per_s=...
+ensemble_vs_naive=...``.
+"""
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+import time
+
+from planners.actions import Action
+from planners.llm.backends import EmbeddedBackend
+from planners.llm.grammar import render_action
+from planners.llm.mcqa import ENSEMBLE_SIZE, ensemble_scores
+from planners.llm.prompting import build_prompt, scene_text, shuffle_options
+from planners.llm.prompts import load_setting
+
+INSTRUCTIONS = ["Bring me a drink.", "Put the {o} in the drawer.", "Throw away the {o}.",
+                "I want something to eat.", "Put the {o} in the microwave.", "Bring me the {o}."]
+
+
+def scenarios(n: int, seed: int = 0):
+    """``n`` kitchen scenario suffixes (scene text, options) with random objects and options."""
+    cfg, rng = load_setting("kitchen"), random.Random(seed)
+    out = []
+    for i in range(n):
+        objects = rng.sample(cfg.objects, 3)
+        instruction = rng.choice(INSTRUCTIONS).format(o=objects[0])
+        texts = [render_action(Action((rng.choice(objects),), p), "kitchen")
+                 for p in rng.sample(cfg.places, 4)]
+        options, _ = shuffle_options(texts, seed=i)
+        out.append((scene_text(cfg, objects, instruction), options))
+    return cfg, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=50, help="scenario suffixes")
+    ap.add_argument("--ensemble-scenarios", type=int, default=3,
+                    help="scenarios for the Ensemble Set timing (its 20 prefixes are cached "
+                    "once and that cost is spread over these scenarios)")
+    ap.add_argument("--threads", type=int, default=1, help="CPU threads (1 is fastest on a shared box)")
+    args = ap.parse_args()
+    cfg, scen = scenarios(args.n)
+    prompts = [build_prompt(cfg, "mcqa", scene, options=opts) for scene, opts in scen]
+    labels = list("ABCDE")
+    backend = EmbeddedBackend(n_threads=args.threads)
+    llm = backend._llm  # the same llama.cpp model and context for the naive calls
+
+    backend.cache_prefix(prompts[0].prefix)
+    cached = []
+    for p in prompts:
+        t0 = time.perf_counter()
+        backend.score_labels(p.text, labels)
+        cached.append(time.perf_counter() - t0)
+
+    naive, n_tokens = [], 0
+    for p in prompts:
+        llm.reset()
+        t0 = time.perf_counter()
+        llm.create_completion(p.text, max_tokens=1, temperature=0.0)
+        naive.append(time.perf_counter() - t0)
+        n_tokens += len(backend.tokenize(p.text))
+    backend.reset()
+
+    t0 = time.perf_counter()
+    for scene, opts in scen[: args.ensemble_scenarios]:
+        ensemble_scores(backend, cfg, scene, opts, ENSEMBLE_SIZE)
+    ensemble = (time.perf_counter() - t0) / args.ensemble_scenarios
+
+    cached_ms, naive_ms = 1e3 * statistics.median(cached), 1e3 * statistics.median(naive)
+    print(f"prompt: {len(backend.tokenize(prompts[0].text))} tokens, prefix "
+          f"{len(backend.tokenize(prompts[0].prefix))}; {args.n} scenarios; threads={args.threads}")
+    print(f"mcqa_latency: cached_ms={cached_ms:.1f} naive_ms={naive_ms:.1f} "
+          f"speedup={naive_ms / cached_ms:.2f} prompt_tokens_per_s={n_tokens / sum(naive):.0f} "
+          f"ensemble_vs_naive={1e3 * ensemble / naive_ms:.2f}")
+
+
+if __name__ == "__main__":
+    main()
