@@ -66,14 +66,15 @@ def parse_action(text: str, objects: Sequence[str], places: Sequence[str],
     """
     cfg = load_setting(setting)
     norm = normalize(text)
-    norm = re.sub(r"^(?:[a-e1-5][).:]\s*)", "", norm)
+    norm = re.sub(r"^(?:[b-e]|[1-9])\s+", "", norm)  # a leading option label ("B) ...")
     if not norm or _NEGATION.search(norm):
         return None
     arms = set(_ARM.findall(norm))
     if len(arms) > 1:
         return None
     arm = arms.pop() if arms and cfg.arms else None
-    found = _mentions(_ARM.sub(" ", norm), [*objects, *places])
+    text = _ARM.sub(" ", norm)
+    found = _mentions(text, [*objects, *places])
     place_hits = {n for _, _, n in found if n in places and n not in objects}
     obj_hits = [(s, e, n) for s, e, n in found if n in objects]
     if len(place_hits) > 1:
@@ -81,9 +82,9 @@ def parse_action(text: str, objects: Sequence[str], places: Sequence[str],
     if place_hits:
         target = place_hits.pop()
     else:
-        target = _object_target(norm, obj_hits, cfg)
+        target = _object_target(text, obj_hits, cfg)
         if target is None:
-            target = _alias_target(norm, cfg.aliases, places)
+            target = _alias_target(text, cfg.aliases, places)
         else:
             obj_hits = [h for h in obj_hits if h[2] != target[1]]
             target = f"{target[0]} {target[1]}".strip()

@@ -30,8 +30,8 @@ def _which(names: Sequence[str]) -> str | None:
 def help_question(pred_set: Sequence[str], options: Mapping[str, str],
                   actions: Mapping[str, Action | None]) -> str:
     """The question to ask a person who must pick among the options in ``pred_set``."""
-    doable = [actions[k] for k in pred_set if actions.get(k) is not None]
-    other = len(doable) < len(pred_set)
+    doable = list(dict.fromkeys(actions[k] for k in pred_set if actions.get(k) is not None))
+    other = any(actions.get(k) is None for k in pred_set)
     tail = ", or something else?" if other else "?"
     if not doable:
         return "I am not sure what to do. What would you like me to do?"

@@ -109,7 +109,10 @@ class EmbeddedBackend(LLMBackend):
         self._states.move_to_end(best)
         buf = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
         if llama_cpp.llama_state_seq_set_data(self._llm._ctx.ctx, buf, len(data), 0) == 0:
-            return have
+            del self._states[best]  # a failed restore leaves sequence 0 undefined: start over
+            self._llm._ctx.kv_cache_seq_rm(-1, 0, -1)
+            self._llm.n_tokens = self._exact_len = 0
+            return 0
         self._llm.input_ids[: len(best)] = best
         self._llm.n_tokens = self._exact_len = len(best)
         return len(best)
