@@ -15,34 +15,27 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import (ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera,
-                              MakeRenderEngineVtk, Meshcat, MeshcatVisualizer,
-                              MeshcatVisualizerParams, RenderCameraCore, RenderEngineVtkParams,
-                              Role, Box as BoxShape, Cylinder)
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.geometry import Box as BoxShape
+from pydrake.geometry import Cylinder, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
                                      MultibodyPlantConfig)
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
-from pydrake.systems.sensors import CameraInfo, RgbdSensor, RgbdSensorDiscrete
 
 from planners.motion.geometry import RobotMount
 from station import layout as layouts
+from station.cameras import SKY_RGB, add_cameras
 from station.objects import object_sdf
-from station.observation import CameraView, OracleObservation, PerceptionObservation
-from station.perception import Intrinsics
-from station.scenario import CameraConfig, Scenario, placements
+from station.observation import OracleObservation, PerceptionObservation
+from station.scenario import Scenario, placements
 from station.suction import Gripper, SuctionGrippers
 
 _TOOL_FRAME = {"iiwa": "iiwa_grasp", "ur5": "suction_tip"}
 _FRICTION = CoulombFriction(0.8, 0.6)
 _PLATE_RGBA = {"blue plate": (0.15, 0.35, 0.85, 1.0), "green plate": (0.2, 0.7, 0.3, 1.0)}
-_SKY_RGB = (0.8, 0.9, 1.0)
-# VTK rasterizes with the principal point half a pixel before CameraInfo's centre
-# (measured: a centred block spans pixels 310..328 of 640).
-_VTK_PIXEL_SHIFT = 0.5
 
 
 @dataclass
@@ -151,43 +144,11 @@ def _add_arm_control(builder, plant, instance, mount, scenario, keep: list):
     plant.SetDefaultPositions(instance, list(mount.home))
 
 
-def camera_pose(cfg: CameraConfig) -> RigidTransform:
-    """X_WC looking from ``position`` at ``target``; image "up" towards world +x."""
-    p, t = np.array(cfg.position), np.array(cfg.target)
-    z = (t - p) / np.linalg.norm(t - p)
-    up = np.array([1.0, 0, 0]) if abs(z[0]) < 0.95 else np.array([0, 1.0, 0])
-    y = -(up - up.dot(z) * z)
-    y /= np.linalg.norm(y)
-    return RigidTransform(RotationMatrix(np.column_stack([np.cross(y, z), y, z])), p)
-
-
-def _add_cameras(builder, scene_graph, scenario: Scenario) -> list[CameraView]:
-    scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(
-        default_clear_color=list(_SKY_RGB))))
-    views = []
-    for cfg in scenario.camera_configs():
-        info = CameraInfo(cfg.width, cfg.height, np.radians(cfg.fov_y_deg))
-        core = RenderCameraCore("vtk", info, ClippingRange(0.05, 5.0), RigidTransform())
-        X_WC = camera_pose(cfg)
-        sensor = RgbdSensor(scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False),
-                            DepthRenderCamera(core, DepthRange(0.05, 5.0)))
-        cam = builder.AddSystem(RgbdSensorDiscrete(sensor, 1.0 / cfg.fps, False))
-        cam.set_name(cfg.name)
-        builder.Connect(scene_graph.get_query_output_port(), cam.query_object_input_port())
-        builder.ExportOutput(cam.color_image_output_port(), f"{cfg.name}.rgb_image")
-        builder.ExportOutput(cam.depth_image_32F_output_port(), f"{cfg.name}.depth_image")
-        views.append((cam, CameraView(cfg.name, Intrinsics(
-            cfg.width, cfg.height, info.focal_x(), info.focal_y(),
-            info.center_x() - _VTK_PIXEL_SHIFT, info.center_y() - _VTK_PIXEL_SHIFT),
-            X_WC.GetAsMatrix4())))
-    return views
-
-
 def _background_colors(plant, scene_graph, object_bodies) -> list:
     """Diffuse colours of every rendered geometry that is not an object, plus the sky."""
     inspector = scene_graph.model_inspector()
     objects = {plant.GetBodyFrameIdOrThrow(b.index()) for b in object_bodies.values()}
-    colors = {_SKY_RGB}
+    colors = {SKY_RGB}
     for gid in inspector.GetAllGeometryIds(Role.kPerception):
         if inspector.GetFrameId(gid) in objects:
             continue
@@ -195,6 +156,57 @@ def _background_colors(plant, scene_graph, object_bodies) -> list:
         if rgba is not None:
             colors.add((rgba.r(), rgba.g(), rgba.b()))
     return sorted(colors)
+
+
+def _add_suction(builder, plant, scene_graph, scenario: Scenario, bodies: dict):
+    """One suction tool per robot, wired to the plant; exports ``<tool>.command``/``.grasped``."""
+    robots = scenario.layout.robots
+    names = _gripper_names(robots)
+    suction = builder.AddSystem(SuctionGrippers(
+        plant, [Gripper(names[r.name], _TOOL_FRAME[r.kind], r.name) for r in robots],
+        list(bodies.values()), rated_force=scenario.suction.rated_force,
+        seal_distance=scenario.suction.seal_distance,
+        leak_distance=scenario.suction.leak_distance, period=scenario.plant.time_step))
+    suction.set_name("suction_grippers")
+    builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    suction.GetInputPort("body_spatial_velocities"))
+    builder.Connect(scene_graph.get_query_output_port(), suction.GetInputPort("query_object"))
+    builder.Connect(suction.GetOutputPort("spatial_forces"),
+                    plant.get_applied_spatial_force_input_port())
+    for g in names.values():
+        builder.ExportInput(suction.GetInputPort(f"{g}.command"), f"{g}.command")
+        builder.ExportOutput(suction.GetOutputPort(f"{g}.grasped"), f"{g}.grasped")
+    return names, suction
+
+
+def _add_observations(builder, plant, scene_graph, scenario: Scenario, bodies: dict) -> list:
+    """Oracle and (with cameras) perception observations; exports ``observation`` (the one the
+    scenario selects), ``oracle.observation`` and ``perception.observation``. Returns the
+    background colours perception tells apart from the objects."""
+    places = scenario.layout.place_names
+    specs = [(p.spec, bodies[p.spec.name].index()) for p in placements(scenario)]
+    oracle = builder.AddSystem(OracleObservation(specs, places))
+    oracle.set_name("oracle")
+    builder.Connect(plant.get_body_poses_output_port(), oracle.GetInputPort("body_poses"))
+    builder.ExportOutput(oracle.GetOutputPort("observation"), "oracle.observation")
+    chosen = oracle
+    cameras = add_cameras(builder, scene_graph, scenario) if scenario.camera_configs() else []
+    background = _background_colors(plant, scene_graph, bodies)
+    if cameras:
+        perception = builder.AddSystem(PerceptionObservation(
+            [v for _, v in cameras], [s for s, _ in specs], background, places))
+        perception.set_name("perception")
+        for cam, view in cameras:
+            builder.Connect(cam.color_image_output_port(),
+                            perception.GetInputPort(f"{view.name}.rgb_image"))
+            builder.Connect(cam.depth_image_32F_output_port(),
+                            perception.GetInputPort(f"{view.name}.depth_image"))
+        builder.ExportOutput(perception.GetOutputPort("observation"), "perception.observation")
+        if scenario.observation == "perception":
+            chosen = perception
+    builder.ExportOutput(chosen.GetOutputPort("observation"), "observation")
+    return background
 
 
 def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Station:
@@ -214,52 +226,15 @@ def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Stat
     for instance, mount in zip(instances, lay.robots):
         _add_arm_control(builder, plant, instance, mount, scenario, keep)
 
-    names = _gripper_names(lay.robots)
-    suction = builder.AddSystem(SuctionGrippers(
-        plant, [Gripper(names[r.name], _TOOL_FRAME[r.kind], r.name) for r in lay.robots],
-        list(bodies.values()), rated_force=scenario.suction.rated_force,
-        seal_distance=scenario.suction.seal_distance,
-        leak_distance=scenario.suction.leak_distance, period=cfg.time_step))
-    suction.set_name("suction_grippers")
-    builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    suction.GetInputPort("body_spatial_velocities"))
-    builder.Connect(scene_graph.get_query_output_port(), suction.GetInputPort("query_object"))
-    builder.Connect(suction.GetOutputPort("spatial_forces"),
-                    plant.get_applied_spatial_force_input_port())
-    for g in names.values():
-        builder.ExportInput(suction.GetInputPort(f"{g}.command"), f"{g}.command")
-        builder.ExportOutput(suction.GetOutputPort(f"{g}.grasped"), f"{g}.grasped")
-
-    specs = [(p.spec, bodies[p.spec.name].index()) for p in placements(scenario)]
-    oracle = builder.AddSystem(OracleObservation(specs, lay.place_names))
-    oracle.set_name("oracle")
-    builder.Connect(plant.get_body_poses_output_port(), oracle.GetInputPort("body_poses"))
-    builder.ExportOutput(oracle.GetOutputPort("observation"), "oracle.observation")
-    observation = oracle
-    cameras = _add_cameras(builder, scene_graph, scenario) if scenario.camera_configs() else []
-    background = _background_colors(plant, scene_graph, bodies)
-    if cameras:
-        perception = builder.AddSystem(PerceptionObservation(
-            [v for _, v in cameras], [s for s, _ in specs], background, lay.place_names))
-        perception.set_name("perception")
-        for cam, view in cameras:
-            builder.Connect(cam.color_image_output_port(),
-                            perception.GetInputPort(f"{view.name}.rgb_image"))
-            builder.Connect(cam.depth_image_32F_output_port(),
-                            perception.GetInputPort(f"{view.name}.depth_image"))
-        builder.ExportOutput(perception.GetOutputPort("observation"), "perception.observation")
-        if scenario.observation == "perception":
-            observation = perception
-    builder.ExportOutput(observation.GetOutputPort("observation"), "observation")
+    names, suction = _add_suction(builder, plant, scene_graph, scenario, bodies)
+    background = _add_observations(builder, plant, scene_graph, scenario, bodies)
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
 
     visualizer = None
     if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                                    MeshcatVisualizerParams(
-                                                        publish_period=scenario.visualization.publish_period))
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
+            publish_period=scenario.visualization.publish_period))
     diagram = builder.Build()
     diagram.set_name(f"{scenario.station}_station")
     return Station(diagram, plant, scene_graph, scenario, lay.robots, names, bodies, suction,

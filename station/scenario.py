@@ -61,6 +61,13 @@ class CameraConfig(_Config):
     fov_y_deg: float = Field(55.0, gt=1, lt=170)
     fps: float = Field(4.0, gt=0, description="image updates per simulated second")
 
+    @model_validator(mode="after")
+    def _looks_somewhere(self):
+        if self.position is not None and self.target is not None and \
+                math.dist(self.position, self.target) < 1e-3:
+            raise ValueError("camera position and target coincide")
+        return self
+
 
 class PlantConfig(_Config):
     time_step: float = Field(0.004, gt=0, le=0.02)
@@ -111,9 +118,12 @@ class Scenario(_Config):
     visualization: VisualizationConfig = Field(default_factory=VisualizationConfig)
 
     @model_validator(mode="after")
-    def _perception_needs_cameras(self):
+    def _consistent(self):
         if self.observation == "perception" and self.cameras == []:
             raise ValueError("observation 'perception' needs at least one camera")
+        names = [c.name for c in self.cameras or []]
+        if len(set(names)) < len(names):
+            raise ValueError(f"camera names must be unique, got {names}")
         return self
 
     @property

@@ -45,6 +45,8 @@ def test_yaml_file_with_explicit_pose_and_mass(tmp_path):
     ({"station": "tabletop", "cameras": [{"fps": 0}]}, "cameras.0.fps"),
     ({"station": "tabletop", "suction": {"rated_force": 0}}, "suction.rated_force"),
     ({"station": "tabletop", "bogus": 1}, "bogus"),
+    ({"station": "tabletop", "cameras": [{"position": [0, 0, 1], "target": [0, 0, 1]}]},
+     "cameras.0"),
     ({"station": "tabletop", "objects": [{"name": "red block", "position": [0.4, 0]},
                                         {"name": "blue block", "position": [0.41, 0]}]},
      "objects.1.position"),
@@ -70,7 +72,17 @@ def test_bad_yaml_names_file_and_line(tmp_path):
         load_scenario(tmp_path / "missing.yaml")
 
 
-def test_perception_without_cameras_is_an_error():
+@pytest.mark.parametrize("data", [
+    {"station": "tabletop", "observation": "perception", "cameras": []},
+    {"station": "tabletop", "cameras": [{"name": "c"}, {"name": "c"}]}])
+def test_camera_set_errors(data):
     with pytest.raises(InputError) as e:
-        parse_scenario({"station": "tabletop", "observation": "perception", "cameras": []})
+        parse_scenario(data)
     assert "camera" in str(e.value)
+
+
+def test_the_example_scenario_file_is_valid():
+    from pathlib import Path
+    scenario = load_scenario(Path(__file__).parents[1] / "examples" / "kitchen_scenario.yaml")
+    assert scenario.station == "kitchen" and scenario.observation == "perception"
+    assert len(placements(scenario)) == 3

@@ -1,8 +1,6 @@
 """Suction on the real stations: pick a block, carry it, place it; refuse a heavy one; the
 iiwa hands hold through the same seal at their grasp frame."""
 import numpy as np
-import pytest
-from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
