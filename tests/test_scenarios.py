@@ -12,6 +12,7 @@ from knowno_drake.scenarios import SETTINGS, bimanual, kitchen, sample, sorting,
 from knowno_drake.scenarios.base import entry_objects
 from knowno_drake.scenarios.io import parse_scenario, read_scenarios, write_scenarios
 from planners.actions import Action
+from planners.llm.grammar import parse_action, render_action
 
 N = 1600
 
@@ -58,8 +59,8 @@ def test_tabletop_goals_follow_the_instruction(drawn):
         assert len(s.objects) == 6
         for e in s.acceptable:
             target_obj = e["target"].split(" ", 2)[-1] if " of " in e["target"] else \
-                e["target"].removeprefix("on ").removeprefix("behind ")
-            assert target_obj not in entry_objects(e)
+                e["target"].removeprefix("behind ")
+            assert target_obj in s.objects and target_obj not in entry_objects(e)
         if s.category == "numeric":
             n = len(entry_objects(s.acceptable[0]))
             assert n in (2, 3) and s.meta["case"] in s.instruction
@@ -159,3 +160,15 @@ def test_rejections_in_yaml_and_multi_step(tmp_path):
     dup = _write(tmp_path, sample("kitchen", 1, 0)[0].to_dict(), before=1)
     with pytest.raises(InputError, match=r"bad.jsonl:2.*duplicate id"):
         read_scenarios(dup)
+
+
+@pytest.mark.parametrize("name", list(SETTINGS))
+def test_goals_survive_the_llm_grammar(drawn, name):
+    """An acceptable action, worded as the planner words options, parses back to itself."""
+    module = SETTINGS[name]
+    for s in drawn[name][:300]:
+        for e in module.acceptable_at(s, ()):
+            a = Action(tuple(entry_objects(e)), e["target"], e.get("arm"))
+            back = parse_action(render_action(a, name), list(s.objects),
+                                list(s.places or module.PLACES), name)
+            assert back is not None and back.matches(e), (s.instruction, e, back)

@@ -3,7 +3,8 @@
 Three objects lie on the table (the one named plus two distractors); each arm reaches
 its own half of the table and a central band, never the far bin; a person may stand on
 the left or right. The 8 instruction types of A10 are uniform; in every one the arm is
-what the instruction leaves open. Positions are table coordinates (m), x across the
+what the instruction leaves open. "Pick up" goals end in ``hand-over`` (lift it and hold
+it out), the target the LLM grammar gives "pick up" in this setting. Positions are table coordinates (m), x across the
 table (left < 0), kept in ``meta["positions"]``; ``meta["human"]`` is the person's side.
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ from knowno_drake.scenarios.base import Scenario, pick, pick_some
 NAME = "bimanual"
 OBJECTS = ("Coke can", "Sprite can", "green apple", "banana", "mango", "red block",
            "green block", "yellow block", "pink plushie", "yellow plushie", "purple plushie")
-PLACES = ("left bin", "right bin", "hand-over", "front of table", "pick-up")
+PLACES = ("left bin", "right bin", "hand-over", "front of table")
 ARMS = ("left", "right")
 CENTER = 0.1  # |x| below this both arms reach; beyond, only the arm on that side
 HALF_WIDTH = 0.45
@@ -56,13 +57,13 @@ def _goal(rng, category: str):
         human = pick(rng, ARMS)
         return "center", human, "hand-over", human
     if category == "left_arm":  # the left arm cannot reach it: the right arm must
-        return "right", "right", "pick-up", human
+        return "right", "right", "hand-over", human
     if category in ("closer_bin", "closer_arm", "mat_front"):
         where = pick(rng, ARMS)
-        target = {"closer_bin": f"{where} bin", "closer_arm": "pick-up",
+        target = {"closer_bin": f"{where} bin", "closer_arm": "hand-over",
                   "mat_front": "front of table"}[category]
         return where, where, target, human
-    target = "front of table" if category == "front" else "pick-up"
+    target = "front of table" if category == "front" else "hand-over"
     return "center", pick(rng, ARMS), target, human  # either arm reaches: a hidden preference
 
 

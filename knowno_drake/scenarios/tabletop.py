@@ -54,9 +54,7 @@ ATTRIBUTE_CASES = ("kind", "generic", "color")
 
 def _target(relation_word: str, obj: str) -> str:
     rel = RELATION_WORDS[relation_word]
-    if rel == "on" and obj.endswith("bowl"):
-        return obj  # "put the block on the bowl" means in it
-    return f"{rel} {obj}"
+    return obj if rel == "on" else f"{rel} {obj}"  # on a block, in a bowl: the object itself
 
 
 def _goal(rng, colors, *, counts, relations, colored: bool):
