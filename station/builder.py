@@ -35,6 +35,7 @@ from station.suction import Gripper, SuctionGrippers
 
 _TOOL_FRAME = {"iiwa": "iiwa_grasp", "ur5": "suction_tip"}
 _FRICTION = CoulombFriction(0.8, 0.6)
+_FLOOR_Z = -0.75  # the work surfaces are at z = 0, table height above the floor
 _PLATE_RGBA = {"blue plate": (0.15, 0.35, 0.85, 1.0), "green plate": (0.2, 0.7, 0.3, 1.0)}
 
 
@@ -99,9 +100,13 @@ def _add_robot(parser: Parser, plant: MultibodyPlant, mount: RobotMount):
 
 
 def _add_fixtures(plant: MultibodyPlant, station: layouts.Station):
+    """The layout's fixture boxes, the plates of the places named like one, and a floor
+    (so a dropped object lands somewhere)."""
     world = plant.world_body()
     shapes = [(b.name, BoxShape(*b.size), RigidTransform(RollPitchYaw(0, 0, b.yaw), list(b.center)),
                b.rgba) for b in station.fixtures]
+    shapes.append(("floor", BoxShape(4.0, 4.0, 0.02), RigidTransform([0, 0, _FLOOR_Z - 0.01]),
+                   (0.3, 0.3, 0.3, 1.0)))
     for place in station.places:
         if place.name in _PLATE_RGBA:
             x, y, z = place.position
