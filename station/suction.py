@@ -2,17 +2,22 @@
 
 Model (why): a seal is a latch (discrete state) that closes only when the command is on and
 the tool point is within ``seal_distance`` of an object's collision surface (a SceneGraph
-signed-distance query). While sealed, the cup holds the object at the relative pose it had
-when the seal formed by a stiff spatial spring-damper applied as an external force (and its
-reaction on the tool), saturated at the cup's ``rated_force`` -- the pull a vacuum cup can
-exert. A too-heavy object therefore stays down while the tool rises, slips past
-``leak_distance`` and the seal breaks, as on hardware; turning the command off releases.
-We chose this over toggling MultibodyPlant weld/distance constraints because those live in
-the plant's context parameters, which a System in the Diagram cannot change through ports
-(only a Simulator monitor could), while an applied force is an ordinary output port, works
-with every discrete solver (SAP and TAMSI) and makes the force limit physical rather than
-a rule. The spring (with the weight as feed-forward) is scaled by the object's mass and inertia
-so the explicit coupling stays stable at the plant's time step.
+signed-distance query; inside counts too, which is how the iiwa hands hold an object
+between their fingers). While sealed, the cup holds the object at the relative pose it had
+when the seal formed, by a stiff spatial spring-damper (plus the object's weight as
+feed-forward) applied as an external force on the object and its reaction on the tool,
+saturated at the cup's ``rated_force`` -- the pull a vacuum cup can exert. A too-heavy
+object therefore stays down while the tool rises, slips past ``leak_distance`` and the
+seal breaks, as on hardware; turning the command off releases it.
+
+We chose this over toggling MultibodyPlant weld or distance constraints because those live
+in the plant's context (active status, parameters), which no System in the Diagram can
+change through ports -- only code holding the root context, such as a Simulator monitor --
+and a weld's relative pose is fixed when the plant is built. An applied force is an
+ordinary port, works with every discrete solver (constraints need SAP) and makes the force
+limit physical rather than a rule. The spring is scaled by the object's mass and inertia
+(natural frequency min(100, 0.2 / time_step) rad/s) so the explicit coupling stays stable
+at the plant's time step.
 """
 from __future__ import annotations
 
