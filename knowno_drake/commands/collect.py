@@ -23,8 +23,10 @@ def add_scenario_options(p) -> None:
     p.add_argument("--backend", default="embedded",
                    help="LLM backend: 'embedded' (the bundled model) or a backend config "
                    "YAML file (default: embedded)")
-    p.add_argument("--executor", choices=KINDS, default="process",
-                   help="where the work runs: serial, local processes, or Ray (default process)")
+    p.add_argument("--executor", choices=KINDS, default=None,
+                   help="where the work runs: serial, local processes, or Ray (default: local "
+                   "processes for LLM and physics work; plan-level judging runs in-process, "
+                   "where it is faster than starting workers)")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes / Ray CPUs (default: the CPU count)")
     p.add_argument("--no-baselines", action="store_true",
@@ -66,7 +68,7 @@ def run(args) -> int:
     scenarios = load_scenarios(args)
     if args.save_scenarios:
         write_scenarios(args.save_scenarios, scenarios)
-    executor = make_executor(args.executor, args.workers, args.ray_address)
+    executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
                         executor=executor, baselines=not args.no_baselines, progress=advance)

@@ -73,8 +73,10 @@ def _inputs(args, out: Path, executor):
 def run(args) -> int:
     methods = parse_methods(args.methods)
     out = Path(args.out)
-    executor = make_executor(args.executor, args.workers, args.ray_address)
+    executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     records, scenarios = _inputs(args, out, executor)
+    if args.executor is None and scenarios is None:
+        executor = make_executor("serial")  # plan level: cheaper than starting workers
     backend = None if scenarios is None else backend_config(args.backend)
     n_test = len(records) - args.calibrate_on
     with progress_bar(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance:
