@@ -5,10 +5,9 @@ Exported ports are ``"{model_instance}.{port}"``: per arm ``<arm>.position`` (in
 joint positions to track) and ``<arm>.state_estimated``; per suction tool
 ``<tool>.command`` (input, 1 = on) and ``<tool>.grasped`` -- the tool is ``suction`` on a
 one-arm station, ``suction_left``/``suction_right`` on the iiwa hands (``Station.grippers``
-maps arm to tool); per camera ``<cam>.rgb_image``
-and ``<cam>.depth_image``; ``query_object``, ``body_poses``, ``observation`` (oracle or
-perception, as the scenario says), ``oracle.observation`` and, with cameras,
-``perception.observation``.
+maps arm to tool); per camera ``<cam>.rgb_image`` and ``<cam>.depth_image``;
+``query_object``, ``body_poses``, ``observation`` (oracle or perception, as the scenario
+says), ``oracle.observation`` and, with cameras, ``perception.observation``.
 """
 from __future__ import annotations
 
@@ -61,7 +60,7 @@ class Station:
         return self.plant.GetMyMutableContextFromRoot(root_context)
 
     def object_pose(self, root_context, name: str) -> RigidTransform:
-        return self.plant.EvalBodyPoseInWorld(self.plant_context(root_context),
+        return self.plant.EvalBodyPoseInWorld(self.plant.GetMyContextFromRoot(root_context),
                                               self.object_bodies[name])
 
     def held_object(self, root_context, robot: str) -> str | None:
