@@ -24,22 +24,19 @@ from knowno_drake.scenarios.base import Scenario
 CALIBRATION_DIR = Path(__file__).resolve().parent.parent / "data" / "calibration"
 CALIBRATE_COMMAND = "knowno demo --calibrate"
 SETTINGS = ("tabletop", "bimanual")
-EPSILON = 0.25
+EPSILON = 0.6
 CALIBRATION_N = 12
 CALIBRATION_SEED = 0
 
-# The demo's scenarios: held out from calibration (other ids), in the two stations.
-DEMO_SCENARIOS = (
-    Scenario(id="demo-tabletop-1", setting="tabletop",
-             objects=("red block", "yellow block", "blue block", "red bowl", "yellow bowl", "blue bowl"),
-             instruction="Put the blue block in the yellow bowl.",
-             acceptable=[{"object": "blue block", "target": "yellow bowl"}], category="attribute"),
-    Scenario(id="demo-bimanual-1", setting="bimanual", objects=("Coke can", "mango", "red block"),
-             instruction="Pick up the Coke can and pass it to me. I am next to the bin.",
-             acceptable=[{"object": "Coke can", "target": "hand-over", "arm": "left"}], category="pass_to_me",
-             meta={"positions": {"Coke can": [-0.05, 0.45], "mango": [0.3, 0.4], "red block": [-0.3, 0.55]},
-                   "human": "left"}),
-)
+# The demo's episodes: (setting, sampler seed, index, episode seed). Held out from the
+# calibration draws (seed 0), from the same distributions; the episode seed also seeds MCQA.
+DEMO_EPISODES = (("bimanual", 7, 0, 2), ("bimanual", 7, 2, 2), ("tabletop", 7, 0, 1))
+
+
+def demo_scenarios() -> list[tuple[Scenario, int]]:
+    """The demo's scenarios with their episode seeds."""
+    return [(sample(setting, index + 1, seed)[index], episode_seed)
+            for setting, seed, index, episode_seed in DEMO_EPISODES]
 
 
 def _manifest_path(directory: Path) -> Path:
@@ -75,8 +72,10 @@ def calibrate(backend, model_sha256: str, *, directory: Path = CALIBRATION_DIR, 
     return manifest
 
 
-def load_calibration(model_sha256: str, directory: Path = CALIBRATION_DIR) -> dict[str, CalibrationArtifact]:
-    """The stored artifacts, checked against the model's hash and their record files."""
+def load_calibration(model_sha256: str, directory: Path = CALIBRATION_DIR,
+                     epsilon: float | None = None) -> dict[str, CalibrationArtifact]:
+    """The stored artifacts, checked against the model's hash and their record files; with
+    ``epsilon``, refitted on the stored records at that level instead."""
     path = _manifest_path(directory)
     try:
         manifest = json.loads(path.read_text())
@@ -92,22 +91,23 @@ def load_calibration(model_sha256: str, directory: Path = CALIBRATION_DIR) -> di
             raise InputError(f"no calibration for {setting!r}; run '{CALIBRATE_COMMAND}'", path=str(path),
                              field="settings")
         artifact = CalibrationArtifact.load(directory / entry["artifact"])
-        if artifact.dataset_sha256 != dataset_sha256(load_records(directory / entry["records"])):
+        records = load_records(directory / entry["records"])
+        if artifact.dataset_sha256 != dataset_sha256(records):
             raise InputError(f"the artifact was not fitted on {entry['records']}; run '{CALIBRATE_COMMAND}'",
                              path=str(directory / entry["artifact"]), field="dataset_sha256")
-        artifacts[setting] = artifact
+        artifacts[setting] = artifact if epsilon is None else ConformalCalibrator(epsilon).fit(records)
     return artifacts
 
 
 def run_demo(out: Path, *, backend, artifacts: dict[str, CalibrationArtifact], question: Callable,
-             meshcat, human_factory: Callable | None = None, scenarios=DEMO_SCENARIOS,
+             meshcat, human_factory: Callable | None = None, scenarios: list[tuple[Scenario, int]],
              progress: Callable = lambda n=1: None) -> list[EpisodeResult]:
-    """Run each scenario, record it as Meshcat HTML in ``out``, and write ``out/report.md``."""
+    """Run each (scenario, seed), record it as Meshcat HTML in ``out``, write ``out/report.md``."""
     mcqa, results = backend_mcqa(backend), []
-    for i, s in enumerate(scenarios, 1):
+    for i, (s, seed) in enumerate(scenarios, 1):
         results.append(run_episode(s, artifact=artifacts[s.setting], mcqa=mcqa, question=question,
                                    human=human_factory() if human_factory else None, meshcat=meshcat,
-                                   recording=out / f"episode-{i}-{s.id}.html", seed=i))
+                                   recording=out / f"episode-{i}-{s.id}.html", seed=seed))
         progress()
     write_report(out / "report.md", results, artifacts)
     return results

@@ -19,6 +19,9 @@ def register(sub) -> None:
                    help="also serve a live Meshcat view while the episodes run (its URL is printed)")
     p.add_argument("--interactive", action="store_true",
                    help="be the person yourself: answer the robot's questions at the terminal")
+    p.add_argument("--epsilon", type=float, default=None,
+                   help="target failure level: refit the conformal threshold on the stored "
+                   "calibration records at this level (default: the stored artifacts' level)")
     p.add_argument("--calibrate", action="store_true",
                    help="instead of the demo, regenerate data/calibration/ for the embedded model "
                    "(MCQA on sampled scenarios, conformal calibration, model hash)")
@@ -37,19 +40,20 @@ def run(args) -> int:
     sha = model_sha256()
     if args.calibrate:
         with progress_bar("calibrate", demo.CALIBRATION_N * len(demo.SETTINGS)) as advance:
-            demo.calibrate(EmbeddedBackend(), sha, progress=advance)
+            demo.calibrate(EmbeddedBackend(), sha, epsilon=args.epsilon or demo.EPSILON, progress=advance)
         print(f"wrote the calibration for model {sha[:12]} to {demo.CALIBRATION_DIR}")
         return 0
-    artifacts = demo.load_calibration(sha)
+    artifacts = demo.load_calibration(sha, epsilon=args.epsilon)
     out = Path(args.out)
     t0 = time.perf_counter()
     meshcat = Meshcat()
     if args.meshcat:
         print(f"live view: {meshcat.web_url()}")
-    with progress_bar("demo episodes", len(demo.DEMO_SCENARIOS)) as advance:
+    scenarios = demo.demo_scenarios()
+    with progress_bar("demo episodes", len(scenarios)) as advance:
         results = demo.run_demo(out, backend=EmbeddedBackend(), artifacts=artifacts, question=help_question,
                                 meshcat=meshcat, human_factory=ConsoleHuman if args.interactive else None,
-                                progress=advance)
+                                scenarios=scenarios, progress=advance)
     for r in results:
         print(f"{r.scenario.id}: {'asked' if r.asked else 'acted alone'}, plan success "
               f"{r.plan_success}, task success {r.task_success} -> {r.recording}")

@@ -1,0 +1,134 @@
+"""KnowNoPlanner as a LeafSystem in a real Diagram: with the real embedded model and a fixed
+calibration artifact it asks for an ambiguous instruction and acts on an unambiguous one;
+its state machine carries multi-step history, answers and failures, and logs records."""
+from __future__ import annotations
+
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from calibration.records import Record
+from planners.actions import Action, Observation, ObservedObject
+from planners.llm.backends import EmbeddedBackend
+from planners.llm.questions import help_question
+from knowno_drake.episode import backend_mcqa
+from knowno_drake.human import ScriptedHuman
+from knowno_drake.planner_system import (ExecutionStatus, KnowNoPlanner, PlannerConfig,
+                                         decisions_to_record)
+from knowno_drake.collect import scenario_seed
+from knowno_drake.scenarios import get_setting, sample
+from test_episode import artifact, fixed_mcqa
+
+
+class Harness:
+    """Planner + scripted human in a Diagram; the executive's status is set by the test."""
+
+    def __init__(self, cfg: PlannerConfig, objects, instruction: str, script=()):
+        b = DiagramBuilder()
+        self.planner = b.AddSystem(KnowNoPlanner(cfg))
+        self.human = b.AddSystem(ScriptedHuman(script))
+        obs = Observation(tuple(ObservedObject(o, (0.4, 0.1 * i, 0.02)) for i, o in enumerate(objects)))
+        for port, value in (("observation", obs), ("instruction", instruction)):
+            src = b.AddSystem(ConstantValueSource(AbstractValue.Make(value)))
+            b.Connect(src.get_output_port(), self.planner.GetInputPort(port))
+        b.Connect(self.planner.GetOutputPort("help_query"), self.human.GetInputPort("help_query"))
+        b.Connect(self.human.GetOutputPort("human_response"), self.planner.GetInputPort("human_response"))
+        self.sim = Simulator(b.Build())
+        self.ctx = self.planner.GetMyContextFromRoot(self.sim.get_mutable_context())
+        self.report(None)
+
+    def report(self, status: ExecutionStatus | None):
+        self.planner.GetInputPort("execution_status").FixValue(self.ctx, AbstractValue.Make(status))
+
+    def advance(self, dt: float = 0.25):
+        self.sim.AdvanceTo(self.sim.get_context().get_time() + dt)
+        return (self.planner.GetOutputPort("action").Eval(self.ctx),
+                self.planner.GetOutputPort("help_query").Eval(self.ctx), self.planner.planner_state(self.ctx))
+
+
+# --- with the real embedded model --------------------------------------------------------
+# Two bimanual scenarios of the stored calibration draw (knowno demo --calibrate), with the
+# MCQA seed that draw used, and that draw's threshold at epsilon=0.6 fixed here.
+QHAT = 0.7645
+
+
+@pytest.fixture(scope="module")
+def llm():
+    return backend_mcqa(EmbeddedBackend())
+
+
+def decide_in_diagram(mcqa, scenario_id: str):
+    s = next(s for s in sample("bimanual", 12, 0) if s.id == scenario_id)
+    cfg = PlannerConfig(setting="bimanual", artifact=artifact(QHAT), mcqa=mcqa, question=help_question,
+                        places=get_setting("bimanual").PLACES, seed=scenario_seed(0, s.id))
+    return Harness(cfg, s.objects, s.instruction).advance(0.01)
+
+
+def test_ambiguous_instruction_gets_a_help_query(llm):
+    action, query, state = decide_in_diagram(llm, "bimanual-0-1")  # "Pick up the Sprite can."
+    d, = state.decisions
+    assert action is None and query is not None and d.asked and state.phase == "asking"
+    scores = d.mcqa.scores
+    assert list(query.ranked) == sorted((k for k in scores if scores[k] >= 1 - QHAT), key=lambda k: -scores[k])
+    assert len(query.ranked) >= 2 and query.question.endswith("?")
+    assert {query.action_of(k).arm for k in query.ranked if query.action_of(k)} == {"left", "right"}
+    assert dict(query.options) == d.mcqa.options and query.not_listed == d.mcqa.not_listed
+
+
+def test_unambiguous_instruction_gets_an_action(llm):
+    action, query, state = decide_in_diagram(llm, "bimanual-0-10")  # "Move the pink plushie to the front ..."
+    d, = state.decisions
+    assert query is None and action is not None and not d.asked and d.prediction_set == (action.label,)
+    assert action.action == Action(("pink plushie",), "front of table", "right") and state.phase == "acting"
+    assert d.llm_s > 0 and d.cp_s < d.llm_s
+
+
+# --- the state machine, with a fixed MCQA answer ----------------------------------------
+OPTIONS = {"A": Action(("mango",), "left bin", "left"), "B": Action(("mango",), "right bin", "right"),
+           "C": Action(("red block",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"),
+           "E": None}
+SCORES = {"A": 0.45, "B": 0.4, "C": 0.05, "D": 0.05, "E": 0.05}
+
+
+def fixed_config(qhat: float, steps: int):
+    mcqa, calls = fixed_mcqa(OPTIONS, SCORES)
+    return PlannerConfig(setting="bimanual", artifact=artifact(qhat), mcqa=mcqa, question=help_question,
+                         max_steps=steps, seed=5), calls
+
+
+def test_answer_then_next_step_with_history_then_done():
+    cfg, calls = fixed_config(qhat=0.7, steps=2)  # set {A, B}: ask
+    h = Harness(cfg, BIMANUAL_OBJECTS, "Sort the things.", script=["B", Action(("Coke can",), "pick-up", "left")])
+    action, query, state = h.advance()
+    assert query is None and action.label == "B" and action.asked and state.phase == "acting"
+    h.report(ExecutionStatus(action.id, "running"))
+    assert h.advance()[2].phase == "acting"
+    h.report(ExecutionStatus(action.id, "done"))
+    second, query, state = h.advance()
+    assert [c["history"] for c in calls] == [(), (OPTIONS["B"],)] and [c["seed"] for c in calls] == [5, 6]
+    assert second.action == Action(("Coke can",), "pick-up", "left") and second.label is None  # unlisted
+    h.report(ExecutionStatus(second.id, "done"))
+    action, query, state = h.advance()
+    assert action is None and state.phase == "finished" and state.finish_reason == "all steps done"
+    assert [d.outcome for d in state.decisions] == ["done", "done"]
+    rec = decisions_to_record(state.decisions, id="t", true_labels=lambda d: ["B"] if d.step == 0 else ["E"])
+    line = Record.model_validate_json(rec.to_json_line())
+    assert [s.true for s in line.steps] == [["B"], ["E"]]
+    assert [m["answer"] for m in line.meta["decisions"]] == ["B", "unlisted: " + second.action.describe()]
+
+
+def test_halt_and_failure_finish_the_episode():
+    cfg, _ = fixed_config(qhat=0.7, steps=1)
+    h = Harness(cfg, BIMANUAL_OBJECTS, "Do it.", script=[None])
+    action, query, state = h.advance()
+    assert state.phase == "finished" and state.decisions[0].outcome == "halted" and action is None
+    cfg, _ = fixed_config(qhat=0.58, steps=3)  # set {A}: act alone
+    h = Harness(cfg, BIMANUAL_OBJECTS, "Do it.")
+    action, _, state = h.advance()
+    assert not action.asked and action.label == "A"
+    h.report(ExecutionStatus(action.id, "failed", "dropped object"))
+    _, _, state = h.advance()
+    assert state.phase == "finished" and state.finish_reason == "execution failed: dropped object"
+    assert state.decisions[0].outcome == "failed: dropped object" and len(state.decisions) == 1
