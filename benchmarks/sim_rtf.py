@@ -1,6 +1,6 @@
 """Real-time factor of each idle station over 5 s of simulated time, without and with cameras.
 
-``<station>`` is simulated / wall-clock seconds; ``<station>_cpu`` is simulated / CPU seconds
+``<station>`` is simulated / wall-clock seconds (``_cam``: cameras rendering at 4 fps); ``<station>_cpu`` is simulated / CPU seconds
 of this process (the speed on an otherwise idle core: other jobs on a shared machine move
 the wall-clock figure, not this one). Baseline in the same run: each station without its
 objects (arms, fixtures, controllers, suction only); ``contact_cost`` and ``camera_cost``
@@ -21,7 +21,9 @@ STATIONS = ("bimanual", "tabletop", "kitchen")
 
 def run(name: str, *, cameras: bool, objects: bool, duration: float):
     scenario = default_scenario(name)
-    updates = {} if cameras else {"cameras": []}
+    # With cameras: sampled at 4 fps, as a recording or a periodic perception loop would.
+    updates = {"cameras": [c.model_copy(update={"fps": 4.0}) for c in scenario.camera_configs()]
+               if cameras else []}
     if not objects:
         updates["objects"] = []
     station = build_station(scenario.model_copy(update=updates))

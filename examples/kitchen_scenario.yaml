@@ -7,7 +7,7 @@ objects:
   - {name: metal bowl}
 random_placement: {seed: 7}
 cameras:
-  - {name: camera0, fps: 4}                   # default pose over the counter
+  - {name: camera0}                           # default pose; renders when the planner reads it
 observation: perception                       # what the planner reads: perception | oracle
 plant: {time_step: 0.004, contact_model: point, discrete_contact_approximation: sap}
 suction: {rated_force: 15.0, seal_distance: 0.005}

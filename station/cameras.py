@@ -29,7 +29,9 @@ def camera_pose(cfg: CameraConfig) -> RigidTransform:
 
 def add_cameras(builder, scene_graph, scenario: Scenario) -> list[tuple]:
     """Add a VTK renderer and the scenario's cameras; export ``<cam>.rgb_image`` and
-    ``<cam>.depth_image``. Returns (camera system, CameraView) pairs."""
+    ``<cam>.depth_image``. Returns (camera system, CameraView) pairs. Without ``fps`` a
+    camera renders only when its image is read (a planner's observation is then current
+    and an unobserved simulation pays nothing); with it, it samples periodically."""
     scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(
         default_clear_color=list(SKY_RGB))))
     views = []
@@ -39,7 +41,8 @@ def add_cameras(builder, scene_graph, scenario: Scenario) -> list[tuple]:
         X_WC = camera_pose(cfg)
         sensor = RgbdSensor(scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False),
                             DepthRenderCamera(core, DepthRange(0.05, 5.0)))
-        cam = builder.AddSystem(RgbdSensorDiscrete(sensor, 1.0 / cfg.fps, False))
+        cam = builder.AddSystem(sensor if cfg.fps is None else
+                                RgbdSensorDiscrete(sensor, 1.0 / cfg.fps, False))
         cam.set_name(cfg.name)
         builder.Connect(scene_graph.get_query_output_port(), cam.query_object_input_port())
         builder.ExportOutput(cam.color_image_output_port(), f"{cfg.name}.rgb_image")

@@ -59,7 +59,8 @@ class CameraConfig(_Config):
     width: int = Field(640, ge=16, le=4096)
     height: int = Field(480, ge=16, le=4096)
     fov_y_deg: float = Field(55.0, gt=1, lt=170)
-    fps: float = Field(4.0, gt=0, description="image updates per simulated second")
+    fps: float | None = Field(None, gt=0, description="image updates per simulated second; "
+                              "None renders when an image is read (always current)")
 
     @model_validator(mode="after")
     def _looks_somewhere(self):

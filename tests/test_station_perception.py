@@ -53,3 +53,14 @@ def test_object_colours_are_separable(station_name, setting):
         for p in objs:
             if p is not o:
                 assert np.linalg.norm(lab[p.name] - lab[o.name]) >= 15, (o.name, p.name)
+
+
+def test_perception_is_current_before_the_first_step():
+    """A planner deciding at t = 0 must see the objects (cameras render when read)."""
+    scenario = parse_scenario({"station": "tabletop", "observation": "perception",
+                               "objects": [{"name": "red block"}, {"name": "green bowl"}]})
+    station = build_station(scenario)
+    ctx = idle_diagram(station).CreateDefaultContext()
+    inner = station.diagram.GetMyContextFromRoot(ctx)
+    seen = station.diagram.GetOutputPort("observation").Eval(inner)
+    assert sorted(seen.object_names) == ["green bowl", "red block"]
