@@ -65,30 +65,35 @@ def server():
             proc.kill()
 
 
+@pytest.fixture(scope="module")
+def local():
+    return EmbeddedBackend(n_threads=1)
+
+
 @pytest.fixture()
 def backend(server, monkeypatch):
     monkeypatch.setenv(KEY_ENV, KEY)
     return OpenAIBackend(server, "gemma", api_key_env=KEY_ENV, timeout_s=120, retries=1)
 
 
-def test_same_label_distribution_as_embedded(backend):
+def test_same_label_distribution_as_embedded(backend, local):
     http = backend.score_labels(PROMPT, LABELS)
-    local = EmbeddedBackend(n_threads=1).score_labels(PROMPT, LABELS)
+    mine = local.score_labels(PROMPT, LABELS)
     assert abs(sum(http.values()) - 1) < 1e-9
-    assert max(abs(http[x] - local[x]) for x in LABELS) < 0.02, (http, local)
+    assert max(abs(http[x] - mine[x]) for x in LABELS) < 0.02, (http, mine)
 
 
-def test_continuation_logprob_and_generation(backend):
+def test_continuation_logprob_and_generation(backend, local):
     lp = backend.continuation_logprob(SHORT, " C\n")
-    local = EmbeddedBackend(n_threads=1).continuation_logprob(SHORT, " C\n")
-    assert len(lp) == len(local) == 2 and all(v <= 0 for v in lp)
-    assert lp == pytest.approx(local, abs=0.05)
+    mine = local.continuation_logprob(SHORT, " C\n")
+    assert len(lp) == len(mine) == 2 and all(v <= 0 for v in lp)
+    assert lp == pytest.approx(mine, abs=0.05)
     assert isinstance(backend.generate(SHORT, max_tokens=3, stop=["\n"]), str)
 
 
 def test_missing_label_is_reported_not_invented(backend):
-    with pytest.raises(BackendError, match=r"'\\s?Zebra'|' Zebra'.*not among"):
-        backend.score_labels(PROMPT, ["A", "Zebra"])
+    with pytest.raises(BackendError, match="' Zebra'.*not among the server's top 20"):
+        backend.score_labels(SHORT, ["A", "Zebra"])
 
 
 def test_wrong_key_is_a_clear_error_without_the_key(server, monkeypatch):
