@@ -44,7 +44,11 @@ class JudgeTask:
 
 
 def episode_success(task: JudgeTask, scenario: Scenario) -> bool:
-    """Task success of one episode: the KnowNo planner, live MCQA, the simulated human."""
+    """Task success of one episode: the KnowNo planner, live MCQA, the simulated human.
+
+    The episode re-runs MCQA with the record's seeds, so its decisions are the record's
+    when the LLM is deterministic; the physical end state decides.
+    """
     from knowno_drake.collect import backend_for, scenario_seed
     from knowno_drake.episode import backend_mcqa, run_episode
     from planners.llm.questions import help_question
@@ -60,9 +64,10 @@ def judge_chunk(task: JudgeTask) -> list[dict]:
     rows = []
     for i, record in enumerate(task.records):
         outcome = judge(record, task.rule)
-        if task.scenarios is not None:
+        if task.scenarios is not None:  # a failed plan fails the task: no need to simulate
+            ok = outcome.plan_success and episode_success(task, task.scenarios[i])
             outcome = RecordOutcome(outcome.id, outcome.steps, outcome.plan_success,
-                                    outcome.covered, episode_success(task, task.scenarios[i]))
+                                    outcome.covered, ok)
         rows.append({"method": task.method, **asdict(outcome)})
     return rows
 
