@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.geometry import (ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera,
-                              MakeRenderEngineVtk, RenderCameraCore, RenderEngineVtkParams)
+                              LightParameter, MakeRenderEngineVtk, RenderCameraCore,
+                              RenderEngineVtkParams)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import CameraInfo, RgbdSensor, RgbdSensorDiscrete
 
@@ -32,8 +33,11 @@ def add_cameras(builder, scene_graph, scenario: Scenario) -> list[tuple]:
     ``<cam>.depth_image``. Returns (camera system, CameraView) pairs. Without ``fps`` a
     camera renders only when its image is read (a planner's observation is then current
     and an unobserved simulation pays nothing); with it, it samples periodically."""
+    # Ceiling light straight down: top faces show their true colour from any camera angle.
+    ceiling = LightParameter(type="directional", frame="world", direction=[0, 0, -1],
+                             intensity=1.0)
     scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(
-        default_clear_color=list(SKY_RGB))))
+        default_clear_color=list(SKY_RGB), lights=[ceiling])))
     views = []
     for cfg in scenario.camera_configs():
         info = CameraInfo(cfg.width, cfg.height, np.radians(cfg.fov_y_deg))

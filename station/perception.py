@@ -20,6 +20,7 @@ from planners.actions import ObservedObject
 # A pixel farther than this (CIELAB units) from every known colour is left unlabelled.
 _MAX_LAB_DISTANCE = 25.0
 _MIN_PIXELS = 12
+_SHADES = (1.0, 0.8, 0.6, 0.4)
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,9 @@ def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.
     packed = (pixels[:, 0] << 16) | (pixels[:, 1] << 8) | pixels[:, 2]
     colors, inverse = np.unique(packed, return_inverse=True)
     unique_rgb = np.stack([(colors >> 16) & 255, (colors >> 8) & 255, colors & 255], axis=1)
-    palette = to_lab(np.array(list(object_rgb) + list(background_rgb)) * 255.0)
+    # Background colours also in shade: a robot link's dark side must not pass for an object.
+    shaded = [np.array(c) * k for c in background_rgb for k in _SHADES]
+    palette = to_lab(np.array(list(object_rgb) + shaded) * 255.0)
     dist = np.linalg.norm(to_lab(unique_rgb)[:, None, :] - palette[None, :, :], axis=2)
     label = np.argmin(dist, axis=1)
     nearest = dist[np.arange(len(label)), label]
@@ -64,7 +67,7 @@ def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.
         keep = [c for c in range(1, n) if stats[c, cv2.CC_STAT_AREA] >= _MIN_PIXELS]
         mask = np.isin(comp, keep).astype(np.uint8)
         if keep:
-            score = [stats[c, cv2.CC_STAT_AREA] / (1.0 + nearest[comp == c].mean() / 3.0)
+            score = [stats[c, cv2.CC_STAT_AREA] / (1.0 + (nearest[comp == c].mean() / 2.0) ** 2)
                      for c in keep]
             mask[comp == keep[int(np.argmax(score))]] = 2
         masks.append(mask)

@@ -98,10 +98,16 @@ class VisualizationConfig(_Config):
     publish_period: float = Field(1 / 30, gt=0)
 
 
-# Default camera offset (m) from the middle of the object area: the bimanual and tabletop
-# arms stand at x = 0, the kitchen's microwave is beyond the counter (+x) and its bins are
-# below the counter (-y).
-_CAMERA_OFFSET = {"bimanual": (0.45, 0.0), "tabletop": (0.45, 0.0), "kitchen": (0.05, -0.45)}
+# Default cameras (position, target in m), placed where neither the arms nor the fixtures
+# hide objects: the tabletop UR5 stands at x = 0, so its camera looks from beyond the table;
+# the kitchen's microwave is beyond the counter (+x) and its bins below it (-y); the iiwa
+# arms reach out over the table at y = +-0.4, so two cameras look under them from the far
+# corners (perception keeps each object's largest view).
+_DEFAULT_CAMERAS = {
+    "tabletop": [((0.91, 0.0, 0.9), (0.46, 0.0, 0.0))],
+    "kitchen": [((0.385, -0.525, 0.9), (0.335, -0.075, 0.0))],
+    "bimanual": [((1.0, 0.9, 1.0), (0.46, 0.2, 0.0)), ((1.0, -0.9, 1.0), (0.46, -0.2, 0.0))],
+}
 
 
 class Scenario(_Config):
@@ -132,14 +138,15 @@ class Scenario(_Config):
         return layout.station(self.station)
 
     def camera_configs(self) -> list[CameraConfig]:
-        """The cameras; by default one aimed at the middle of the object area from 0.9 m
-        above it and offset to a side where neither the arms nor the fixtures hide objects."""
-        cams = [CameraConfig()] if self.cameras is None else self.cameras
-        area = self.layout.object_area
-        center = ((area.x[0] + area.x[1]) / 2, (area.y[0] + area.y[1]) / 2, 0.0)
-        dx, dy = _CAMERA_OFFSET[self.station]
-        return [c.model_copy(update={"target": c.target or center, "position": c.position
-                                     or (center[0] + dx, center[1] + dy, 0.9)}) for c in cams]
+        """The cameras: the station's defaults (``cameras`` None), or the given ones with a
+        missing position or target taken from the station's first default camera."""
+        defaults = _DEFAULT_CAMERAS[self.station]
+        if self.cameras is None:
+            return [CameraConfig(name=f"camera{k}", position=p, target=t)
+                    for k, (p, t) in enumerate(defaults)]
+        p0, t0 = defaults[0]
+        return [c.model_copy(update={"position": c.position or p0, "target": c.target or t0})
+                for c in self.cameras]
 
 
 @dataclass(frozen=True)
