@@ -1,11 +1,13 @@
 """Colour segmentation of RGB-D images into object positions and suction points (OpenCV).
 
 Each pixel is labelled with the nearest colour (CIELAB) among the scene's objects and the
-known background colours (fixtures, robots, sky); an object's mask is the largest cleaned
-component of its label. Its 3D points come from the depth image and the intrinsics; the
-position is the mask's top-surface centroid lowered by half the object's height (the
-detector knows which object it sees, as an open-vocabulary detector would), and the
-suction point is the mask's most distant internal point (cv2.distanceTransform, the role
+known background colours, also in shade (fixtures, robots, sky); an object's mask is the
+component of its label that best matches its colour, plus nearby components of the same
+label (a bowl's rim). Its 3D points come from the depth image and the intrinsics; the
+position is the top-surface centroid lowered by half the object's height, or for a sphere
+the centre of the sphere of known radius fitted to its points (the detector knows which
+object it sees, as an open-vocabulary detector would). The suction point is the most
+distant internal point of the top surface's mask (cv2.distanceTransform, the role
 polylabel plays in the paper) lifted to 3D.
 """
 from __future__ import annotations
