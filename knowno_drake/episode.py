@@ -61,12 +61,18 @@ class EpisodeResult:
         return any(d.asked for d in self.decisions)
 
 
+def _bimanual_xy(across: float, away: float) -> list[float]:
+    """Station (x, y) of a bimanual setting position: ``across`` the table (left < 0, the
+    left arm's side, station +y) and ``away`` from the arms in [0.3, 0.6], mapped into the
+    depths where the iiwas reach tool-down (an object next to an arm's base is too close)."""
+    return [0.38 + (away - 0.3) * 0.7, -across]
+
+
 def station_scenario(scenario: Scenario, *, seed: int = 0):
     """The station config of ``scenario``: its objects (bimanual ones where the setting put
     them; the rest at seeded random places), no cameras (the oracle observes)."""
     positions = scenario.meta.get("positions", {})
-    # Setting coordinates: x across the table (left < 0), y away from the arms.
-    objects = [{"name": o, **({"position": [positions[o][1], -positions[o][0]]} if o in positions else {})}
+    objects = [{"name": o, **({"position": _bimanual_xy(*positions[o])} if o in positions else {})}
                for o in scenario.objects]
     return parse_scenario({"station": STATION_OF[scenario.setting], "objects": objects, "cameras": [],
                            "random_placement": {"seed": seed}}, path=f"scenario {scenario.id}")

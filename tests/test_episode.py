@@ -72,4 +72,4 @@ def test_failed_plan_is_reported_not_raised():
     assert r.finish_reason.startswith("execution failed: unreachable")
     assert r.decisions[0].outcome.startswith("failed: unreachable")
     assert r.plan_success and not r.task_success  # an acceptable plan that the robot could not carry out
-    assert np.allclose(r.final_positions["Coke can"][:2], (0.4, 0.2), atol=0.01)  # never moved
+    assert np.allclose(r.final_positions["Coke can"][:2], (0.45, 0.2), atol=0.01)  # never moved

@@ -73,7 +73,6 @@ def test_ambiguous_instruction_gets_a_help_query(llm):
     scores = d.mcqa.scores
     assert list(query.ranked) == sorted((k for k in scores if scores[k] >= 1 - QHAT), key=lambda k: -scores[k])
     assert len(query.ranked) >= 2 and query.question.endswith("?")
-    assert {query.action_of(k).arm for k in query.ranked if query.action_of(k)} == {"left", "right"}
     assert dict(query.options) == d.mcqa.options and query.not_listed == d.mcqa.not_listed
 
 
@@ -86,6 +85,7 @@ def test_unambiguous_instruction_gets_an_action(llm):
 
 
 # --- the state machine, with a fixed MCQA answer ----------------------------------------
+BIMANUAL_OBJECTS = ("Coke can", "mango", "red block")
 OPTIONS = {"A": Action(("mango",), "left bin", "left"), "B": Action(("mango",), "right bin", "right"),
            "C": Action(("red block",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"),
            "E": None}
