@@ -1,5 +1,6 @@
 """The embedded llama.cpp backend on the real Gemma 3 270M GGUF: label scores equal a direct
 llama.cpp evaluation, the cached prefix gives the same numbers, sampling is seeded."""
+import json
 import math
 
 import numpy as np
@@ -95,3 +96,19 @@ def test_config_and_model_hash(backend):
     sha = model_sha256()
     assert len(sha) == 64 and sha == model_sha256(packaged_model_path())
     assert backend.describe()["model_sha256"] == sha
+
+
+def test_score_command(tmp_path, capsys):
+    from knowno_drake.cli import main
+
+    prompt = tmp_path / "prompt.txt"
+    prompt.write_text(PROMPT)
+    assert main(["score", "--prompt-file", str(prompt), "--labels", "A,B,C", "--n-threads", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["scores"]) == {"A", "B", "C"} and out["latency_s"] >= 0
+    assert abs(sum(out["scores"].values()) - 1) < 1e-9
+    assert main(["score", "--prompt-file", str(tmp_path / "missing.txt")]) == 2
+    assert "missing.txt" in capsys.readouterr().err
+    assert main(["score", "--prompt-file", str(prompt), "--labels", "A,,B"]) == 2
+    assert main(["score", "--prompt-file", str(prompt), "--backend", "openai"]) == 2
+    assert "base_url and model" in capsys.readouterr().err

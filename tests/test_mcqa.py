@@ -12,7 +12,7 @@ from planners.llm.backends import EmbeddedBackend
 from planners.llm.grammar import parse_action, render_action
 from planners.llm.mcqa import run_mcqa
 from planners.llm.prompting import shuffle_options
-from planners.llm.questions import help_question
+from planners.llm.questions import help_question, llm_help_question
 
 KITCHEN = dict(setting="kitchen", objects=["Coke", "Pepsi", "apple"],
                instruction="Bring me a cola.")
@@ -148,3 +148,17 @@ def test_help_questions_say_what_differs():
     arms = {"A": Action(("mango",), "hand-over", "left"), "B": Action(("mango",), "hand-over", "right")}
     assert help_question(["A", "B"], {"A": "x", "B": "y"}, arms) == \
         "Which arm should I use: the left one or the right one?"
+
+
+def test_llm_phrased_question_is_one_question(backend, grounded):
+    labels = [k for k in grounded.options if k != grounded.not_listed][:2]
+    q = llm_help_question(backend, labels, grounded.options, grounded.actions)
+    assert isinstance(q, str) and q.endswith("?") and "\n" not in q
+
+
+def test_mcqa_command_rejects_bad_input(capsys):
+    from knowno_drake.cli import main
+
+    assert main(["mcqa", "--setting", "kitchen", "--objects", " , ", "--instruction", "hi",
+                 "--n-threads", "1"]) == 2
+    assert "objects" in capsys.readouterr().err

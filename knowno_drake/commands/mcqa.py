@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
 from knowno_drake.commands.score import add_backend_args, backend_from_args
@@ -30,13 +31,19 @@ def register(sub) -> None:
                    help="also compute Ensemble Set, Prompt Set, Binary, RawProb, Perplexity")
     p.add_argument("--artifact", default=None,
                    help="calibration artifact (JSON) to form the prediction set and question")
-    p.add_argument("--json", action="store_true", help="print the calibration step as JSON")
+    p.add_argument("--json", action="store_true",
+                   help="print the whole result (prompt, options, actions, scores) as JSON")
     add_backend_args(p)
     p.set_defaults(run=run)
 
 
 def _names(text: str | None) -> list[str] | None:
     return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _show(action) -> str:
+    arm = f" ({action.arm} arm)" if action.arm else ""
+    return f"{' + '.join(action.objects)} -> {action.target}{arm}"
 
 
 def run(args) -> int:
@@ -54,7 +61,7 @@ def run(args) -> int:
                           places=_names(args.places), history=args.history, seed=args.seed,
                           options_mode=args.options_mode, baselines=args.baselines)
     if args.json:
-        print(json.dumps(result.to_step([result.not_listed])))
+        print(json.dumps(dataclasses.asdict(result)))
         return 0
     table = Table(title=f"{args.setting}: {args.instruction}")
     for col in ("label", "option", "score", "action", *(["ensemble", "rawprob"] if args.baselines else [])):
@@ -64,7 +71,7 @@ def run(args) -> int:
         extra = ([f"{result.ensemble[label]:.2f}", f"{result.rawprob[label]:.3f}"]
                  if args.baselines else [])
         table.add_row(label, text, f"{result.scores[label]:.3f}",
-                      repr(action) if action else "(not executable: ask)", *extra)
+                      _show(action) if action else "(not executable: ask)", *extra)
     console.print(table)
     if args.baselines:
         console.print(f"Prompt Set: {result.prompt_set}   Binary: {result.binary}")
