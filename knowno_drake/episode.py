@@ -78,22 +78,28 @@ def station_scenario(scenario: Scenario, *, seed: int = 0):
                            "random_placement": {"seed": seed}}, path=f"scenario {scenario.id}")
 
 
-def _near_place(station: Station, place, p: np.ndarray) -> bool:
+def _near_place(place, p: np.ndarray) -> bool:
+    """``p`` (an object's centre) rests in ``place``: inside a bin's or drawer's footprint,
+    near a plate's or area's centre, between its floor and a little above its release height."""
     d = p[:2] - np.asarray(place.position[:2])
     in_xy = np.max(np.abs(d)) < 0.14 if place.name.endswith(("bin", "drawer")) else np.hypot(*d) < 0.1
     return bool(in_xy and place.position[2] - 0.05 <= p[2] <= place.position[2] + place.release_height + 0.2)
 
 
+def _held_for(station: Station, context, obj: str, place, arm: str | None) -> bool:
+    """``obj`` is held out at a hold place (pick-up, hand-over) by an arm that may serve it."""
+    return any(station.held_object(context, r.name) == obj and place.side in (None, r.side)
+               and arm in (None, r.side) for r in station.robots)
+
+
 def entry_satisfied(station: Station, context, entry: dict) -> bool:
     """Whether the physical state in ``context`` satisfies one acceptable entry."""
-    lay, target = station.scenario.layout, entry["target"]
+    target = entry["target"]
+    places = [q for q in station.scenario.layout.places if q.name == target]
     for obj in entry_objects(entry):
         p = station.object_pose(context, obj).translation()
-        places = [q for q in lay.places if q.name == target]
         if places:
-            holders = [r for r in station.robots if station.held_object(context, r.name) == obj]
-            ok = any((q.hold and any((q.side in (None, r.side)) and entry.get("arm") in (None, r.side)
-                                     for r in holders)) or (not q.hold and _near_place(station, q, p))
+            ok = any(_held_for(station, context, obj, q, entry.get("arm")) if q.hold else _near_place(q, p)
                      for q in places)
         else:
             ok = _relation_satisfied(station, context, target, p)
