@@ -4,14 +4,19 @@ MCQAResult with chosen scores) so that these tests check the Diagram, not the mo
 from __future__ import annotations
 
 import hashlib
+import json
+import shutil
 
 import numpy as np
+import pytest
 
 from calibration.conformal import CalibrationArtifact
+from calibration.errors import InputError
 from planners.actions import Action
 from planners.llm.mcqa import MCQAResult
 from planners.llm.questions import help_question
 from station.layout import station
+from knowno_drake.demo import CALIBRATION_DIR, load_calibration
 from knowno_drake.episode import run_episode
 from knowno_drake.scenarios.base import Scenario
 
@@ -73,3 +78,17 @@ def test_failed_plan_is_reported_not_raised():
     assert r.decisions[0].outcome.startswith("failed: unreachable")
     assert r.plan_success and not r.task_success  # an acceptable plan that the robot could not carry out
     assert np.allclose(r.final_positions["Coke can"][:2], (0.45, 0.2), atol=0.01)  # never moved
+
+
+def test_demo_refuses_a_calibration_of_another_model(tmp_path):
+    shutil.copytree(CALIBRATION_DIR, tmp_path / "cal")
+    manifest = json.loads((tmp_path / "cal" / "manifest.json").read_text())
+    artifacts = load_calibration(manifest["model_sha256"], tmp_path / "cal")
+    assert set(artifacts) == {"tabletop", "bimanual"} and artifacts["bimanual"].epsilon == manifest["epsilon"]
+    assert load_calibration(manifest["model_sha256"], tmp_path / "cal", epsilon=0.3)["tabletop"].epsilon == 0.3
+    with pytest.raises(InputError, match="run 'knowno demo --calibrate'") as e:
+        load_calibration("f" * 64, tmp_path / "cal")
+    assert e.value.field == "model_sha256"
+    (tmp_path / "cal" / "bimanual.jsonl").write_text((tmp_path / "cal" / "tabletop.jsonl").read_text())
+    with pytest.raises(InputError, match="not fitted on bimanual.jsonl"):
+        load_calibration(manifest["model_sha256"], tmp_path / "cal")

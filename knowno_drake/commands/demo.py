@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 
@@ -50,7 +51,9 @@ def run(args) -> int:
     if args.meshcat:
         print(f"live view: {meshcat.web_url()}")
     scenarios = demo.demo_scenarios()
-    with progress_bar("demo episodes", len(scenarios)) as advance:
+    # A live progress bar would redraw over the questions typed at the terminal.
+    bar = nullcontext(lambda n=1: None) if args.interactive else progress_bar("demo episodes", len(scenarios))
+    with bar as advance:
         results = demo.run_demo(out, backend=EmbeddedBackend(), artifacts=artifacts, question=help_question,
                                 meshcat=meshcat, human_factory=ConsoleHuman if args.interactive else None,
                                 scenarios=scenarios, progress=advance)
