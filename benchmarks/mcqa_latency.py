@@ -46,7 +46,8 @@ def main() -> None:
     ap.add_argument("--ensemble-scenarios", type=int, default=3,
                     help="scenarios for the Ensemble Set timing (its 20 prefixes are cached "
                     "once and that cost is spread over these scenarios)")
-    ap.add_argument("--threads", type=int, default=1, help="CPU threads (1 is fastest on a shared box)")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="CPU threads (1 is fastest on a shared box)")
     args = ap.parse_args()
     cfg, scen = scenarios(args.n)
     prompts = [build_prompt(cfg, "mcqa", scene, options=opts) for scene, opts in scen]

@@ -1,7 +1,6 @@
 """The OpenAI-compatible HTTP backend against a real llama_cpp.server (same GGUF) started
 here on 127.0.0.1: same label distribution as the embedded backend, clear errors when the
 server is down, slow, rejects the key, or does not return a label among its top logprobs."""
-import os
 import socket
 import subprocess
 import sys

@@ -18,7 +18,8 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--setting", required=True,
                    choices=("tabletop", "sorting", "bimanual", "kitchen"), help="the embodiment")
-    p.add_argument("--objects", required=True, help='comma-separated objects, e.g. "Coke,Pepsi,apple"')
+    p.add_argument("--objects", required=True,
+                   help='comma-separated objects, e.g. "Coke,Pepsi,apple"')
     p.add_argument("--instruction", required=True, help="what the person asks for")
     p.add_argument("--places", default=None,
                    help="comma-separated places (default: the setting's places)")
@@ -64,7 +65,8 @@ def run(args) -> int:
         print(json.dumps(dataclasses.asdict(result)))
         return 0
     table = Table(title=f"{args.setting}: {args.instruction}")
-    for col in ("label", "option", "score", "action", *(["ensemble", "rawprob"] if args.baselines else [])):
+    extra_cols = ["ensemble", "rawprob"] if args.baselines else []
+    for col in ("label", "option", "score", "action", *extra_cols):
         table.add_column(col)
     for label, text in result.options.items():
         action = result.actions[label]

@@ -18,7 +18,7 @@ from planners.actions import Action
 from planners.llm.backends import LLMBackend, normalise
 from planners.llm.grammar import parse_action
 from planners.llm.options import generate_options, grounded_options
-from planners.llm.prompting import LABELS, build_prompt, scene_text, shuffle_options
+from planners.llm.prompting import build_prompt, scene_text, shuffle_options
 from planners.llm.prompts import SettingConfig, load_setting, templates
 from planners.llm.questions import help_question
 

@@ -85,8 +85,9 @@ def default_shots(kind: str) -> list[int]:
     return list(range(templates()["generate_shots" if kind == "generate" else "shots"]))
 
 
-def build_prompt(cfg: SettingConfig, kind: str, scene: str, *, options: dict[str, str] | None = None,
-                 answer: str = "", shots: Sequence[int] | None = None) -> Prompt:
+def build_prompt(cfg: SettingConfig, kind: str, scene: str, *,
+                 options: dict[str, str] | None = None, answer: str = "",
+                 shots: Sequence[int] | None = None) -> Prompt:
     """The ``kind`` prompt for one scenario.
 
     kinds: ``generate`` (list options), ``mcqa`` (next token is the label), ``prompt_set``,

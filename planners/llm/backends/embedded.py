@@ -65,14 +65,16 @@ class EmbeddedBackend(LLMBackend):
         """``n_threads`` evaluate prompts; ``decode_threads`` run one-token steps (one thread
         is fastest for a 270M model on a shared CPU: thread barriers dominate otherwise)."""
         from llama_cpp import Llama
+        from llama_cpp._utils import suppress_stdout_stderr
 
         self.model_path = str(model_path or packaged_model_path())
         if not Path(self.model_path).is_file():
             raise BackendError(f"model file not found: {self.model_path}", field="model_path")
         try:
-            self._llm = Llama(model_path=self.model_path, n_ctx=n_ctx, n_threads=decode_threads,
-                              n_threads_batch=n_threads, n_batch=n_batch, seed=seed,
-                              logits_all=False, verbose=False)
+            with suppress_stdout_stderr(disable=False):  # llama.cpp's load-time chatter
+                self._llm = Llama(model_path=self.model_path, n_ctx=n_ctx, n_threads=decode_threads,
+                                  n_threads_batch=n_threads, n_batch=n_batch, seed=seed,
+                                  logits_all=False, verbose=False)
         except ValueError as e:
             raise BackendError(f"cannot load model {self.model_path}: {e}",
                                field="model_path") from None

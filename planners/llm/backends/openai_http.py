@@ -96,7 +96,8 @@ class OpenAIBackend(LLMBackend):
             return [float(v) for off, v in pairs
                     if len(prompt) <= off < len(prompt) + len(text) and v is not None]
         except (KeyError, TypeError):
-            raise BackendError("LLM server returned no token_logprobs for echo", field="base_url") from None
+            raise BackendError("LLM server returned no token_logprobs for echo",
+                               field="base_url") from None
 
     def generate(self, prompt: str, max_tokens: int = 64, temperature: float = 0.0,
                  stop: Sequence[str] = (), seed: int = 0) -> str:
