@@ -22,7 +22,7 @@ def register(sub) -> None:
                    help='comma-separated objects, e.g. "Coke,Pepsi,apple"')
     p.add_argument("--instruction", required=True, help="what the person asks for")
     p.add_argument("--places", default=None,
-                   help="comma-separated places (default: the setting's places)")
+                   help="comma-separated places; omitted: the setting's places")
     p.add_argument("--history", action="append", default=[],
                    help="an action already done, as text (repeat for several)")
     p.add_argument("--seed", type=int, default=0, help="seed of the option order")
