@@ -71,6 +71,7 @@ class CollectTask:
     backend: str  # a BackendConfig as JSON
     seed: int
     baselines: bool = True
+    options_mode: str = "grounded"
 
 
 def backend_config(spec: str) -> str:
@@ -107,11 +108,12 @@ def scenario_seed(seed: int, scenario_id: str) -> int:
 
 
 def llm_mcqa(task: CollectTask) -> Callable:
-    """``mcqa(**kw)`` on the task's backend: run_mcqa with its baselines setting."""
+    """``mcqa(**kw)`` on the task's backend: run_mcqa with the task's baselines and options."""
     from planners.llm.mcqa import run_mcqa
 
     backend = backend_for(task.backend)
-    return lambda **kw: run_mcqa(backend, baselines=task.baselines, **kw)
+    return lambda **kw: run_mcqa(backend, baselines=task.baselines,
+                                 options_mode=task.options_mode, **kw)
 
 
 def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
@@ -140,7 +142,7 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
         best = max(true, key=lambda y: result.scores[y])
         done = done + (result.actions[best],)
     meta = {"setting": s.setting, "category": s.category, "seed": task.seed,
-            "prompt_sha256": prompts}
+            "options_mode": task.options_mode, "prompt_sha256": prompts}
     return Record.model_validate({"id": s.id, "steps": steps, "meta": meta}).to_json_line()
 
 
@@ -155,7 +157,7 @@ def _parse_line(path: Path) -> Callable[[str, int], str]:
 
 
 def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: str,
-            seed: int = 0, executor, baselines: bool = True,
+            seed: int = 0, executor, baselines: bool = True, options_mode: str = "grounded",
             label: Callable[[CollectTask], str] = label_scenario,
             progress: Callable[[int], None] = lambda n=1: None) -> int:
     """Label every scenario not yet in ``out`` with ``label``; returns how many were added.
@@ -165,7 +167,8 @@ def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: s
     out = Path(out)
     have = set(read_journal(out, _parse_line(out)))
     scenarios, config = list(scenarios), backend_config(backend)
-    todo = [CollectTask(s, config, scenario_seed(seed, s.id), baselines) for s in scenarios
+    todo = [CollectTask(s, config, scenario_seed(seed, s.id), baselines, options_mode)
+            for s in scenarios
             if s.id not in have]
     progress(len(scenarios) - len(todo))
     with Journal(out) as journal:

@@ -123,11 +123,12 @@ def test_collect_cli_with_the_real_llm_then_nothing_to_redo(tmp_path, capsys):
     scenarios, out = tmp_path / "one.yaml", tmp_path / "rec.jsonl"
     write_scenarios(scenarios, [scenario])
     args = ["collect", "--setting", "kitchen", "--scenarios", str(scenarios), "--no-baselines",
-            "--executor", "serial", "--out", str(out)]
+            "--options-mode", "generate", "--executor", "serial", "--out", str(out)]
     assert main(args) == 0
     (record,) = load_records(out)
     (step,) = record.steps
     assert record.id == scenario.id and step.ensemble is None and len(step.options) == 5
+    assert record.meta["options_mode"] == "generate"
     entry = scenario.acceptable[0]
     listed = [k for k, text in step.options.items() if k != step.not_listed
               and entry["object"] in text]

@@ -33,6 +33,10 @@ def add_scenario_options(p) -> None:
                    help="skip the baselines' extra LLM calls (ensemble, prompt set, binary, "
                    "sentence scores: several times the cost); the records then serve knowno, "
                    "simple and nohelp only")
+    p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
+                   help="how the four options are made: 'grounded' (the grammar's actions the "
+                   "LLM finds most likely; what the station's planner uses) or 'generate' (the "
+                   "LLM writes them, as in the paper; about half the cost here)")
     p.add_argument("--ray-address", default=None,
                    help="address of a running Ray cluster for --executor ray "
                    "(default: start a local one)")
@@ -71,6 +75,7 @@ def run(args) -> int:
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
-                        executor=executor, baselines=not args.no_baselines, progress=advance)
+                        executor=executor, baselines=not args.no_baselines,
+                        options_mode=args.options_mode, progress=advance)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0

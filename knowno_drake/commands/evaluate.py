@@ -54,7 +54,8 @@ def _inputs(args, out: Path, executor):
     else:
         with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
             collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
-                    executor=executor, baselines=not args.no_baselines, progress=advance)
+                    executor=executor, baselines=not args.no_baselines,
+                    options_mode=args.options_mode, progress=advance)
         records = load_records(out / "records.jsonl")
         wanted = {s.id for s in scenarios}
         records = [r for r in records if r.id in wanted]
@@ -67,6 +68,10 @@ def _inputs(args, out: Path, executor):
     if scenarios is None:
         raise InputError("physics episodes need the scenarios: add --scenarios FILE, "
                          "or use --no-physics", field="no-physics")
+    if any(r.meta.get("options_mode", "grounded") != "grounded" for r in records):
+        raise InputError("physics episodes run the station's planner, which grounds its "
+                         "options; these records were collected with generated options "
+                         "(use --no-physics)", field="no-physics")
     return records, {s.id: s for s in scenarios}
 
 
