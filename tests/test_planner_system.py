@@ -49,9 +49,11 @@ class Harness:
 
 
 # --- with the real embedded model --------------------------------------------------------
-# Two bimanual scenarios of the stored calibration draw (knowno demo --calibrate), with the
-# MCQA seed that draw used, and that draw's threshold at epsilon=0.6 fixed here.
-QHAT = 0.7645
+# Two bimanual scenarios of the calibration draw (knowno demo --calibrate) with the MCQA seeds
+# that draw uses, and a fixed threshold (1 - 0.771, about the draw's at epsilon=0.6): the model
+# spreads its mass over several options for "Pick up the Sprite can." (which arm? where to?)
+# and favours one for "Move the pink plushie to the front of the table."
+QHAT = 0.771
 
 
 @pytest.fixture(scope="module")
