@@ -16,7 +16,7 @@ def add_backend_args(p: argparse.ArgumentParser) -> None:
                    help="embedded: llama.cpp in process; openai: an OpenAI-compatible server")
     g.add_argument("--model-path", default=None,
                    help="GGUF file for the embedded backend (default: the packaged Gemma 3 270M)")
-    g.add_argument("--n-threads", type=int, default=2, help="CPU threads of the embedded backend")
+    g.add_argument("--n-threads", type=int, default=1, help="CPU threads of the embedded backend (1 is fastest for the 270M model: thread barriers dominate, and collapse under any other load)")
     g.add_argument("--base-url", default=None,
                    help="server URL for --backend openai, e.g. http://127.0.0.1:8000")
     g.add_argument("--model", default=None, help="model name for --backend openai")

@@ -23,7 +23,7 @@ class BackendConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: Literal["embedded", "openai"] = "embedded"
     model_path: str | None = None
-    n_threads: int = Field(2, ge=1)
+    n_threads: int = Field(1, ge=1)
     n_ctx: int = Field(2048, ge=256)
     seed: int = 0
     base_url: str | None = None

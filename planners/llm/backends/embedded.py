@@ -60,10 +60,11 @@ def _log_softmax(row: np.ndarray) -> np.ndarray:
 class EmbeddedBackend(LLMBackend):
     """Gemma (or any GGUF) via llama.cpp, CPU, no network."""
 
-    def __init__(self, model_path: str | None = None, n_threads: int = 2, n_ctx: int = 2048,
+    def __init__(self, model_path: str | None = None, n_threads: int = 1, n_ctx: int = 2048,
                  seed: int = 0, n_batch: int = 512, decode_threads: int = 1):
-        """``n_threads`` evaluate prompts; ``decode_threads`` run one-token steps (one thread
-        is fastest for a 270M model on a shared CPU: thread barriers dominate otherwise)."""
+        """``n_threads`` evaluate prompts; ``decode_threads`` run one-token steps. One thread
+        is the default: for a 270M model thread barriers dominate, and with two threads an
+        MCQA decision took 8x longer (47 s vs 5.9 s) as soon as another process used a core."""
         from llama_cpp import Llama
         from llama_cpp._utils import suppress_stdout_stderr
 
