@@ -6,10 +6,12 @@ decodes only its own tokens. Logits are read from the context directly (logits_a
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import functools
 import hashlib
 import os
+import weakref
 from collections import OrderedDict
 from pathlib import Path
 from typing import Sequence
@@ -25,6 +27,11 @@ MAX_SAVED_PREFIXES = 32
 # grid of positions and reuses cached tokens only up to a grid point: cached and uncached
 # evaluations then run the very same batches and agree exactly.
 GRID = 32
+
+# Models still open at exit are closed while llama.cpp's bindings are alive (their own
+# __del__ would run after the bindings are torn down and print a TypeError).
+_OPEN: "weakref.WeakSet[EmbeddedBackend]" = weakref.WeakSet()
+atexit.register(lambda: [backend.close() for backend in list(_OPEN)])
 
 
 @functools.lru_cache(maxsize=None)
@@ -83,6 +90,12 @@ class EmbeddedBackend(LLMBackend):
         self._states: OrderedDict[tuple[int, ...], bytes] = OrderedDict()
         self._exact_len = 0  # leading KV tokens decoded on the grid
         self.decoded_tokens = 0  # tokens actually run through the model (for benchmarks)
+        _OPEN.add(self)
+
+    def close(self) -> None:
+        """Free the model and its context (the backend is unusable afterwards)."""
+        self._llm.close()
+        _OPEN.discard(self)
 
     # -- token-level evaluation with prefix reuse ------------------------------------
     def tokenize(self, text: str, bos: bool = True) -> list[int]:
