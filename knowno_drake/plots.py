@@ -4,22 +4,27 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from calibration.atomic import atomic_write  # noqa: E402
+from calibration.atomic import atomic_write
 
 LABELS = {"knowno": "KnowNo", "simple": "Simple Set", "ensemble": "Ensemble Set",
           "prompt": "Prompt Set", "binary": "Binary", "nohelp": "No Help",
           "rawprob": "CP w/ RawProb", "perplexity": "CP w/ Perplexity"}
 
 
+def _pyplot():
+    """matplotlib, headless; imported on first plot (it costs ~0.5 s at CLI start-up)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def _save(fig, path: Path) -> None:
     with atomic_write(path, "wb") as f:
         fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    _pyplot().close(fig)
 
 
 def plot_success_curves(rows: Sequence[dict], out_dir: str | Path, target: float | None = None) -> list[Path]:
@@ -28,7 +33,7 @@ def plot_success_curves(rows: Sequence[dict], out_dir: str | Path, target: float
     paths = []
     for x_key, x_label, name in (("set_size", "Average prediction set size", "success_vs_set_size.png"),
                                  ("help_rate", "Human help rate (per step)", "success_vs_help.png")):
-        fig, ax = plt.subplots(figsize=(5.5, 4))
+        fig, ax = _pyplot().subplots(figsize=(5.5, 4))
         for method in dict.fromkeys(r["method"] for r in rows):
             pts = sorted((r[x_key], r["task_success"]) for r in rows
                          if r["method"] == method and r[x_key] is not None)
@@ -50,7 +55,7 @@ def plot_deviation(deviations: dict[str, dict[str, float]], path: str | Path, ta
     """Bars of (empirical - target) task success per setting and method (paper figure 2)."""
     settings = list(deviations)
     methods = list(dict.fromkeys(m for d in deviations.values() for m in d))
-    fig, ax = plt.subplots(figsize=(1.5 + 1.2 * len(settings) * max(1, len(methods)) / 3, 4))
+    fig, ax = _pyplot().subplots(figsize=(1.5 + 1.2 * len(settings) * max(1, len(methods)) / 3, 4))
     width = 0.8 / max(1, len(methods))
     for i, method in enumerate(methods):
         xs = [j + i * width for j in range(len(settings))]
