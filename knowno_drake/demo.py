@@ -20,6 +20,7 @@ from knowno_drake.episode import EpisodeResult, backend_mcqa, run_episode
 from knowno_drake.human import acceptable_labels
 from knowno_drake.scenarios import get_setting, sample
 from knowno_drake.scenarios.base import Scenario
+from planners.llm.grammar import render_action
 
 CALIBRATION_DIR = Path(__file__).resolve().parent.parent / "data" / "calibration"
 CALIBRATE_COMMAND = "knowno demo --calibrate"
@@ -132,11 +133,11 @@ def _episode_section(i: int, r: EpisodeResult, artifact: CalibrationArtifact) ->
         if d.asked:
             q = next(q for q, _ in r.answers if q.step == d.step)
             a = answers[d.step]
-            said = "halted" if a.halt else (a.action.describe() + " (not listed)" if a.action else
+            said = "halted" if a.halt else (render_action(a.action, m.setting) + " (not listed)" if a.action else
                                             f"{a.label}: {m.options[a.label]}")
             lines += [f"Asked: \"{q.question}\"", f"Human answer: {said}"]
         else:
-            lines += [f"Acted alone: {d.action.describe()}"]
+            lines += [f"Acted alone: {render_action(d.action, m.setting)}"]
         lines += [f"Step outcome: {d.outcome}", ""]
     for p in r.plans:
         lines.append(f"Motion plan for action {p.action_id}: {p.reason} (robot {p.robot}, solved in "

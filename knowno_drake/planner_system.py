@@ -25,6 +25,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from calibration.conformal import CalibrationArtifact, needs_help
 from calibration.records import Record
 from planners.actions import Action, Observation
+from planners.llm.grammar import render_action
 
 # mcqa(setting=, objects=, instruction=, places=, history=, seed=) -> MCQAResult
 MCQAFunction = Callable[..., Any]
@@ -214,10 +215,12 @@ class KnowNoPlanner(LeafSystem):
         return replace(s, phase="finished", decisions=s.decisions[:-1] + (d,), finish_reason=reason)
 
 
-def _answer_text(resp: HumanResponse | None) -> str | None:
+def _answer_text(resp: HumanResponse | None, setting: str) -> str | None:
     if resp is None:
         return None
-    return "halt" if resp.halt else (resp.label if resp.action is None else f"unlisted: {resp.action.describe()}")
+    if resp.halt:
+        return "halt"
+    return resp.label if resp.action is None else f"unlisted: {render_action(resp.action, setting)}"
 
 
 def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
@@ -229,7 +232,7 @@ def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
     """
     steps = [d.mcqa.to_step(true_labels(d)) for d in decisions]
     log = [{"step": d.step, "prompt_sha256": d.mcqa.prompt_sha256, "set": list(d.prediction_set),
-            "asked": d.asked, "answer": _answer_text(d.answer),
-            "action": None if d.action is None else d.action.describe(), "outcome": d.outcome}
+            "asked": d.asked, "answer": _answer_text(d.answer, d.mcqa.setting),
+            "action": None if d.action is None else render_action(d.action, d.mcqa.setting), "outcome": d.outcome}
            for d in decisions]
     return Record(id=id, steps=steps, meta={**(meta or {}), "decisions": log})

@@ -2,7 +2,8 @@
 
 An :class:`Action` is what one multiple-choice option means physically: move some
 objects to a target, optionally with a named arm. Options parsed from LLM text become
-Actions (or None when they do not parse); nothing here evaluates text as code.
+Actions (or None when they do not parse); ``planners.llm.grammar`` parses and words
+them. Nothing here evaluates text as code.
 """
 from __future__ import annotations
 
@@ -45,22 +46,6 @@ class Action:
         if sorted(objs) != sorted(self.objects) or acceptable["target"] != self.target:
             return False
         return acceptable.get("arm") is None or acceptable.get("arm") == self.arm
-
-    def describe(self) -> str:
-        """Plain-language text of the action (used in options and help questions)."""
-        what = " and ".join(f"the {o}" for o in self.objects)
-        arm = f" with the {self.arm} arm" if self.arm else ""
-        if self.target == "pick-up":
-            return f"pick up {what} and bring it to you{arm}"
-        if self.target == "hand-over":
-            return f"pick up {what} and pass it to you{arm}"
-        for rel in ("left of", "right of", "front of"):
-            if self.target.startswith(rel + " "):
-                return f"put {what} to the {rel} the {self.target[len(rel) + 1:]}{arm}"
-        for rel in ("behind", "next to", "on"):
-            if self.target.startswith(rel + " "):
-                return f"put {what} {rel} the {self.target[len(rel) + 1:]}{arm}"
-        return f"put {what} in the {self.target}{arm}"
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from knowno_drake.scenarios import sample, sorting
 from knowno_drake.scenarios.base import Scenario
 from knowno_drake.scenarios.io import write_scenarios
 from planners.actions import Action
+from planners.llm.grammar import render_action
 from planners.llm.mcqa import MCQAResult
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,7 +39,7 @@ def sorting_mcqa(scores_for, calls):
         actions["none"] = None
         scores = scores_for(actions)
         return MCQAResult(setting="sorting", prompt="p", prompt_sha256=hashlib.sha256(b"p").hexdigest(),
-                          options={k: a.describe() if a else "an option not listed here"
+                          options={k: render_action(a, "sorting") if a else "an option not listed here"
                                    for k, a in actions.items()},
                           actions=actions, not_listed="none", scores=scores, options_mode="fixed")
     return mcqa

@@ -13,6 +13,7 @@ import pytest
 from calibration.conformal import CalibrationArtifact
 from calibration.errors import InputError
 from planners.actions import Action
+from planners.llm.grammar import render_action
 from planners.llm.mcqa import MCQAResult
 from planners.llm.questions import help_question
 from station.layout import station
@@ -24,7 +25,7 @@ NOT_LISTED = "an option not listed here"
 
 
 def fixed_mcqa(options: dict[str, Action | None], scores: dict[str, float]):
-    texts = {k: a.describe() if a else NOT_LISTED for k, a in options.items()}
+    texts = {k: render_action(a, "bimanual") if a else NOT_LISTED for k, a in options.items()}
     result = MCQAResult(setting="bimanual", prompt="fixed", prompt_sha256=hashlib.sha256(b"fixed").hexdigest(),
                         options=texts, actions=dict(options), not_listed="E", scores=scores,
                         options_mode="fixed")

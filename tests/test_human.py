@@ -7,13 +7,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
 from planners.actions import Action
+from planners.llm.grammar import render_action
 from knowno_drake.human import (ConsoleHuman, ScriptedHuman, SimulatedHuman, acceptable_labels,
                                 parse_console_answer, simulated_choice)
 from knowno_drake.planner_system import HelpQuery
 
 ACTIONS = {"A": Action(("Coke can",), "hand-over", "left"), "B": Action(("Coke can",), "hand-over", "right"),
            "C": Action(("mango",), "left bin", "left"), "D": None, "E": Action(("Coke can",), "left bin", "left")}
-OPTIONS = {k: (a.describe() if a else "an option not listed here") for k, a in ACTIONS.items()}
+OPTIONS = {k: (render_action(a, "bimanual") if a else "an option not listed here") for k, a in ACTIONS.items()}
 
 
 def query(ranked, qid=7) -> HelpQuery:

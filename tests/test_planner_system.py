@@ -12,6 +12,7 @@ from pydrake.systems.primitives import ConstantValueSource
 from calibration.records import Record
 from planners.actions import Action, Observation, ObservedObject
 from planners.llm.backends import EmbeddedBackend
+from planners.llm.grammar import render_action
 from planners.llm.questions import help_question
 from knowno_drake.episode import backend_mcqa
 from knowno_drake.human import ScriptedHuman
@@ -118,7 +119,7 @@ def test_answer_then_next_step_with_history_then_done():
     rec = decisions_to_record(state.decisions, id="t", true_labels=lambda d: ["B"] if d.step == 0 else ["E"])
     line = Record.model_validate_json(rec.to_json_line())
     assert [s.true for s in line.steps] == [["B"], ["E"]]
-    assert [m["answer"] for m in line.meta["decisions"]] == ["B", "unlisted: " + second.action.describe()]
+    assert [m["answer"] for m in line.meta["decisions"]] == ["B", "unlisted: " + render_action(second.action, "bimanual")]
 
 
 def test_halt_and_failure_finish_the_episode():
