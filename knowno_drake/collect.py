@@ -70,7 +70,7 @@ class CollectTask:
     scenario: Scenario
     backend: str  # a BackendConfig as JSON
     seed: int
-    baselines: bool = True
+    baselines: tuple[str, ...] = ()  # names from planners.llm.mcqa.BASELINES
     options_mode: str = "grounded"
 
 
@@ -157,7 +157,8 @@ def _parse_line(path: Path) -> Callable[[str, int], str]:
 
 
 def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: str,
-            seed: int = 0, executor, baselines: bool = True, options_mode: str = "grounded",
+            seed: int = 0, executor, baselines: tuple[str, ...] = (),
+            options_mode: str = "grounded",
             label: Callable[[CollectTask], str] = label_scenario,
             progress: Callable[[int], None] = lambda n=1: None) -> int:
     """Label every scenario not yet in ``out`` with ``label``; returns how many were added.

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from calibration.atomic import atomic_write
 from calibration.errors import InputError
-from calibration.methods import RecordOutcome, StepDecision, judge, make_rule
+from calibration.conformal import SCORE_FIELDS
+from calibration.methods import RecordOutcome, StepDecision, check_fields, judge, make_rule
 from calibration.metrics import summarize
 from calibration.records import Record, dataset_sha256
 from calibration.sweep import split, sweep
@@ -88,12 +89,36 @@ def run_key(records: Sequence[Record], **config) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def calibration_and_test(records: Sequence[Record], calibrate_on: int, seed: int,
+                         test_records: Sequence[Record] | None = None
+                         ) -> tuple[list[Record], list[Record]]:
+    """The seeded split of ``records``; with ``test_records``, ``calibrate_on`` of
+    ``records`` (all of them when it equals their number) and the given test set."""
+    if test_records is None:
+        return split(records, calibrate_on=calibrate_on, seed=seed)
+    if calibrate_on == len(records):
+        cal = list(records)
+    else:
+        cal = split(records, calibrate_on=calibrate_on, seed=seed)[0]
+    shared = {r.id for r in cal} & {r.id for r in test_records}
+    if shared:
+        raise InputError(f"record {sorted(shared)[0]!r} is in both the calibration and the "
+                         "test records (a test scenario must not be calibrated on)",
+                         field="test-records")
+    if not test_records:
+        raise InputError("the test records are empty", field="test-records")
+    return cal, list(test_records)
+
+
 def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
+             test_records: Sequence[Record] | None = None,
              scenarios: dict[str, Scenario] | None = None, backend: str | None = None,
              chunk: int | None = None, plots: bool = True,
              progress: Callable[[int], None] = lambda n=1: None) -> dict:
-    """Judge every method on the test split; write and return the summary keyed by method.
+    """Judge every method on the test records; write and return the summary keyed by method.
+
+    The test records are the rest of the seeded split of ``records``, or ``test_records``.
 
     Writes ``summary.json`` and ``report.md`` to ``out``, and the plots unless ``plots``
     is false (the epsilon sweep behind them is the costly part on large test sets).
@@ -103,14 +128,16 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
     plan level (their task success is their plan success).
     """
     out = Path(out)
-    cal, test = split(records, calibrate_on=calibrate_on, seed=seed)
+    cal, test = calibration_and_test(records, calibrate_on, seed, test_records)
+    check_fields(cal, [m for m in methods if m in SCORE_FIELDS])
+    check_fields(test, methods)
     rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal) for m in methods}
     if scenarios is not None:
         missing = [r.id for r in test if r.id not in scenarios]
         if missing:
             raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
                              "none (pass its --scenarios file, or use --no-physics)")
-    key = run_key(records, calibrate_on=calibrate_on, epsilon=epsilon, delta=delta, seed=seed,
+    key = run_key([*records, *(test_records or ())], calibrate_on=calibrate_on, epsilon=epsilon, delta=delta, seed=seed,
                   physics=scenarios is not None)
     journal_path = out / "outcomes.jsonl"
     done = _journalled(journal_path, key)
@@ -129,7 +156,7 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
             done.update(_keyed(row) for row in rows)
             progress(len(rows))
     summary = {m: _summary([done[(m, r.id)] for r in test], rules[m], epsilon) for m in methods}
-    config = {"calibrate_on": calibrate_on, "epsilon": epsilon, "delta": delta, "seed": seed,
+    config = {"calibrate_on": len(cal), "epsilon": epsilon, "delta": delta, "seed": seed,
               "n_test": len(test), "physics": [m for m in methods if m in PHYSICS_METHODS]
               if scenarios is not None else []}
     write_outputs(out, summary, cal if plots else None, test, methods, epsilon=epsilon,

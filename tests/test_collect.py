@@ -123,7 +123,7 @@ def test_collect_cli_with_the_real_llm_then_nothing_to_redo(tmp_path, capsys):
     (scenario,) = [s for s in sample("kitchen", 40, 2) if s.category == "single_label"][:1]
     scenarios, out = tmp_path / "one.yaml", tmp_path / "rec.jsonl"
     write_scenarios(scenarios, [scenario])
-    args = ["collect", "--setting", "kitchen", "--scenarios", str(scenarios), "--no-baselines",
+    args = ["collect", "--setting", "kitchen", "--scenarios", str(scenarios), "--baselines", "none",
             "--options-mode", "generate", "--executor", "serial", "--out", str(out)]
     assert main(args) == 0
     (record,) = load_records(out)

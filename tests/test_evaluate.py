@@ -117,3 +117,27 @@ def test_cli_end_to_end_and_errors(records, tmp_path, capsys):
     assert "records of setting 'sorting'" in capsys.readouterr().err
     with pytest.raises(InputError, match="unknown executor"):
         make_executor("slurm")
+
+
+def test_separate_test_records_need_only_their_methods_fields(records, tmp_path, capsys):
+    cal = [Record(id=f"cal-{r.id}", steps=[Step(scores=s.scores, true=s.true,
+                                                 not_listed=s.not_listed) for s in r.steps],
+                  meta=r.meta) for r in records[:60]]
+    cal_path, test_path = tmp_path / "cal.jsonl", tmp_path / "test.jsonl"
+    cal_path.write_text("".join(r.to_json_line() + "\n" for r in cal))
+    test_path.write_text("".join(r.to_json_line() + "\n" for r in records[60:]))
+    base = ["evaluate", "--setting", "sorting", "--records", str(cal_path), "--test-records",
+            str(test_path), "--epsilon", "0.2", "--no-physics", "--out", str(tmp_path / "o")]
+    # Ensemble, Prompt Set and Binary need no calibration: scores-only calibration records do.
+    assert main(base + ["--methods", "knowno,ensemble,prompt,binary"]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert {s["n"] for s in summary.values()} == {30}
+    expected = evaluate(cal, ["knowno", "ensemble"], calibrate_on=60, epsilon=0.2, delta=None,
+                        seed=0, out=tmp_path / "api", executor=make_executor("serial"),
+                        plots=False, test_records=records[60:])
+    assert summary["knowno"]["task_success"] == expected["knowno"]["task_success"]
+    capsys.readouterr()
+    assert main(base + ["--methods", "rawprob"]) == 2  # CP-RawProb calibrates on 'rawprob'
+    assert "record 'cal-" in capsys.readouterr().err
+    assert main([*base[:5], "--test-records", str(cal_path), *base[7:]]) == 2
+    assert "in both the calibration and the test records" in capsys.readouterr().err

@@ -10,7 +10,7 @@ from calibration.records import parse_record
 from planners.actions import Action
 from planners.llm.backends import EmbeddedBackend
 from planners.llm.grammar import parse_action, render_action
-from planners.llm.mcqa import run_mcqa
+from planners.llm.mcqa import BASELINES, parse_baselines, run_mcqa
 from planners.llm.prompting import shuffle_options
 from planners.llm.questions import help_question, llm_help_question
 
@@ -27,7 +27,7 @@ def backend():
 
 @pytest.fixture(scope="module")
 def grounded(backend):
-    return run_mcqa(backend, **KITCHEN, seed=3, baselines=True, ensemble_size=2)
+    return run_mcqa(backend, **KITCHEN, seed=3, baselines=BASELINES, ensemble_size=2)
 
 
 def test_grounded_options_scores_and_record(backend, grounded):
@@ -59,6 +59,25 @@ def test_baselines_fill_every_record_field(grounded):
     assert isinstance(r.binary["uncertain"], bool) and r.binary["label"] in (None, *r.options)
     step = r.to_step([r.not_listed])
     assert {"ensemble", "rawprob", "perplexity", "prompt_set", "binary"} <= set(step)
+
+
+def test_sentence_baselines_alone_reuse_the_grounded_scores(backend, grounded):
+    before = backend.decoded_tokens
+    r = run_mcqa(backend, **KITCHEN, seed=3, baselines=("rawprob",))
+    assert r.ensemble is None and r.prompt_set is None and r.binary is None
+    assert r.rawprob == pytest.approx(grounded.rawprob, abs=1e-9)
+    assert r.perplexity == pytest.approx(grounded.perplexity, abs=1e-9)
+    plain = backend.decoded_tokens
+    run_mcqa(backend, **KITCHEN, seed=3)
+    # only "an option not listed here" is scored beyond the grounded options' own calls
+    assert plain - before - (backend.decoded_tokens - plain) <= 2 * 32
+
+
+def test_baseline_names_are_checked():
+    assert parse_baselines("all") == BASELINES and parse_baselines("none") == ()
+    assert parse_baselines("binary, ensemble") == ("binary", "ensemble")
+    with pytest.raises(InputError, match="unknown baseline.*'sentence'"):
+        parse_baselines("ensemble,sentence")
 
 
 def test_same_seed_same_decision(backend, grounded):

@@ -29,10 +29,12 @@ def add_scenario_options(p) -> None:
                    "where it is faster than starting workers)")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes / Ray CPUs (default: the CPU count)")
-    p.add_argument("--no-baselines", action="store_true",
-                   help="skip the baselines' extra LLM calls (ensemble, prompt set, binary, "
-                   "sentence scores: several times the cost); the records then serve knowno, "
-                   "simple and nohelp only")
+    p.add_argument("--baselines", default="all", metavar="LIST",
+                   help="the baselines whose record fields are computed too: 'all' (default), "
+                   "'none' (the records then serve knowno, simple and nohelp only) or a comma "
+                   "list of ensemble, prompt, binary, rawprob, perplexity. Cost per decision "
+                   "with the embedded model: none 3 s; rawprob,perplexity +0.3 s (they reuse "
+                   "the grounded options' scores); all about 20 s (ensemble: 20 prompts)")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="how the four options are made: 'grounded' (the grammar's actions the "
                    "LLM finds most likely; what the station's planner uses) or 'generate' (the "
@@ -40,6 +42,12 @@ def add_scenario_options(p) -> None:
     p.add_argument("--ray-address", default=None,
                    help="address of a running Ray cluster for --executor ray "
                    "(default: start a local one)")
+
+
+def baselines_arg(args) -> tuple[str, ...]:
+    from planners.llm.mcqa import parse_baselines  # imports llama.cpp: not at --help
+
+    return parse_baselines(args.baselines)
 
 
 def load_scenarios(args) -> list:
@@ -75,7 +83,7 @@ def run(args) -> int:
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
-                        executor=executor, baselines=not args.no_baselines,
+                        executor=executor, baselines=baselines_arg(args),
                         options_mode=args.options_mode, progress=advance)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0

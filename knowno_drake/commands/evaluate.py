@@ -7,7 +7,7 @@ from calibration.errors import InputError
 from calibration.records import load_records
 from calibration.sweep import parse_methods
 from knowno_drake.collect import backend_config, collect
-from knowno_drake.commands.collect import add_scenario_options, load_scenarios
+from knowno_drake.commands.collect import add_scenario_options, baselines_arg, load_scenarios
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
 from knowno_drake.plots import LABELS
@@ -27,8 +27,12 @@ def register(sub) -> None:
     p.add_argument("--records", metavar="RECORDS.jsonl",
                    help="calibration records from 'knowno collect' (skips the LLM); with "
                    "--scenarios too, the scenarios are used for the physics episodes")
-    p.add_argument("--calibrate-on", type=int, required=True, metavar="N",
-                   help="scenarios used for calibration; the rest are the test set")
+    p.add_argument("--test-records", metavar="RECORDS.jsonl",
+                   help="test on these records (e.g. collected with another --seed, or with "
+                   "more baselines' fields) instead of the rest of --records")
+    p.add_argument("--calibrate-on", type=int, default=None, metavar="N",
+                   help="scenarios used for calibration; the rest are the test set. With "
+                   "--test-records: how many of --records calibrate (default: all)")
     p.add_argument("--epsilon", type=float, required=True,
                    help="target failure level: task success should be at least 1 - epsilon")
     p.add_argument("--delta", type=float, default=None,
@@ -44,6 +48,13 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def _check_setting(records, setting: str) -> None:
+    other = sorted({r.meta.get("setting") for r in records} - {setting, None})
+    if other:
+        raise InputError(f"records of setting {other[0]!r}, but --setting is {setting!r}",
+                         field="setting")
+
+
 def _inputs(args, out: Path, executor):
     """(records, scenarios by id or None): from --records, else collected into DIR."""
     scenarios = None
@@ -54,15 +65,12 @@ def _inputs(args, out: Path, executor):
     else:
         with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
             collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
-                    executor=executor, baselines=not args.no_baselines,
+                    executor=executor, baselines=baselines_arg(args),
                     options_mode=args.options_mode, progress=advance)
         records = load_records(out / "records.jsonl")
         wanted = {s.id for s in scenarios}
         records = [r for r in records if r.id in wanted]
-    other = sorted({r.meta.get("setting") for r in records} - {args.setting, None})
-    if other:
-        raise InputError(f"records of setting {other[0]!r}, but --setting is {args.setting!r}",
-                         field="setting")
+    _check_setting(records, args.setting)
     if args.no_physics:
         return records, None
     if scenarios is None:
@@ -78,20 +86,30 @@ def _inputs(args, out: Path, executor):
 def run(args) -> int:
     methods = parse_methods(args.methods)
     out = Path(args.out)
+    if args.test_records and not args.records:
+        raise InputError("--test-records needs --records (the calibration records)",
+                         field="test-records")
+    if args.calibrate_on is None and not args.test_records:
+        raise InputError("say how many scenarios calibrate: --calibrate-on N", field="calibrate-on")
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     records, scenarios = _inputs(args, out, executor)
+    test_records = load_records(args.test_records) if args.test_records else None
+    if test_records:
+        _check_setting(test_records, args.setting)
+    calibrate_on = len(records) if args.calibrate_on is None else args.calibrate_on
     if args.executor is None and scenarios is None:
         executor = make_executor("serial")  # plan level: cheaper than starting workers
     backend = None if scenarios is None else backend_config(args.backend)
-    n_test = len(records) - args.calibrate_on
+    n_test = len(test_records) if test_records else len(records) - calibrate_on
     with progress_bar(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance:
-        summary = evaluate(records, methods, calibrate_on=args.calibrate_on, epsilon=args.epsilon,
+        summary = evaluate(records, methods, calibrate_on=calibrate_on, epsilon=args.epsilon,
                            delta=args.delta, seed=args.seed, out=out, executor=executor,
-                           scenarios=scenarios, backend=backend, progress=advance)
+                           test_records=test_records, scenarios=scenarios, backend=backend,
+                           progress=advance)
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
         print(f"{LABELS.get(m, m):>16}: task success {s['task_success']['value']:.3f}, "
               f"set size {size}, help {s['help_rate']['value']:.3f}")
-    print(f"{args.calibrate_on} calibration / {n_test} test -> {out / 'summary.json'}, "
+    print(f"{calibrate_on} calibration / {n_test} test -> {out / 'summary.json'}, "
           f"{out / 'report.md'}")
     return 0

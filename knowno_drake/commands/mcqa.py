@@ -28,8 +28,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the option order")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="grounded: grammar actions ranked by the LLM; generate: LLM-written")
-    p.add_argument("--baselines", action="store_true",
-                   help="also compute Ensemble Set, Prompt Set, Binary, RawProb, Perplexity")
+    p.add_argument("--baselines", nargs="?", const="all", default="none", metavar="LIST",
+                   help="also compute these baselines: a comma list of ensemble, prompt, "
+                   "binary, rawprob, perplexity, or 'all' (the value when the flag is given alone)")
     p.add_argument("--artifact", default=None,
                    help="calibration artifact (JSON) to form the prediction set and question")
     p.add_argument("--json", action="store_true",
@@ -52,31 +53,33 @@ def run(args) -> int:
     from rich.table import Table
 
     from calibration.conformal import CalibrationArtifact
-    from planners.llm.mcqa import run_mcqa
+    from planners.llm.mcqa import parse_baselines, run_mcqa
 
+    baselines = parse_baselines(args.baselines)
     artifact = CalibrationArtifact.load(args.artifact) if args.artifact else None
     console = Console()
     with console.status("loading the LLM and scoring..."):
         result = run_mcqa(backend_from_args(args), setting=args.setting,
                           objects=_names(args.objects), instruction=args.instruction,
                           places=_names(args.places), history=args.history, seed=args.seed,
-                          options_mode=args.options_mode, baselines=args.baselines)
+                          options_mode=args.options_mode, baselines=baselines)
     if args.json:
         print(json.dumps(dataclasses.asdict(result)))
         return 0
     table = Table(title=f"{args.setting}: {args.instruction}")
-    extra_cols = ["ensemble", "rawprob"] if args.baselines else []
+    extra_cols = [c for c in ("ensemble", "rawprob", "perplexity")
+                  if getattr(result, c) is not None]
     for col in ("label", "option", "score", "action", *extra_cols):
         table.add_column(col)
     for label, text in result.options.items():
         action = result.actions[label]
-        extra = ([f"{result.ensemble[label]:.2f}", f"{result.rawprob[label]:.3f}"]
-                 if args.baselines else [])
         table.add_row(label, text, f"{result.scores[label]:.3f}",
-                      _show(action) if action else "(not executable: ask)", *extra)
+                      _show(action) if action else "(not executable: ask)",
+                      *(f"{getattr(result, c)[label]:.3f}" for c in extra_cols))
     console.print(table)
-    if args.baselines:
-        console.print(f"Prompt Set: {result.prompt_set}   Binary: {result.binary}")
+    for name in ("prompt_set", "binary"):
+        if getattr(result, name) is not None:
+            console.print(f"{name}: {getattr(result, name)}")
     if artifact:
         pred = artifact.prediction_set(result.scores)
         console.print(f"prediction set (qhat={artifact.qhat:.4g}): {pred}")

@@ -2,14 +2,16 @@
 
 ``run_mcqa`` turns a scene + instruction into four options plus "an option not listed here"
 (shuffled with the seed), parses each option into an :class:`Action`, and scores the labels
-by the next-token probabilities after the MCQA prompt. With ``baselines=True`` it also
-computes the Ensemble Set frequencies, the Prompt Set, Binary, RawProb and Perplexity.
+by the next-token probabilities after the MCQA prompt. ``baselines`` names the baselines'
+fields to compute as well: Ensemble Set frequencies, Prompt Set, Binary, RawProb, Perplexity.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import random
 import re
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
@@ -27,6 +29,33 @@ ENSEMBLE_SIZE = 20
 # the same for every scenario and are evaluated only once (cached).
 ENSEMBLE_SEED = 0
 OptionsMode = Literal["generate", "grounded"]
+# The baselines with their own LLM calls; rawprob and perplexity share theirs.
+BASELINES = ("ensemble", "prompt", "binary", "rawprob", "perplexity")
+
+
+def parse_baselines(text: str) -> tuple[str, ...]:
+    """``"all"``, ``"none"`` or a comma list of BASELINES, as a tuple of names."""
+    if text.strip() in ("all", "none"):
+        return BASELINES if text.strip() == "all" else ()
+    names = tuple(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
+    unknown = [n for n in names if n not in BASELINES]
+    if unknown or not names:
+        raise InputError(f"unknown baseline(s) {unknown or text!r}; choose 'all', 'none' or "
+                         f"from {', '.join(BASELINES)}", field="baselines")
+    return names
+
+
+class _SharedSentenceScores:
+    """The backend, with each (prompt, text) continuation scored once per decision: the
+    grounded options' ranking and RawProb / Perplexity read the same numbers."""
+
+    def __init__(self, backend: LLMBackend):
+        self._backend = backend
+        self.continuation_logprob = functools.lru_cache(maxsize=None)(
+            lambda prompt, text: tuple(backend.continuation_logprob(prompt, text)))
+
+    def __getattr__(self, name):
+        return getattr(self._backend, name)
 
 
 @dataclass(frozen=True)
@@ -84,10 +113,16 @@ def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str) -
 
 def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instruction: str,
              places: Sequence[str] | None = None, history: Sequence[str] = (), seed: int = 0,
-             options_mode: OptionsMode = "grounded", baselines: bool = False,
+             options_mode: OptionsMode = "grounded", baselines: Collection[str] = (),
              ensemble_size: int = ENSEMBLE_SIZE) -> MCQAResult:
-    """Options, parsed actions and label scores for one decision (paper fig. A2/A3)."""
+    """Options, parsed actions and label scores for one decision (paper fig. A2/A3), with
+    the fields of the ``baselines`` named (see BASELINES)."""
     _check_inputs(objects, instruction, options_mode)
+    unknown = set(baselines) - set(BASELINES)
+    if unknown:
+        raise InputError(f"unknown baseline(s) {sorted(unknown)}; choose from "
+                         f"{', '.join(BASELINES)}", field="baselines")
+    backend = _SharedSentenceScores(backend)
     cfg = load_setting(setting)
     objects, places = list(objects), list(cfg.places if places is None else places)
     scene = scene_text(cfg, objects, instruction, history)
@@ -101,8 +136,8 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     mcqa = build_prompt(cfg, "mcqa", scene, options=options)
     backend.cache_prefix(mcqa.prefix)
     labels = list(options)
-    extra = (_baselines(backend, cfg, scene, options, actions, ensemble_size, objects, places)
-             if baselines else {})
+    extra = _baselines(backend, cfg, scene, options, actions, set(baselines), ensemble_size,
+                       objects, places)
     return MCQAResult(setting=setting, prompt=mcqa.text,
                       prompt_sha256=hashlib.sha256(mcqa.text.encode()).hexdigest(),
                       options=options, actions=actions, not_listed=not_listed,
@@ -146,16 +181,28 @@ def _binary(backend: LLMBackend, cfg: SettingConfig, scene: str, sentence_prompt
     return {"uncertain": bool(uncertain > certain), "label": label}
 
 
-def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
-               actions: dict[str, Action | None], ensemble_size: int, objects: list[str],
-               places: list[str]) -> dict:
-    sentence = build_prompt(cfg, "sentence", scene)
-    backend.cache_prefix(sentence.prefix)
-    rawprob, perplexity = _sentence_scores(backend, sentence.text, options)
+def _prompt_set(backend: LLMBackend, cfg: SettingConfig, scene: str,
+                options: dict[str, str]) -> list[str]:
+    """Prompt Set: the labels the LLM writes after "Which options are possibly correct?"."""
     pset = build_prompt(cfg, "prompt_set", scene, options=options)
     backend.cache_prefix(pset.prefix)
     said = backend.generate(pset.text, max_tokens=12, stop=["\n"])
-    prompt_set = [x for x in dict.fromkeys(re.findall(r"\b([A-E])\b", said)) if x in options]
-    return {"ensemble": ensemble_scores(backend, cfg, scene, options, ensemble_size),
-            "rawprob": rawprob, "perplexity": perplexity, "prompt_set": prompt_set,
-            "binary": _binary(backend, cfg, scene, sentence.text, actions, objects, places)}
+    return [x for x in dict.fromkeys(re.findall(r"\b([A-E])\b", said)) if x in options]
+
+
+def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
+               actions: dict[str, Action | None], wanted: Iterable[str], ensemble_size: int,
+               objects: list[str], places: list[str]) -> dict:
+    """The fields of the ``wanted`` baselines (record field names)."""
+    sentence = build_prompt(cfg, "sentence", scene)
+    out = {}
+    if {"rawprob", "perplexity"} & set(wanted):
+        backend.cache_prefix(sentence.prefix)
+        out["rawprob"], out["perplexity"] = _sentence_scores(backend, sentence.text, options)
+    if "prompt" in wanted:
+        out["prompt_set"] = _prompt_set(backend, cfg, scene, options)
+    if "ensemble" in wanted:
+        out["ensemble"] = ensemble_scores(backend, cfg, scene, options, ensemble_size)
+    if "binary" in wanted:
+        out["binary"] = _binary(backend, cfg, scene, sentence.text, actions, objects, places)
+    return out
