@@ -145,10 +145,10 @@ def enumerate_actions(setting: str, objects: Sequence[str], places: Sequence[str
     for o, p in itertools.permutations(objects, 2):
         if o in movable:
             out += [Action((o,), f"{r} {p}".strip()) for r in rels]
-    if cfg.groupable:
-        groupable = [o for o in movable if any(w in o for w in cfg.groupable)]
+    for kind in cfg.groupable:  # several objects of one kind move together
+        groupable = [o for o in movable if kind in o]
         for k in range(2, len(groupable) + 1):
             for group in itertools.combinations(groupable, k):
                 out += [Action(group, f"{r} {p}".strip()) for p in objects for r in rels
-                        if p not in group and not any(w in p for w in cfg.groupable)]
+                        if p not in group]
     return out

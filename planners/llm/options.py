@@ -26,9 +26,11 @@ if TYPE_CHECKING:
 N_OPTIONS = 4
 _NUMBERING = re.compile(r"^\s*(?:[-*•]\s*)?(?:\(?[A-Ea-e1-9][).:\]]\s*)?")
 _STOP = {"put", "the", "a", "an", "in", "on", "of", "to", "it", "and", "with", "arm", "up"}
-# Candidates scored by the LLM in grounded mode (after the word-overlap pre-ranking); 12
-# gave 11 acceptable options of 32 in the measurement above, 8 gave 12 and is faster.
-GROUNDED_SHORTLIST = 8
+# Candidates scored by the LLM in grounded mode (after the word-overlap pre-ranking) is the
+# setting's ``shortlist``: 12 gave 11 acceptable options of 32 in the measurement above, 8
+# gave 12 and is faster. Tabletop ranks by word overlap alone (shortlist 4): of its 210-400
+# actions per scene, the LLM's top 4 of 8 held an acceptable one less often than the
+# overlap's top 4 (attribute 32 vs. 35 of 56 scenes, spatial 16 vs. 24 of 52).
 
 
 def parse_generated(text: str, n: int = N_OPTIONS) -> list[str]:
@@ -55,9 +57,30 @@ def generate_options(backend: LLMBackend, cfg: SettingConfig, scene: str, seed: 
     return parse_generated("A) " + raw)
 
 
+def _tokens(text: str, synonyms: dict[str, list[str]]) -> list[set[str]]:
+    """Each content word of ``text`` with its synonyms."""
+    return [{w, *synonyms.get(w, ())} for w in normalize(text).replace("-", " ").split()
+            if w not in _STOP]
+
+
 def _words(text: str, synonyms: dict[str, list[str]]) -> set[str]:
-    words = set(normalize(text).replace("-", " ").split()) - _STOP
-    return words | {s for w in words for s in synonyms.get(w, ())}
+    return set().union(*_tokens(text, synonyms))
+
+
+def _phrases(text: str, synonyms: dict[str, list[str]]) -> set[tuple[str, str]]:
+    """Two-word phrases of content words ("blue block", "behind red"), synonyms included."""
+    tokens = _tokens(text, synonyms)
+    return {(a, b) for x, y in zip(tokens, tokens[1:]) for a in x for b in y}
+
+
+def _counts(instruction: str, cfg: SettingConfig) -> set[int]:
+    """How many objects the instruction asks to move, from the setting's count words:
+    every count a word allows, one when it names none (empty: the setting has no cues)."""
+    if not cfg.counts:
+        return set()
+    words = normalize(instruction).replace("-", " ").split()
+    said = {n for w in words for n in cfg.counts.get(w, ())}
+    return said - {1} if said - {1} else {1}  # "a few" outweighs the article "a"
 
 
 def grounded_options(backend: LLMBackend, cfg: SettingConfig, scene: str, instruction: str,
@@ -66,15 +89,17 @@ def grounded_options(backend: LLMBackend, cfg: SettingConfig, scene: str, instru
     """The four grammar actions most likely under the LLM (mean token log-prob)."""
     done = [o for h in history if (a := parse_action(h, objects, places, cfg.name))
             for o in a.objects]
-    texts = list(dict.fromkeys(render_action(a, cfg.name)
-                               for a in enumerate_actions(cfg.name, objects, places, done)))
-    wanted = _words(instruction, cfg.synonyms)
+    actions = {render_action(a, cfg.name): a
+               for a in enumerate_actions(cfg.name, objects, places, done)}
+    wanted, counts = _words(instruction, cfg.synonyms), _counts(instruction, cfg)
+    phrases = _phrases(instruction, cfg.synonyms) if cfg.match_phrases else set()
 
     def overlap(text: str) -> float:
         w = _words(text, {})
-        return len(w & wanted) - 0.1 * len(w - wanted)
+        return (len(w & wanted) - 0.1 * len(w - wanted)
+                + (len(actions[text].objects) in counts) + len(_phrases(text, {}) & phrases))
 
-    shortlist = sorted(sorted(texts, key=overlap, reverse=True)[:GROUNDED_SHORTLIST])
+    shortlist = sorted(sorted(actions, key=overlap, reverse=True)[:cfg.shortlist])
     prompt = build_prompt(cfg, "sentence", scene).text
     mean = {t: sum(lp) / len(lp) for t in shortlist
             if (lp := backend.continuation_logprob(prompt, f" {t}."))}

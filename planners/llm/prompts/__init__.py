@@ -48,6 +48,12 @@ class SettingConfig(BaseModel):
     relations: list[str] = []
     plain_object_targets: bool = False
     synonyms: dict[str, list[str]] = {}
+    # Instruction words that say how many objects move (absent: the count is no cue).
+    counts: dict[str, list[int]] = {}
+    # Grounded options' pre-ranking also counts matching two-word phrases ("blue block").
+    match_phrases: bool = False
+    # Grounded options: how many word-overlap candidates the LLM ranks for the four options.
+    shortlist: int = Field(8, ge=4)
     examples: list[Example] = Field(min_length=20)
 
 

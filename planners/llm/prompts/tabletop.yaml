@@ -3,10 +3,17 @@ description: "We: You are a robot arm with a suction gripper above a table with 
 objects: [red block, yellow block, green block, red bowl, yellow bowl, green bowl]
 places: []
 surfaces: [block]
-groupable: [block]
+groupable: [block, bowl]
 relations: [left of, right of, front of, behind]
 plain_object_targets: true
+# Word overlap alone picks the four options (see planners/llm/options.py).
+shortlist: 4
+match_phrases: true
+counts: {a: [1], one: [1], single: [1], two: [2], pair: [2], three: [3], all: [3],
+         few: [2, 3], couple: [2], some: [2, 3], handful: [2, 3]}
 synonyms:
+  blocks: [block]
+  bowls: [bowl]
   cube: [block]
   cuboid: [block]
   box: [block]
