@@ -59,7 +59,7 @@ def plot_deviation(deviations: dict[str, dict[str, float]], path: str | Path, ta
     width = 0.8 / max(1, len(methods))
     for i, method in enumerate(methods):
         xs = [j + i * width for j in range(len(settings))]
-        ax.bar(xs, [deviations[s].get(method, 0.0) for s in settings], width,
+        ax.bar(xs, [deviations[s].get(method, float("nan")) for s in settings], width,
                label=LABELS.get(method, method))
     ax.axhline(0, color="black", lw=0.8)
     ax.set_xticks([j + width * (len(methods) - 1) / 2 for j in range(len(settings))], settings)

@@ -77,13 +77,14 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    baselines = baselines_arg(args)
     scenarios = load_scenarios(args)
     if args.save_scenarios:
         write_scenarios(args.save_scenarios, scenarios)
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
-                        executor=executor, baselines=baselines_arg(args),
+                        executor=executor, baselines=baselines,
                         options_mode=args.options_mode, progress=advance)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0

@@ -55,7 +55,7 @@ def _check_setting(records, setting: str) -> None:
                          field="setting")
 
 
-def _inputs(args, out: Path, executor):
+def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
     """(records, scenarios by id or None): from --records, else collected into DIR."""
     scenarios = None
     if args.scenarios or not args.records:
@@ -65,7 +65,7 @@ def _inputs(args, out: Path, executor):
     else:
         with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
             collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
-                    executor=executor, baselines=baselines_arg(args),
+                    executor=executor, baselines=baselines,
                     options_mode=args.options_mode, progress=advance)
         records = load_records(out / "records.jsonl")
         wanted = {s.id for s in scenarios}
@@ -91,8 +91,9 @@ def run(args) -> int:
                          field="test-records")
     if args.calibrate_on is None and not args.test_records:
         raise InputError("say how many scenarios calibrate: --calibrate-on N", field="calibrate-on")
+    baselines = baselines_arg(args)
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
-    records, scenarios = _inputs(args, out, executor)
+    records, scenarios = _inputs(args, out, executor, baselines)
     test_records = load_records(args.test_records) if args.test_records else None
     if test_records:
         _check_setting(test_records, args.setting)
