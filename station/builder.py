@@ -213,6 +213,13 @@ def _add_observations(builder, plant, scene_graph, scenario: Scenario, bodies: d
     return background
 
 
+def _frame_work_area(meshcat: Meshcat, area) -> None:
+    """Point Meshcat's camera at the objects, from across the table and above (its default
+    view from far away shows the station as a speck)."""
+    target = np.array([(area.x[0] + area.x[1]) / 2, (area.y[0] + area.y[1]) / 2, 0.1])
+    meshcat.SetCameraPose(target + [1.3, -0.5, 0.8], target)
+
+
 def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Station:
     """The station Diagram of ``scenario`` (see the module docstring for its ports)."""
     lay = scenario.layout
@@ -237,6 +244,7 @@ def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Stat
 
     visualizer = None
     if meshcat is not None:
+        _frame_work_area(meshcat, lay.object_area)
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
             publish_period=scenario.visualization.publish_period))
     diagram = builder.Build()
