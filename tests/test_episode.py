@@ -93,3 +93,19 @@ def test_demo_refuses_a_calibration_of_another_model(tmp_path):
     (tmp_path / "cal" / "bimanual.jsonl").write_text((tmp_path / "cal" / "tabletop.jsonl").read_text())
     with pytest.raises(InputError, match="not fitted on bimanual.jsonl"):
         load_calibration(manifest["model_sha256"], tmp_path / "cal")
+
+
+def test_bimanual_scenes_become_stations_without_overlaps():
+    """The sampler draws positions independently; the station moves objects off each
+    other, keeping which arms reach each one (what the instructions are about)."""
+    from station.scenario import placements
+    from knowno_drake.episode import station_scenario
+    from knowno_drake.scenarios import get_setting, sample
+
+    arms, moved = get_setting("bimanual").reachable_arms, 0
+    for s in sample("bimanual", 200, 0):
+        placed = {p.spec.name: p.position for p in placements(station_scenario(s))}
+        for name, (across, away) in s.meta["positions"].items():
+            assert arms(-placed[name][1]) == arms(across)
+            moved += abs(placed[name][0] - (0.38 + (away - 0.3) * 0.7)) > 1e-9
+    assert moved  # bimanual-0-5, -0-11 and others overlap as sampled
