@@ -1,11 +1,11 @@
-# knowno-drake: make install | make demo | make test | make bench
+# knowno-drake: make install | make demo | make test | make bench | make results
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # llama.cpp's native build uses AMX here and segfaults in decode: pin the ISA.
 export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test bench results clean
 
 install: $(STAMP)
 
@@ -24,6 +24,10 @@ test: install
 
 bench: install
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+# The README's results tables, from the collected records in data/records/ (a few minutes).
+results: install
+	$(PY) docs/results/make_results.py
 
 clean:
 	rm -rf out build *.egg-info

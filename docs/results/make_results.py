@@ -1,0 +1,152 @@
+"""The README's results: ``knowno evaluate`` on the collected records of every setting.
+
+Runs the evaluate command for each setting at 1-eps = 0.85 and 0.75 (delta = 0.01, plan
+level), then writes the tables, the KnowNo-vs-Simple-Set help reduction at matched plan
+success and the deviation plot into ``docs/results/`` and between the README's result
+markers. ``python docs/results/make_results.py`` (``make results``) reruns it all.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from calibration.records import load_records  # noqa: E402
+from calibration.sweep import evaluate_methods, sweep  # noqa: E402
+from knowno_drake.evaluate import calibration_and_test  # noqa: E402
+from knowno_drake.plots import LABELS, plot_deviation  # noqa: E402
+
+RECORDS, OUT, DOCS = ROOT / "data" / "records", ROOT / "out" / "results", ROOT / "docs" / "results"
+EPSILONS, DELTA, SEED, N_CAL, N_TEST = (0.15, 0.25), 0.01, 0, 400, 100
+ALL = "knowno,simple,ensemble,prompt,binary,nohelp,rawprob,perplexity"
+BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+# setting -> (calibration records, test records or None for the seeded split, methods)
+SETTINGS = {
+    "tabletop": ("tabletop-cal.jsonl", "tabletop-test.jsonl", ALL),
+    "sorting": ("sorting-nobaselines.jsonl", None, "knowno,simple,nohelp"),
+    "bimanual": ("bimanual-nobaselines.jsonl", None, "knowno,simple,nohelp"),
+    "kitchen": ("kitchen-nobaselines.jsonl", "kitchen-test.jsonl",
+                "knowno,simple,ensemble,prompt,binary,nohelp"),
+}
+# The paper's own numbers (PaLM-2L), where it reports them for the setting.
+PAPER = {
+    "tabletop": "Simulation, 1-ε = 0.85 (table A2, Attribute / Spatial / Numeric): KnowNo set "
+                "size 1.18 / 2.23 / 2.17, help 0.18 / 0.69 / 0.79; CP w/ RawProb 1.33 / 2.50 / "
+                "4.06, help 0.32 / 0.82 / 1.00; CP w/ Perplexity 1.35 / 2.67 / 4.06, help "
+                "0.36 / 0.88 / 1.00. Figure 3: KnowNo reaches each target with less help than "
+                "Simple Set and Ensemble Set; Prompt Set and Binary cannot be set to a target.",
+    "sorting": "Hardware multi-step, 1-ε = 0.75 (table 1): KnowNo plan / task success 0.76 / "
+               "0.74, set size 1.72, help 0.58 per step, 0.92 per trial; Simple Set (ε = 0.42, "
+               "matched plan success) 0.76 / 0.72, 2.04, 0.72, 1.00; No Help 0.41 / 0.38.",
+    "bimanual": "Hardware bimanual, ε = 0.15 (appendix A5): 84% plan success with 92% help.",
+    "kitchen": "Hardware mobile manipulation, 1-ε = 0.85 (table 2): KnowNo plan / task success "
+               "0.87 / 0.76, set size 2.22, help 0.67; Simple Set (matched plan success) "
+               "0.87 / 0.75, 2.38, 0.81; No Help 0.62 / 0.51.",
+}
+
+
+def inputs(setting: str):
+    cal_name, test_name, methods = SETTINGS[setting]
+    cal = load_records(RECORDS / cal_name)
+    test = load_records(RECORDS / test_name) if test_name else None
+    n_cal = min(N_CAL, len(cal) if test else len(cal) - N_TEST)
+    return cal_name, test_name, methods, cal, test, n_cal
+
+
+def run_evaluate(setting: str, eps: float) -> dict:
+    cal_name, test_name, methods, _, _, n_cal = inputs(setting)
+    out = OUT / f"{setting}-{eps}"
+    cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
+           "--records", str(RECORDS / cal_name), "--calibrate-on", str(n_cal),
+           "--epsilon", str(eps), "--delta", str(DELTA), "--methods", methods,
+           "--no-physics", "--seed", str(SEED), "--out", str(out)]
+    if test_name:
+        cmd += ["--test-records", str(RECORDS / test_name)]
+    subprocess.run(cmd, check=True, cwd=ROOT)
+    return json.loads((out / "summary.json").read_text())
+
+
+def help_reduction(setting: str, eps: float, knowno: dict) -> str:
+    """Simple Set's help at the smallest eps whose plan success matches KnowNo's (as the
+    paper compares them), minus KnowNo's."""
+    *_, cal, test, n_cal = inputs(setting)
+    cal, test = calibration_and_test(cal, n_cal, SEED, test)
+    grid = [round(0.01 * i, 2) for i in range(1, 61)]
+    rows = [r for r in sweep(cal, test, ["simple"], grid, delta=DELTA)
+            if r["plan_success"] >= knowno["plan_success"]["value"] - 1e-9]
+    if not rows:
+        return "Simple Set never matches KnowNo's plan success"
+    best = min(rows, key=lambda r: r["help_rate"])
+    return (f"{best['help_rate'] - knowno['help_rate']['value']:+.2f} "
+            f"(Simple Set ε = {best['epsilon']:.2f}: help {best['help_rate']:.2f})")
+
+
+def by_category(setting: str, eps: float, methods: list[str]) -> str:
+    """Set size and help per ambiguity type (the paper's table A2 for tabletop)."""
+    *_, cal, test, n_cal = inputs(setting)
+    cal, test = calibration_and_test(cal, n_cal, SEED, test)
+    cats = sorted({r.meta["category"] for r in test})
+    lines = [f"By ambiguity type at 1-ε = {1 - eps:.2f} (set size / help):", "",
+             "| method | " + " | ".join(cats) + " |", "|---|" + "---|" * len(cats)]
+    res = {c: evaluate_methods(cal, [r for r in test if r.meta["category"] == c], methods,
+                               epsilon=eps, delta=DELTA) for c in cats}
+    for m in methods:
+        lines.append(f"| {LABELS[m]} | " + " | ".join(
+            f"{res[c][m]['set_size']:.2f} / {res[c][m]['help_rate']['value']:.2f}"
+            for c in cats) + " |")
+    return "\n".join(lines)
+
+
+def _rate(r: dict) -> str:
+    return f"{r['value']:.2f} [{r['low']:.2f}, {r['high']:.2f}]"
+
+
+def table(setting: str, results: dict[float, dict]) -> str:
+    cal_name, test_name, _, cal, test, n_cal = inputs(setting)
+    n_test = len(test) if test else len(cal) - n_cal
+    source = (f"calibration `{cal_name}` (N = {n_cal}), test `{test_name}` ({n_test})"
+              if test_name else f"`{cal_name}`: N = {n_cal} calibrate, {n_test} test "
+              "(seeded split)")
+    lines = [f"### {setting}", "", f"{source}; δ = {DELTA}, plan level.", "",
+             "| 1-ε | method | success | set size | help (step) | help (trial) | deviation |",
+             "|---|---|---|---|---|---|---|"]
+    for eps, summary in results.items():
+        for m, s in summary.items():
+            size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
+            lines.append(f"| {1 - eps:.2f} | {LABELS[m]} | {_rate(s['task_success'])} | {size} "
+                         f"| {s['help_rate']['value']:.2f} | {s['help_rate_trial']['value']:.2f} "
+                         f"| {s['deviation']['value']:+.2f} |")
+    if setting == "tabletop":
+        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "rawprob", "perplexity"])]
+    lines += ["", "KnowNo's help reduction (Simple Set's help minus KnowNo's, Simple Set at the "
+              "ε matching KnowNo's plan success): "
+              + "; ".join(f"1-ε = {1 - e:.2f}: {help_reduction(setting, e, r['knowno'])}"
+                          for e, r in results.items()) + ".", "",
+              f"*Paper:* {PAPER[setting]}", ""]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    results = {s: {e: run_evaluate(s, e) for e in EPSILONS} for s in SETTINGS}
+    text = "\n".join(table(s, r) for s, r in results.items())
+    (DOCS / "results.md").write_text(f"# Results with the embedded model\n\n{text}")
+    deviations = {s: {m: v["deviation"]["value"] for m, v in r[EPSILONS[0]].items()}
+                  for s, r in results.items()}
+    plot_deviation(deviations, DOCS / "deviation.png", 1 - EPSILONS[0])
+    for s in ("tabletop", "kitchen"):
+        for name in ("success_vs_help.png", "success_vs_set_size.png"):
+            shutil.copy(OUT / f"{s}-{EPSILONS[0]}" / name, DOCS / f"{s}-{name}")
+    readme = (ROOT / "README.md").read_text()
+    head, rest = readme.split(BEGIN)
+    _, tail = rest.split(END)
+    (ROOT / "README.md").write_text(f"{head}{BEGIN}\n{text}\n{END}{tail}")
+    print(f"results: {DOCS / 'results.md'}, README tables, {DOCS / 'deviation.png'}")
+
+
+if __name__ == "__main__":
+    main()
