@@ -96,8 +96,8 @@ def _clear_of(name: str, across: float, away: float,
 
 def station_scenario(scenario: Scenario, *, seed: int = 0):
     """The station config of ``scenario``: its objects (bimanual ones where the setting put
-    them, moved in depth off each other; the rest at seeded random places), no cameras
-    (the oracle observes)."""
+    them, moved off each other where they overlap; the rest at seeded random places), no
+    cameras (the oracle observes)."""
     positions, placed = scenario.meta.get("positions", {}), []
     for o in scenario.objects:
         if o in positions:
