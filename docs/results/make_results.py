@@ -29,7 +29,8 @@ BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 SETTINGS = {
     "tabletop": ("tabletop-cal.jsonl", "tabletop-test.jsonl", ALL),
     "sorting": ("sorting-nobaselines.jsonl", None, "knowno,simple,nohelp"),
-    "bimanual": ("bimanual-nobaselines.jsonl", None, "knowno,simple,nohelp"),
+    "bimanual": ("bimanual-nobaselines.jsonl", "bimanual-test.jsonl",
+                 "knowno,simple,ensemble,prompt,binary,nohelp"),
     "kitchen": ("kitchen-nobaselines.jsonl", "kitchen-test.jsonl",
                 "knowno,simple,ensemble,prompt,binary,nohelp"),
 }
