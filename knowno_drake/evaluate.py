@@ -137,8 +137,8 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
         if missing:
             raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
                              "none (pass its --scenarios file, or use --no-physics)")
-    key = run_key([*records, *(test_records or ())], calibrate_on=calibrate_on, epsilon=epsilon, delta=delta, seed=seed,
-                  physics=scenarios is not None)
+    key = run_key([*records, *(test_records or ())], calibrate_on=calibrate_on,
+                  epsilon=epsilon, delta=delta, seed=seed, physics=scenarios is not None)
     journal_path = out / "outcomes.jsonl"
     done = _journalled(journal_path, key)
     tasks = []

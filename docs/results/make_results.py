@@ -7,6 +7,7 @@ markers. ``python docs/results/make_results.py`` (``make results``) reruns it al
 """
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 import subprocess
@@ -51,7 +52,9 @@ PAPER = {
 }
 
 
+@functools.cache
 def inputs(setting: str):
+    """(file names, methods, calibration records, test records or None, N calibrating)."""
     cal_name, test_name, methods = SETTINGS[setting]
     cal = load_records(RECORDS / cal_name)
     test = load_records(RECORDS / test_name) if test_name else None
@@ -72,11 +75,17 @@ def run_evaluate(setting: str, eps: float) -> dict:
     return json.loads((out / "summary.json").read_text())
 
 
+@functools.cache
+def split_of(setting: str):
+    """The calibration and test records ``knowno evaluate`` uses for ``setting``."""
+    *_, cal, test, n_cal = inputs(setting)
+    return calibration_and_test(cal, n_cal, SEED, test)
+
+
 def help_reduction(setting: str, eps: float, knowno: dict) -> str:
     """Simple Set's help at the smallest eps whose plan success matches KnowNo's (as the
     paper compares them), minus KnowNo's."""
-    *_, cal, test, n_cal = inputs(setting)
-    cal, test = calibration_and_test(cal, n_cal, SEED, test)
+    cal, test = split_of(setting)
     grid = [round(0.01 * i, 2) for i in range(1, 61)]
     rows = [r for r in sweep(cal, test, ["simple"], grid, delta=DELTA)
             if r["plan_success"] >= knowno["plan_success"]["value"] - 1e-9]
@@ -89,8 +98,7 @@ def help_reduction(setting: str, eps: float, knowno: dict) -> str:
 
 def by_category(setting: str, eps: float, methods: list[str]) -> str:
     """Set size and help per ambiguity type (the paper's table A2 for tabletop)."""
-    *_, cal, test, n_cal = inputs(setting)
-    cal, test = calibration_and_test(cal, n_cal, SEED, test)
+    cal, test = split_of(setting)
     cats = sorted({r.meta["category"] for r in test})
     lines = [f"By ambiguity type at 1-ε = {1 - eps:.2f} (set size / help):", "",
              "| method | " + " | ".join(cats) + " |", "|---|" + "---|" * len(cats)]
@@ -108,8 +116,8 @@ def _rate(r: dict) -> str:
 
 
 def table(setting: str, results: dict[float, dict]) -> str:
-    cal_name, test_name, _, cal, test, n_cal = inputs(setting)
-    n_test = len(test) if test else len(cal) - n_cal
+    cal_name, test_name, *_, n_cal = inputs(setting)
+    n_test = len(split_of(setting)[1])
     source = (f"calibration `{cal_name}` (N = {n_cal}), test `{test_name}` ({n_test})"
               if test_name else f"`{cal_name}`: N = {n_cal} calibrate, {n_test} test "
               "(seeded split)")

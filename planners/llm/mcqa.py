@@ -11,7 +11,7 @@ import functools
 import hashlib
 import random
 import re
-from collections.abc import Collection, Iterable
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
@@ -33,15 +33,20 @@ OptionsMode = Literal["generate", "grounded"]
 BASELINES = ("ensemble", "prompt", "binary", "rawprob", "perplexity")
 
 
+def check_baselines(names: Collection[str]) -> None:
+    """InputError naming any of ``names`` that is not in BASELINES."""
+    unknown = [n for n in names if n not in BASELINES]
+    if unknown:
+        raise InputError(f"unknown baseline(s) {unknown}; choose 'all', 'none' or from "
+                         f"{', '.join(BASELINES)}", field="baselines")
+
+
 def parse_baselines(text: str) -> tuple[str, ...]:
     """``"all"``, ``"none"`` or a comma list of BASELINES, as a tuple of names."""
     if text.strip() in ("all", "none"):
         return BASELINES if text.strip() == "all" else ()
     names = tuple(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
-    unknown = [n for n in names if n not in BASELINES]
-    if unknown or not names:
-        raise InputError(f"unknown baseline(s) {unknown or text!r}; choose 'all', 'none' or "
-                         f"from {', '.join(BASELINES)}", field="baselines")
+    check_baselines(names or [text])
     return names
 
 
@@ -118,10 +123,7 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     """Options, parsed actions and label scores for one decision (paper fig. A2/A3), with
     the fields of the ``baselines`` named (see BASELINES)."""
     _check_inputs(objects, instruction, options_mode)
-    unknown = set(baselines) - set(BASELINES)
-    if unknown:
-        raise InputError(f"unknown baseline(s) {sorted(unknown)}; choose from "
-                         f"{', '.join(BASELINES)}", field="baselines")
+    check_baselines(baselines)
     backend = _SharedSentenceScores(backend)
     cfg = load_setting(setting)
     objects, places = list(objects), list(cfg.places if places is None else places)
@@ -191,12 +193,12 @@ def _prompt_set(backend: LLMBackend, cfg: SettingConfig, scene: str,
 
 
 def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
-               actions: dict[str, Action | None], wanted: Iterable[str], ensemble_size: int,
+               actions: dict[str, Action | None], wanted: set[str], ensemble_size: int,
                objects: list[str], places: list[str]) -> dict:
-    """The fields of the ``wanted`` baselines (record field names)."""
+    """The record fields of the ``wanted`` baselines (names from BASELINES)."""
     sentence = build_prompt(cfg, "sentence", scene)
     out = {}
-    if {"rawprob", "perplexity"} & set(wanted):
+    if {"rawprob", "perplexity"} & wanted:
         backend.cache_prefix(sentence.prefix)
         out["rawprob"], out["perplexity"] = _sentence_scores(backend, sentence.text, options)
     if "prompt" in wanted:
