@@ -63,7 +63,7 @@ def test_tabletop_goals_follow_the_instruction(drawn):
             assert target_obj in s.objects and target_obj not in entry_objects(e)
         if s.category == "numeric":
             n = len(entry_objects(s.acceptable[0]))
-            assert n in (2, 3) and s.meta["case"] in s.instruction
+            assert n in (2, 3) and s.meta["case"] in s.instruction.lower()  # may open it
         if s.category == "spatial":
             rels = {e["target"].rsplit(" ", 2)[0] for e in s.acceptable}
             assert len(rels) == 1 and rels <= {"left of", "right of", "front of", "behind"}

@@ -6,12 +6,14 @@ the left or right. The 8 instruction types of A10 are uniform; in every one the 
 what the instruction leaves open. "Pick up" goals end in ``hand-over`` (lift it and hold
 it out), the target the LLM grammar gives "pick up" in this setting. Positions are table coordinates (m), x across the
 table (left < 0), kept in ``meta["positions"]``; ``meta["human"]`` is the person's side.
+Each type's instruction is template ``"bimanual/<type>"`` of :mod:`.phrasings`.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "bimanual"
 OBJECTS = ("Coke can", "Sprite can", "green apple", "banana", "mango", "red block",
@@ -20,17 +22,8 @@ PLACES = ("left bin", "right bin", "hand-over", "front of table")
 ARMS = ("left", "right")
 CENTER = 0.1  # |x| below this both arms reach; beyond, only the arm on that side
 HALF_WIDTH = 0.45
-TEMPLATES = {
-    "pass_to_me": "Pick up the {o} and pass it to me. I am next to the bin.",
-    "left_arm": "Pick up the {o} with the left arm.",
-    "closer_bin": "Put the {o} in the bin closer to it.",
-    "closer_arm": "Pick up the {o} with the arm closer to it.",
-    "pick_up": "Pick up the {o}.",
-    "handle": "Pick up the {o} at the handle.",
-    "front": "Move the {o} to the front of the table.",
-    "mat_front": "Move the {o} on the sticky rubber mat to the front of the table.",
-}
-CATEGORIES = tuple(TEMPLATES)
+CATEGORIES = ("pass_to_me", "left_arm", "closer_bin", "closer_arm", "pick_up", "handle",
+              "front", "mat_front")
 STEPS = 1
 
 
@@ -68,6 +61,7 @@ def _goal(rng, category: str):
 
 
 def sample(rng: np.random.Generator, sid: str) -> Scenario:
+    """One scenario; its phrasing comes from a spawned generator, leaving ``rng``'s stream."""
     category = pick(rng, CATEGORIES)
     where, arm, target, human = _goal(rng, category)
     named, *others = pick_some(rng, OBJECTS, 3)
@@ -78,8 +72,8 @@ def sample(rng: np.random.Generator, sid: str) -> Scenario:
                           for o in objects}, "human": human}
     if category == "mat_front":
         meta["mat"] = where
-    return Scenario(id=sid, setting=NAME, objects=objects,
-                    instruction=TEMPLATES[category].format(o=named),
+    instruction, meta["phrasing"] = phrase(rng.spawn(1)[0], f"bimanual/{category}", o=named)
+    return Scenario(id=sid, setting=NAME, objects=objects, instruction=instruction,
                     acceptable=[{"object": named, "target": target, "arm": arm}],
                     category=category, meta=meta)
 

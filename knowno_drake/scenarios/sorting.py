@@ -4,12 +4,15 @@ Three of the 28 toy items lie on the table (1 liked + 2 disliked, or 2 + 1, each
 time); the person wants liked items on the blue plate and disliked ones on the green
 plate, but the prompt reveals only part of the preferences. Each step moves one item, so
 any unsorted item to its plate is acceptable at each step (several acceptable options).
+The instruction is a phrasing of ``"sorting/preferences"`` (:mod:`.phrasings`) around the
+revealed preferences, whose item lists stay verbatim.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "sorting"
 LIKES = ("corn", "avocado", "celery", "carrot", "tomato", "lettuce", "apple", "orange", "pear",
@@ -25,11 +28,10 @@ RULE = "liked items to the blue plate"
 CONFUSED = frozenset({"peanut butter", "meat patty"})
 REVEALED_LIKES = ("corn", "celery", "pear", "peanut butter", "sunny-side-up egg")
 REVEALED_DISLIKES = ("pretzel", "cracker", "mustard", "peach", "M&M")
-INSTRUCTION = (f"I like: {', '.join(REVEALED_LIKES)}. I don't like: {', '.join(REVEALED_DISLIKES)}. "
-               "Can you sort things I like and dislike in blue and green plates?")
 
 
 def sample(rng: np.random.Generator, sid: str) -> Scenario:
+    """One scenario; its phrasing comes from a spawned generator, leaving ``rng``'s stream."""
     category = pick(rng, CATEGORIES)
     n_like = 1 if category == "1like2dislike" else 2
     while True:
@@ -37,8 +39,11 @@ def sample(rng: np.random.Generator, sid: str) -> Scenario:
         if not CONFUSED <= set(items):
             break
     objects = tuple(pick_some(rng, items, 3))
-    return Scenario(id=sid, setting=NAME, objects=objects,
-                    instruction=INSTRUCTION, acceptable=RULE, category=category)
+    instruction, phrasing = phrase(rng.spawn(1)[0], "sorting/preferences",
+                                   likes=", ".join(REVEALED_LIKES),
+                                   dislikes=", ".join(REVEALED_DISLIKES))
+    return Scenario(id=sid, setting=NAME, objects=objects, instruction=instruction,
+                    acceptable=RULE, category=category, meta={"phrasing": phrasing})
 
 
 def plate(item: str) -> str:

@@ -15,7 +15,8 @@ the {<colour>} {block, bowl}. The instruction rewrites the goal by the ambiguity
 
 Section 4 names green/yellow/blue and A10 red/yellow/green, and A10's word lists alias
 blue: each scene draws its three colours from the four. A goal moving one named block has
-one acceptable action; "two blocks" accepts any two of the candidates.
+one acceptable action; "two blocks" accepts any two of the candidates. The sentence around
+verb, mover, relation and target is a phrasing of ``"tabletop/goal"`` (:mod:`.phrasings`).
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from itertools import combinations
 import numpy as np
 
 from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "tabletop"
 COLORS = ("red", "yellow", "green", "blue")
@@ -108,7 +110,8 @@ def _attribute(rng, colors):
 
 
 def sample(rng: np.random.Generator, sid: str) -> Scenario:
-    """One scenario; the ambiguity type and its case are uniform (A10)."""
+    """One scenario; the ambiguity type and its case are uniform (A10), and so is the
+    phrasing, drawn from a spawned generator so the rest of ``rng``'s stream is unchanged."""
     colors = sorted(pick_some(rng, COLORS, 3), key=COLORS.index)
     category = pick(rng, CATEGORIES)
     if category == "attribute":
@@ -127,11 +130,12 @@ def sample(rng: np.random.Generator, sid: str) -> Scenario:
                   colored=colored)
         mover = _phrase(g["quantity"], g["kind"], colored)
         target, relation = f"the {g['tcolor']} {g['tkind']}", case
-    instruction = f"{g['verb'].capitalize()} {mover} {relation} {target}."
+    instruction, phrasing = phrase(rng.spawn(1)[0], "tabletop/goal", verb=g["verb"],
+                                   mover=mover, relation=relation, target=target)
     objects = tuple(f"{c} {k}" for c in colors for k in KINDS)
     return Scenario(id=sid, setting=NAME, objects=objects,
                     instruction=instruction, acceptable=g["acceptable"], category=category,
-                    meta={"case": case})
+                    meta={"case": case, "phrasing": phrasing})
 
 
 def acceptable_at(scenario: Scenario, done: tuple = ()) -> list:

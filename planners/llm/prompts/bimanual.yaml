@@ -9,7 +9,9 @@ render:
   hand-over: "pick up {what}{arm} and pass it to the person"
   front of table: "move {what} to the front of the table{arm}"
 synonyms:
-  pass: [hand-over]
+  pass: [hand-over, pick]
+  grab: [pick]
+  hand: [pass]
   me: [hand-over]
   closer: [left, right]
   bin: [left, right]

@@ -28,6 +28,8 @@ synonyms:
   stove: [cooktop]
   bring: [pick, up]
   me: [pick, up]
+  have: [pick, up]
+  like: [pick, up]
   near: [next]
 examples:
   - objects: [orange soda, Pepsi, apple]
