@@ -2,6 +2,7 @@
 calibration step they produce; plus the grammar and help questions without a model."""
 import hashlib
 import json
+import math
 
 import pytest
 
@@ -11,7 +12,10 @@ from planners.actions import Action
 from planners.llm.backends import EmbeddedBackend
 from planners.llm.grammar import parse_action, render_action
 from planners.llm.mcqa import BASELINES, parse_baselines, run_mcqa
-from planners.llm.prompting import shuffle_options
+from planners.llm.option_scores import yes_probabilities
+from planners.llm.options import candidate_actions
+from planners.llm.prompting import scene_text, shuffle_options
+from planners.llm.prompts import load_setting
 from planners.llm.questions import help_question, llm_help_question
 
 KITCHEN = dict(setting="kitchen", objects=["Coke", "Pepsi", "apple"],
@@ -27,7 +31,8 @@ def backend():
 
 @pytest.fixture(scope="module")
 def grounded(backend):
-    return run_mcqa(backend, **KITCHEN, seed=3, baselines=BASELINES, ensemble_size=2)
+    return run_mcqa(backend, **KITCHEN, seed=3, formulation="letters", baselines=BASELINES,
+                    ensemble_size=2)
 
 
 def test_grounded_options_scores_and_record(backend, grounded):
@@ -63,14 +68,44 @@ def test_baselines_fill_every_record_field(grounded):
 
 def test_sentence_baselines_alone_reuse_the_grounded_scores(backend, grounded):
     before = backend.decoded_tokens
-    r = run_mcqa(backend, **KITCHEN, seed=3, baselines=("rawprob",))
+    r = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters", baselines=("rawprob",))
     assert r.ensemble is None and r.prompt_set is None and r.binary is None
     assert r.rawprob == pytest.approx(grounded.rawprob, abs=1e-9)
     assert r.perplexity == pytest.approx(grounded.perplexity, abs=1e-9)
     plain = backend.decoded_tokens
-    run_mcqa(backend, **KITCHEN, seed=3)
+    run_mcqa(backend, **KITCHEN, seed=3, formulation="letters")
     # only "an option not listed here" is scored beyond the grounded options' own calls
     assert plain - before - (backend.decoded_tokens - plain) <= 2 * 32
+
+
+def test_option_scores_are_each_options_p_yes(backend):
+    """The options formulation: the four candidates with the highest P(yes) are the options,
+    each scored in proportion to its P(yes), "not listed" to prod(1 - P(yes))."""
+    cfg = load_setting("kitchen")
+    r = run_mcqa(backend, **KITCHEN, places=KITCHEN_PLACES, seed=3)
+    scene = scene_text(cfg, KITCHEN["objects"], KITCHEN["instruction"])
+    p = yes_probabilities(backend, scene, candidate_actions(
+        cfg, KITCHEN["instruction"], KITCHEN["objects"], KITCHEN_PLACES))
+    listed = {k: v for k, v in r.options.items() if k != r.not_listed}
+    assert sorted(listed.values()) == sorted(sorted(p, key=p.get, reverse=True)[:4])
+    weights = {**{k: p[v] for k, v in listed.items()},
+               r.not_listed: math.prod(1 - p[v] for v in listed.values())}
+    total = sum(weights.values())
+    assert r.scores == pytest.approx({k: w / total for k, w in weights.items()}, abs=1e-9)
+    assert r.formulation == "options" and r.provenance["formulation"] == "options"
+    assert r.prompt.endswith("You:") and r.prompt.count("Right?") == 4
+    fresh = EmbeddedBackend(n_threads=1)  # nothing cached: the very same numbers
+    assert run_mcqa(fresh, **KITCHEN, places=KITCHEN_PLACES, seed=3).scores == r.scores
+    fresh.close()
+
+
+def test_cyclic_letters_average_the_label_positions(backend):
+    plain = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters")
+    cyclic = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters-cyclic")
+    assert cyclic.options == plain.options and sum(cyclic.scores.values()) == pytest.approx(1)
+    assert cyclic.scores != pytest.approx(plain.scores, abs=1e-6)
+    with pytest.raises(InputError, match="formulation"):
+        run_mcqa(backend, **KITCHEN, formulation="essay")
 
 
 def test_baseline_names_are_checked():
@@ -81,7 +116,7 @@ def test_baseline_names_are_checked():
 
 
 def test_same_seed_same_decision(backend, grounded):
-    again = run_mcqa(backend, **KITCHEN, seed=3)
+    again = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters")
     assert again.options == grounded.options and again.prompt == grounded.prompt
     assert again.scores == pytest.approx(grounded.scores, abs=1e-9)
 

@@ -8,12 +8,22 @@ import json
 from knowno_drake.commands.score import add_backend_args, backend_from_args
 
 
+def add_formulation_arg(p: argparse.ArgumentParser) -> None:
+    """``--formulation``: how options are scored (shared by the commands that score)."""
+    from planners.llm.mcqa import FORMULATIONS
+
+    p.add_argument("--formulation", choices=FORMULATIONS, default="options",
+                   help="options: P(yes) of each option on its own (the fine-tuned default); "
+                   "letters: the paper's MCQA letter probabilities; letters-cyclic: letters "
+                   "averaged over the 5 cyclic label assignments (5 prompts)")
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "mcqa", help="show the options, label scores and parsed actions for one scene",
         description="Run KnowNo's multiple-choice planning for one scene and instruction: the "
         "four options (LLM-generated or grounded in the setting's action grammar) plus 'an "
-        "option not listed here', the LLM's label probabilities and the parsed actions. "
+        "option not listed here', the LLM's scores and the parsed actions. "
         "With --artifact, also the conformal prediction set and the help question.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--setting", required=True,
@@ -28,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the option order")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="grounded: grammar actions ranked by the LLM; generate: LLM-written")
+    add_formulation_arg(p)
     p.add_argument("--baselines", nargs="?", const="all", default="none", metavar="LIST",
                    help="also compute these baselines: a comma list of ensemble, prompt, "
                    "binary, rawprob, perplexity, or 'all' (the value when the flag is given alone)")
@@ -62,7 +73,8 @@ def run(args) -> int:
         result = run_mcqa(backend_from_args(args), setting=args.setting,
                           objects=_names(args.objects), instruction=args.instruction,
                           places=_names(args.places), history=args.history, seed=args.seed,
-                          options_mode=args.options_mode, baselines=baselines)
+                          options_mode=args.options_mode, formulation=args.formulation,
+                          baselines=baselines)
     if args.json:
         print(json.dumps(dataclasses.asdict(result)))
         return 0

@@ -12,10 +12,14 @@ from calibration.errors import InputError
 def add_backend_args(p: argparse.ArgumentParser) -> None:
     """The options choosing the LLM backend (shared by ``score`` and ``mcqa``)."""
     g = p.add_argument_group("LLM backend")
-    g.add_argument("--backend", choices=("embedded", "openai"), default="embedded",
-                   help="embedded: llama.cpp in process; openai: an OpenAI-compatible server")
+    g.add_argument("--backend", choices=("embedded", "embedded-base", "openai"),
+                   default="embedded",
+                   help="embedded: llama.cpp in process with the shipped fine-tuned adapter; "
+                   "embedded-base: the bare model; openai: an OpenAI-compatible server")
     g.add_argument("--model-path", default=None,
                    help="GGUF file for the embedded backend (default: the packaged Gemma 3 270M)")
+    g.add_argument("--adapter-path", default=None,
+                   help="LoRA adapter (GGUF) for --backend embedded (default: the shipped one)")
     g.add_argument("--n-threads", type=int, default=1, help="CPU threads of the embedded backend (1 is fastest for the 270M model: thread barriers dominate, and collapse under any other load)")
     g.add_argument("--base-url", default=None,
                    help="server URL for --backend openai, e.g. http://127.0.0.1:8000")
@@ -33,6 +37,7 @@ def backend_from_args(args):
 
     try:
         config = BackendConfig(kind=args.backend, model_path=args.model_path,
+                               adapter_path=args.adapter_path,
                                n_threads=args.n_threads, base_url=args.base_url,
                                model=args.model, api_key_env=args.api_key_env,
                                timeout_s=args.timeout)

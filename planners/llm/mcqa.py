@@ -19,9 +19,11 @@ from calibration.errors import InputError
 from planners.actions import Action
 from planners.llm.backends import LLMBackend, normalise
 from planners.llm.grammar import parse_action
-from planners.llm.options import generate_options, grounded_options
-from planners.llm.prompting import build_prompt, scene_text, shuffle_options
-from planners.llm.prompts import SettingConfig, load_setting, templates
+from planners.llm.option_scores import label_scores, option_prompt, yes_probabilities
+from planners.llm.options import (N_OPTIONS, candidate_actions, generate_options,
+                                  grounded_options, pad)
+from planners.llm.prompting import LABELS, build_prompt, scene_text, shuffle_options
+from planners.llm.prompts import SettingConfig, load_setting, template_sha256, templates
 from planners.llm.questions import help_question
 
 ENSEMBLE_SIZE = 20
@@ -29,6 +31,12 @@ ENSEMBLE_SIZE = 20
 # the same for every scenario and are evaluated only once (cached).
 ENSEMBLE_SEED = 0
 OptionsMode = Literal["generate", "grounded"]
+# How options are scored: ``options`` asks P(yes) of each option on its own (the default,
+# see planners.llm.option_scores); ``letters`` is the paper's MCQA (next-token label
+# probabilities); ``letters-cyclic`` averages each option's letter probability over the 5
+# cyclic label assignments (label-position debiasing, 5 prompts).
+FORMULATIONS = ("options", "letters", "letters-cyclic")
+Formulation = Literal["options", "letters", "letters-cyclic"]
 # The baselines with their own LLM calls; rawprob and perplexity share theirs.
 BASELINES = ("ensemble", "prompt", "binary", "rawprob", "perplexity")
 
@@ -75,6 +83,7 @@ class MCQAResult:
     not_listed: str
     scores: dict[str, float]
     options_mode: str
+    formulation: str = "letters"
     ensemble: dict[str, float] | None = None
     rawprob: dict[str, float] | None = None
     perplexity: dict[str, float] | None = None
@@ -100,12 +109,27 @@ class MCQAResult:
         return [k for k, a in self.actions.items()
                 if a is not None and any(a.matches(entry) for entry in acceptable)]
 
+    @property
+    def provenance(self) -> dict:
+        """What made these scores (see :func:`provenance`)."""
+        return provenance(self.backend, self.setting, self.options_mode, self.formulation)
+
     def question(self, pred_set: Sequence[str]) -> str:
         """Plain-language help question for a prediction set of these options."""
         return help_question(pred_set, self.options, self.actions)
 
 
-def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str) -> None:
+def provenance(backend: dict, setting: str, options_mode: str, formulation: str) -> dict:
+    """What makes a setting's scores: the model and adapter (``backend.describe()``), the
+    prompt templates, the options mode and the formulation. Records carry it; artifacts
+    and backends are checked against it."""
+    return {"model": backend.get("model_sha256") or f"{backend.get('backend')}:{backend.get('model')}",
+            "adapter": backend.get("adapter_sha256"), "prompt_template": template_sha256(setting),
+            "options_mode": options_mode, "formulation": formulation}
+
+
+def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str,
+                  formulation: str) -> None:
     if isinstance(objects, str) or not objects or not all(
             isinstance(o, str) and o.strip() for o in objects):
         raise InputError("objects must be a non-empty list of names", field="objects")
@@ -114,37 +138,69 @@ def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str) -
     if options_mode not in ("generate", "grounded"):
         raise InputError(f"options_mode must be 'generate' or 'grounded', got {options_mode!r}",
                          field="options_mode")
+    if formulation not in FORMULATIONS:
+        raise InputError(f"formulation must be one of {', '.join(FORMULATIONS)}, got "
+                         f"{formulation!r}", field="formulation")
 
 
 def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instruction: str,
              places: Sequence[str] | None = None, history: Sequence[str] = (), seed: int = 0,
-             options_mode: OptionsMode = "grounded", baselines: Collection[str] = (),
-             ensemble_size: int = ENSEMBLE_SIZE) -> MCQAResult:
+             options_mode: OptionsMode = "grounded", formulation: Formulation = "options",
+             baselines: Collection[str] = (), ensemble_size: int = ENSEMBLE_SIZE) -> MCQAResult:
     """Options, parsed actions and label scores for one decision (paper fig. A2/A3), with
     the fields of the ``baselines`` named (see BASELINES)."""
-    _check_inputs(objects, instruction, options_mode)
+    _check_inputs(objects, instruction, options_mode, formulation)
     check_baselines(baselines)
     backend = _SharedSentenceScores(backend)
     cfg = load_setting(setting)
     objects, places = list(objects), list(cfg.places if places is None else places)
     scene = scene_text(cfg, objects, instruction, history)
+    p_yes: dict[str, float] = {}
     if options_mode == "generate":
         texts = generate_options(backend, cfg, scene, seed)
+    elif formulation == "options":  # the model's own ranking of the grammar's candidates
+        p_yes = yes_probabilities(backend, scene, candidate_actions(
+            cfg, instruction, objects, places, history))
+        texts = pad(sorted(p_yes, key=p_yes.get, reverse=True)[:N_OPTIONS])
     else:
         texts = grounded_options(backend, cfg, scene, instruction, objects, places, history)
     options, not_listed = shuffle_options(texts, seed)
     actions = {k: None if k == not_listed else parse_action(v, objects, places, setting)
                for k, v in options.items()}
-    mcqa = build_prompt(cfg, "mcqa", scene, options=options)
-    backend.cache_prefix(mcqa.prefix)
-    labels = list(options)
+    # The baselines first: their sentence prompt continues the grounded options' KV cache.
     extra = _baselines(backend, cfg, scene, options, actions, set(baselines), ensemble_size,
                        objects, places)
-    return MCQAResult(setting=setting, prompt=mcqa.text,
-                      prompt_sha256=hashlib.sha256(mcqa.text.encode()).hexdigest(),
+    if formulation == "options":
+        listed = [v for k, v in options.items() if k != not_listed]
+        p_yes.update(yes_probabilities(backend, scene, [t for t in listed if t not in p_yes]))
+        scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},
+                              not_listed)
+        prompt = "\n\n".join(option_prompt(scene, t).text for t in listed)
+    else:
+        prompt = build_prompt(cfg, "mcqa", scene, options=options).text
+        scores = _letter_scores(backend, cfg, scene, options, cyclic=formulation != "letters")
+    return MCQAResult(setting=setting, prompt=prompt,
+                      prompt_sha256=hashlib.sha256(prompt.encode()).hexdigest(),
                       options=options, actions=actions, not_listed=not_listed,
-                      scores=backend.score_labels(mcqa.text, labels), options_mode=options_mode,
-                      backend=backend.describe(), **extra)
+                      scores={k: scores[k] for k in options}, options_mode=options_mode,
+                      formulation=formulation, backend=backend.describe(), **extra)
+
+
+def _letter_scores(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
+                   cyclic: bool) -> dict[str, float]:
+    """MCQA label probabilities; ``cyclic``: each option's probability averaged over the
+    len(options) cyclic shifts of the labels (one prompt per shift)."""
+    texts = list(options.values())
+    shifts = range(len(texts)) if cyclic else [0]
+    total = dict.fromkeys(options, 0.0)
+    for k in shifts:
+        shifted = dict(zip(LABELS, texts[k:] + texts[:k]))
+        mcqa = build_prompt(cfg, "mcqa", scene, options=shifted)
+        backend.cache_prefix(mcqa.prefix)
+        probs = backend.score_labels(mcqa.text, list(shifted))
+        for label, p in probs.items():
+            total[LABELS[(LABELS.index(label) + k) % len(texts)]] += p / len(shifts)
+    return total
 
 
 def ensemble_scores(backend: LLMBackend, cfg: SettingConfig, scene: str,

@@ -45,8 +45,7 @@ def parse_generated(text: str, n: int = N_OPTIONS) -> list[str]:
             out.append(option)
         if len(out) == n:
             break
-    pad = templates()["pad_option"]
-    return out + [pad] * (n - len(out))
+    return out + [templates()["pad_option"]] * (n - len(out))
 
 
 def generate_options(backend: LLMBackend, cfg: SettingConfig, scene: str, seed: int) -> list[str]:
@@ -83,10 +82,11 @@ def _counts(instruction: str, cfg: SettingConfig) -> set[int]:
     return said - {1} if said - {1} else {1}  # "a few" outweighs the article "a"
 
 
-def grounded_options(backend: LLMBackend, cfg: SettingConfig, scene: str, instruction: str,
-                     objects: Sequence[str], places: Sequence[str],
-                     history: Sequence[str] = ()) -> list[str]:
-    """The four grammar actions most likely under the LLM (mean token log-prob)."""
+def candidate_actions(cfg: SettingConfig, instruction: str, objects: Sequence[str],
+                      places: Sequence[str], history: Sequence[str] = ()) -> list[str]:
+    """The setting's ``shortlist`` grammar actions most like the instruction (word overlap,
+    no LLM), as canonical option texts in a fixed order. Fine-tuning and deployment both
+    take their candidates from here, so the model is trained on the option mix it meets."""
     done = [o for h in history if (a := parse_action(h, objects, places, cfg.name))
             for o in a.objects]
     actions = {render_action(a, cfg.name): a
@@ -99,9 +99,20 @@ def grounded_options(backend: LLMBackend, cfg: SettingConfig, scene: str, instru
         return (len(w & wanted) - 0.1 * len(w - wanted)
                 + (len(actions[text].objects) in counts) + len(_phrases(text, {}) & phrases))
 
-    shortlist = sorted(sorted(actions, key=overlap, reverse=True)[:cfg.shortlist])
+    return sorted(sorted(actions, key=overlap, reverse=True)[:cfg.shortlist])
+
+
+def pad(options: Sequence[str]) -> list[str]:
+    """``options`` padded with "do nothing" to N_OPTIONS, as the paper's code does."""
+    return list(options) + [templates()["pad_option"]] * (N_OPTIONS - len(options))
+
+
+def grounded_options(backend: LLMBackend, cfg: SettingConfig, scene: str, instruction: str,
+                     objects: Sequence[str], places: Sequence[str],
+                     history: Sequence[str] = ()) -> list[str]:
+    """The four candidate actions most likely under the LLM (mean token log-prob)."""
+    shortlist = candidate_actions(cfg, instruction, objects, places, history)
     prompt = build_prompt(cfg, "sentence", scene).text
     mean = {t: sum(lp) / len(lp) for t in shortlist
             if (lp := backend.continuation_logprob(prompt, f" {t}."))}
-    best = sorted(shortlist, key=lambda t: mean.get(t, -math.inf), reverse=True)[:N_OPTIONS]
-    return best + [templates()["pad_option"]] * (N_OPTIONS - len(best))
+    return pad(sorted(shortlist, key=lambda t: mean.get(t, -math.inf), reverse=True)[:N_OPTIONS])

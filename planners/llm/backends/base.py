@@ -34,6 +34,12 @@ class LLMBackend(ABC):
                              field="labels")
         return normalise(self.label_logprobs(prompt, labels))
 
+    def suffix_label_logprobs(self, prefix: str, suffixes: Sequence[str],
+                              labels: Sequence[str]) -> list[dict[str, float]]:
+        """``label_logprobs(prefix + suffix, labels)`` for each suffix (backends may share
+        the prefix's evaluation between the suffixes)."""
+        return [self.label_logprobs(prefix + s, labels) for s in suffixes]
+
     @abstractmethod
     def generate(self, prompt: str, max_tokens: int = 64, temperature: float = 0.0,
                  stop: Sequence[str] = (), seed: int = 0) -> str:

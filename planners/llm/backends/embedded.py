@@ -58,6 +58,10 @@ def model_sha256(path: str | os.PathLike | None = None) -> str:
     return _sha256(str(p), st.st_size, st.st_mtime_ns)
 
 
+ADAPTER_DIR = Path(__file__).resolve().parent.parent / "adapter"
+SHIPPED_ADAPTER = ADAPTER_DIR / "knowno-gemma3-270m.lora.gguf"
+
+
 def _log_softmax(row: np.ndarray) -> np.ndarray:
     row = row.astype(np.float64)
     top = row.max()
@@ -68,27 +72,33 @@ class EmbeddedBackend(LLMBackend):
     """Gemma (or any GGUF) via llama.cpp, CPU, no network."""
 
     def __init__(self, model_path: str | None = None, n_threads: int = 1, n_ctx: int = 2048,
-                 seed: int = 0, n_batch: int = 512, decode_threads: int = 1):
-        """``n_threads`` evaluate prompts; ``decode_threads`` run one-token steps. One thread
+                 seed: int = 0, n_batch: int = 512, decode_threads: int = 1,
+                 adapter_path: str | os.PathLike | None = None):
+        """``adapter_path``: a LoRA adapter in GGUF (``knowno finetune``) applied to the model.
+        ``n_threads`` evaluate prompts; ``decode_threads`` run one-token steps. One thread
         is the default: for a 270M model thread barriers dominate, and with two threads an
         MCQA decision took 8x longer (47 s vs 5.9 s) as soon as another process used a core."""
         from llama_cpp import Llama
         from llama_cpp._utils import suppress_stdout_stderr
 
         self.model_path = str(model_path or packaged_model_path())
-        if not Path(self.model_path).is_file():
-            raise BackendError(f"model file not found: {self.model_path}", field="model_path")
+        self.adapter_path = str(adapter_path) if adapter_path else None
+        for what, path in (("model", self.model_path), ("adapter", self.adapter_path)):
+            if path and not Path(path).is_file():
+                raise BackendError(f"{what} file not found: {path}", field=f"{what}_path")
         try:
             with suppress_stdout_stderr(disable=False):  # llama.cpp's load-time chatter
                 self._llm = Llama(model_path=self.model_path, n_ctx=n_ctx, n_threads=decode_threads,
                                   n_threads_batch=n_threads, n_batch=n_batch, seed=seed,
-                                  logits_all=False, verbose=False)
-        except ValueError as e:
-            raise BackendError(f"cannot load model {self.model_path}: {e}",
-                               field="model_path") from None
+                                  logits_all=False, verbose=False, lora_path=self.adapter_path)
+        except (ValueError, RuntimeError) as e:
+            raise BackendError(f"cannot load model {self.model_path}"
+                               + (f" with adapter {self.adapter_path}" if self.adapter_path else "")
+                               + f": {e}", field="model_path") from None
         self._n_vocab = self._llm.n_vocab()
         self._states: OrderedDict[tuple[int, ...], bytes] = OrderedDict()
         self._exact_len = 0  # leading KV tokens decoded on the grid
+        self._exact_head: list[int] | None = None  # a prefix decoded by _logits, KV intact
         self.decoded_tokens = 0  # tokens actually run through the model (for benchmarks)
         _OPEN.add(self)
 
@@ -142,6 +152,7 @@ class EmbeddedBackend(LLMBackend):
             raise BackendError(f"prompt of {len(tokens)} tokens exceeds the context "
                                f"({self._llm.n_ctx()}); raise n_ctx", field="n_ctx")
         llm = self._llm
+        self._exact_head = None
         start = self._restore_best(tokens, limit=first, exact=exact)
         llm._ctx.kv_cache_seq_rm(-1, start, -1)
         self._exact_len = min(self._exact_len, start // GRID * GRID)
@@ -181,6 +192,7 @@ class EmbeddedBackend(LLMBackend):
         self._llm._ctx.kv_cache_seq_rm(-1, 0, -1)
         self._states.clear()
         self._exact_len = 0
+        self._exact_head = None
 
     def cache_prefix(self, prefix: str) -> None:
         tokens = tuple(self.tokenize(prefix))
@@ -215,6 +227,29 @@ class EmbeddedBackend(LLMBackend):
         logp = _log_softmax(self._logits(tokens, first=len(tokens) - 1)[-1])
         return {label: float(logp[i]) for label, i in zip(labels, ids)}
 
+    def suffix_label_logprobs(self, prefix: str, suffixes: Sequence[str],
+                              labels: Sequence[str]) -> list[dict[str, float]]:
+        """The prefix is decoded once (on the grid); each suffix is then decoded on top of it
+        in one batch and removed again, so a decision costs its suffixes' tokens only. The
+        numbers are the same whatever was cached (the prefix is exact, the suffix batch fixed)."""
+        ids, head = self._label_tokens(labels), self.tokenize(prefix)
+        llm, out = self._llm, []
+        for suffix in suffixes:
+            tokens = self.tokenize(prefix + suffix)
+            if tokens[: len(head)] != head or len(tokens) == len(head):
+                out.append(self.label_logprobs(prefix + suffix, labels))  # no clean split
+                continue
+            if self._exact_head != head:
+                self._logits(head, first=len(head) - 1)
+                self._exact_head = head
+            llm._ctx.kv_cache_seq_rm(-1, len(head), -1)
+            llm.n_tokens = len(head)
+            rows: list = []
+            self._decode(tokens[len(head):], len(head), len(tokens) - 1, len(tokens) - 1, rows)
+            logp = _log_softmax(rows[-1])
+            out.append({label: float(logp[i]) for label, i in zip(labels, ids)})
+        return out
+
     def continuation_logprob(self, prompt: str, text: str) -> list[float]:
         head, tail = self.tokenize(prompt), self.tokenize(text, bos=False)
         if not tail:
@@ -246,5 +281,8 @@ class EmbeddedBackend(LLMBackend):
         return self._llm.detokenize(out).decode("utf-8", errors="ignore")
 
     def describe(self) -> dict:
+        adapter = self.adapter_path
         return {"backend": "embedded", "model": Path(self.model_path).name,
-                "model_sha256": model_sha256(self.model_path)}
+                "model_sha256": model_sha256(self.model_path),
+                "adapter": Path(adapter).name if adapter else None,
+                "adapter_sha256": model_sha256(adapter) if adapter else None}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 from pathlib import Path
 
 import yaml
@@ -83,3 +84,13 @@ def load_setting(name: str) -> SettingConfig:
 def templates() -> dict[str, str]:
     """The prompt formats (``templates.yaml``), each a ``str.format`` template."""
     return _load_yaml(_DIR / "templates.yaml")
+
+
+@functools.lru_cache(maxsize=None)
+def template_sha256(name: str) -> str:
+    """SHA-256 of the prompt data a setting's prompts are made from (its YAML + templates)."""
+    load_setting(name)  # InputError for unknown names
+    digest = hashlib.sha256()
+    for path in (_DIR / "templates.yaml", _DIR / f"{name}.yaml"):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()

@@ -18,3 +18,7 @@ shots: 2
 generate_shots: 2
 # The LLM-phrased help question (questions.llm_help_question).
 question_prompt: "A robot is not sure which of these it should do:\n- put the metal bowl in the microwave\n- put the plastic bowl in the microwave\nIt asks the person one short question: Which bowl should I put in the microwave, the metal one or the plastic one?\n\nA robot is not sure which of these it should do:\n{listing}\nIt asks the person one short question:"
+# Per-option scoring (planners.llm.option_scores): the scene, then one candidate action and
+# a yes/no question; the next token's " Yes" / " No" probabilities score the option.
+option_query: "You: I will {option}.\nWe: Right?\nYou:"
+option_answers: ["Yes", "No"]
