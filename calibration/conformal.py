@@ -10,14 +10,15 @@ from __future__ import annotations
 import math
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Annotated, Iterable, Mapping, Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from calibration.atomic import atomic_write
 from calibration.errors import InputError
-from calibration.records import Record, dataset_sha256
+from calibration.provenance import Provenance, common_provenance
+from calibration.records import Record, dataset_sha256, describe_error
 
 # Scores equal to the threshold belong to the set; this absorbs 1 - (1 - s) != s rounding.
 INCLUSION_TOLERANCE = 1e-12
@@ -110,19 +111,39 @@ def _package_version() -> str:
         return "knowno-drake (source tree)"
 
 
-class CalibrationArtifact(BaseModel):
-    """The result of calibration (DESIGN.md "Calibration artifact")."""
+Level = Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    qhat: float
-    epsilon: float
-    delta: float | None
-    epsilon_hat: float
-    n: int
+
+class CalibrationArtifact(BaseModel):
+    """The result of calibration (DESIGN.md "Calibration artifact"), with the provenance of
+    the records it was fitted on (None for records without one)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    qhat: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+    epsilon: Level
+    delta: Level | None
+    epsilon_hat: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    n: Annotated[int, Field(ge=1)]
     method: str = "knowno"
     coverage_guarantee: str
     dataset_sha256: str
     created_by: str
+    provenance: Provenance | None = None
+
+    @field_validator("epsilon_hat")
+    @classmethod
+    def _epsilon_hat(cls, v, info):
+        epsilon = info.data.get("epsilon")
+        if epsilon is not None and v > epsilon:
+            raise ValueError(f"epsilon_hat {v!r} exceeds epsilon {epsilon!r}")
+        return v
+
+    @field_validator("method")
+    @classmethod
+    def _method(cls, v):
+        if v not in SCORE_FIELDS:
+            raise ValueError(f"unknown conformal method {v!r}; choose from {sorted(SCORE_FIELDS)}")
+        return v
 
     @property
     def score_field(self) -> str:
@@ -144,10 +165,8 @@ class CalibrationArtifact(BaseModel):
         try:
             return cls.model_validate_json(text)
         except ValidationError as e:
-            first = e.errors()[0]
-            field = ".".join(str(p) for p in first["loc"]) or None
-            msg = "missing required field" if first["type"] == "missing" else first["msg"]
-            raise InputError(msg, path=str(path), field=field) from None
+            field, msg = describe_error(e)
+            raise InputError(msg, path=str(path), field=field or None) from None
 
 
 class ConformalCalibrator:
@@ -166,10 +185,12 @@ class ConformalCalibrator:
         if missing:
             raise InputError(f"method {self.method!r} needs '{field}' in every step; "
                              f"record {missing[0]!r} has none ({len(missing)} records lack it)")
+        provenance = common_provenance(records)
         kappa = np.fromiter((r.nonconformity(field) for r in records), float, len(records))
-        return self.fit_nonconformity(kappa, dataset_sha256(records))
+        return self.fit_nonconformity(kappa, dataset_sha256(records), provenance)
 
-    def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str) -> CalibrationArtifact:
+    def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str,
+                          provenance: dict | None = None) -> CalibrationArtifact:
         kappa = np.asarray(nonconformity, dtype=float)
         n = kappa.size
         eps_hat = self.epsilon if self.delta is None else conditional_epsilon(n, self.epsilon, self.delta)
@@ -177,7 +198,7 @@ class ConformalCalibrator:
         return CalibrationArtifact(
             qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
             method=self.method, coverage_guarantee=self._guarantee(n, eps_hat),
-            dataset_sha256=sha256, created_by=_package_version())
+            dataset_sha256=sha256, created_by=_package_version(), provenance=provenance)
 
     def _guarantee(self, n: int, eps_hat: float) -> str:
         success = f"{1 - self.epsilon:.4g}"

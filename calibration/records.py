@@ -12,9 +12,11 @@ import math
 from pathlib import Path
 from typing import Any, Iterable
 
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, PrivateAttr, ValidationError, field_validator,
+                      model_validator)
 
 from calibration.errors import InputError
+from calibration.provenance import validate_provenance
 
 SUM_TOLERANCE = 1e-6
 
@@ -107,12 +109,15 @@ def _require_known(names: Iterable[str], labels, field: str) -> None:
 
 
 class Record(BaseModel):
-    """One calibration scenario: its steps along the branch the true labels took."""
+    """One calibration scenario: its steps along the branch the true labels took.
+
+    ``meta`` is free-form, but for ``meta["provenance"]`` (calibration.provenance)."""
 
     model_config = ConfigDict(extra="forbid")
     id: str
     steps: list[Step]
     meta: dict[str, Any] = {}
+    _line: int | None = PrivateAttr(None)
 
     @field_validator("id")
     @classmethod
@@ -128,6 +133,23 @@ class Record(BaseModel):
             raise ValueError("'steps' is empty: a record needs at least one step")
         return v
 
+    @field_validator("meta")
+    @classmethod
+    def _meta(cls, v):
+        if v.get("provenance") is None:
+            return v
+        return {**v, "provenance": validate_provenance(v["provenance"])}
+
+    @property
+    def line(self) -> int | None:
+        """The line of its file the record was parsed from (None when built in code)."""
+        return self._line
+
+    @property
+    def provenance(self) -> dict | None:
+        """What produced the scores (calibration.provenance), or None when not recorded."""
+        return self.meta.get("provenance")
+
     @property
     def labeled(self) -> bool:
         return all(step.true is not None for step in self.steps)
@@ -140,7 +162,8 @@ class Record(BaseModel):
         return self.model_dump_json(exclude_none=True)
 
 
-def _describe(err: ValidationError) -> tuple[str, str]:
+def describe_error(err: ValidationError) -> tuple[str, str]:
+    """``(field, message)`` of the first error, in this package's wording."""
     first = err.errors()[0]
     loc = ".".join(str(p) for p in first["loc"])
     msg = first["msg"].removeprefix("Value error, ")
@@ -158,10 +181,12 @@ def parse_record(text: str, *, path: str = "<input>", line: int | None = None) -
     if not isinstance(obj, dict):
         raise InputError(f"expected a JSON object, got {type(obj).__name__}", path=path, line=line)
     try:
-        return Record.model_validate(obj)
+        record = Record.model_validate(obj)
     except ValidationError as e:
-        field, msg = _describe(e)
+        field, msg = describe_error(e)
         raise InputError(msg, path=path, line=line, field=field or None) from None
+    record._line = line
+    return record
 
 
 def load_records(path: str | Path, *, labeled: bool = True) -> list[Record]:

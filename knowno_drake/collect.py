@@ -6,14 +6,17 @@ acceptable has "not listed" as its true label and ends the branch.
 
 Records go to a JSONL journal, one line appended, flushed and fsynced as soon as it is
 done, so an interruption loses nothing written; on resume a torn last line is dropped.
+Every record carries its provenance (calibration.provenance): resuming a journal of
+another provenance is an error, so one journal never mixes them.
 """
 from __future__ import annotations
 
 import json
 import os
+import sys
 import zlib
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -21,46 +24,81 @@ import yaml
 from pydantic import ValidationError
 
 from calibration.errors import InputError
-from calibration.records import Record
+from calibration.provenance import check_same, common_provenance
+from calibration.records import Record, parse_record
 from knowno_drake.human import acceptable_labels
+from knowno_drake.provenance import code_version
 from knowno_drake.scenarios import SETTINGS
 from knowno_drake.scenarios.base import Scenario
 
 
-def read_journal(path: Path, parse: Callable[[str, int], object]) -> list:
-    """Parsed lines of a journal; a torn (unterminated) last line is cut off the file."""
-    if not path.exists():
-        return []
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if end < len(data):  # the last write was interrupted mid-line
-        with open(path, "r+b") as f:
-            f.truncate(end)
-            os.fsync(f.fileno())
-    text = data[:end].decode("utf-8")
-    return [parse(line, n) for n, line in enumerate(text.splitlines(), 1) if line.strip()]
-
-
 class Journal:
-    """Append-only JSONL file: lines are durable once :meth:`append` returns."""
+    """Append-only JSONL file: lines are durable once :meth:`append` returns.
 
-    def __init__(self, path: Path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(path, "a", encoding="utf-8")
+    Every line is validated with ``parse(line, n)`` into :attr:`entries` before the file
+    is touched (an InputError leaves it as it was). Only a torn last line, unterminated
+    and not JSON (a write cut short), is left out; it is cut off, with a note on stderr,
+    at the first append. A journal that is never appended to is never created or written.
+    """
+
+    def __init__(self, path: Path, parse: Callable[[str, int], object]):
+        self.path, self._f = path, None
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            data = b""
+        except OSError as e:
+            raise InputError(f"cannot read journal ({e.strerror})", path=str(path)) from None
+        self._end = data.rfind(b"\n") + 1  # where a torn last line starts
+        self._torn = data.count(b"\n") + 1 if _torn(data[self._end:]) else None  # its line
+        if self._torn:
+            data = data[:self._end]
+        try:
+            *complete, last = data.decode("utf-8").split("\n")  # last: "" after a final newline
+        except UnicodeDecodeError:
+            raise InputError("not a text file (the file is not a journal of JSON lines)",
+                             path=str(path)) from None
+        self._newline = bool(last)  # a kept unterminated last line needs its newline
+        self.entries = [parse(line, n) for n, line in enumerate([*complete, last], 1)
+                        if line.strip()]
 
     def append(self, *lines: str) -> None:
-        self._f.write("".join(line.rstrip("\n") + "\n" for line in lines))
+        if self._f is None:
+            self._open()
+        self._f.write("".join(line.rstrip("\n") + "\n" for line in lines).encode("utf-8"))
         self._f.flush()
         os.fsync(self._f.fileno())
 
+    def _open(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "ab")
+        if self._torn:
+            self._f.truncate(self._end)
+            print(f"{self.path}:{self._torn}: dropped a torn last line (an interrupted write)",
+                  file=sys.stderr)
+        if self._newline:
+            self._f.write(b"\n")
+
     def close(self) -> None:
-        self._f.close()
+        if self._f is not None:
+            self._f.close()
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _torn(last: bytes) -> bool:
+    """An unterminated last line that starts a JSON object but does not parse."""
+    if not last.lstrip().startswith(b"{"):
+        return False
+    try:
+        json.loads(last)
+    except ValueError:  # not JSON, or cut inside a UTF-8 character
+        return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -72,14 +110,19 @@ class CollectTask:
     seed: int
     baselines: tuple[str, ...] = ()  # names from planners.llm.mcqa.BASELINES
     options_mode: str = "grounded"
+    formulation: str = "options"  # planners.llm.mcqa.FORMULATIONS
+    # The parent's code version: workers may be other processes, even other machines.
+    code: dict = field(default_factory=code_version)
+    sampler_seed: int | None = None  # the scenarios' sampler seed; None for a scenario file
 
 
 def backend_config(spec: str) -> str:
-    """``"embedded"`` or a backend config YAML file, validated, as BackendConfig JSON."""
+    """``"embedded"`` (with the shipped adapter), ``"embedded-base"`` (the bare model) or a
+    backend config YAML file, validated, as BackendConfig JSON."""
     from planners.llm.backends import BackendConfig
 
-    if spec == "embedded":
-        return BackendConfig().model_dump_json()
+    if spec in ("embedded", "embedded-base"):
+        return BackendConfig(kind=spec).model_dump_json()
     try:
         data = yaml.safe_load(Path(spec).read_text())
     except OSError as e:
@@ -113,11 +156,13 @@ def llm_mcqa(task: CollectTask) -> Callable:
 
     backend = backend_for(task.backend)
     return lambda **kw: run_mcqa(backend, baselines=task.baselines,
-                                 options_mode=task.options_mode, **kw)
+                                 options_mode=task.options_mode,
+                                 formulation=task.formulation, **kw)
 
 
 def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
-    """Run MCQA along the scenario's A4 branch; the record as one JSON line.
+    """Run MCQA along the scenario's A4 branch; the record as one JSON line, with the
+    provenance of its (first) step's scores and the task's code version.
 
     ``mcqa(setting=, objects=, instruction=, places=, history=, seed=)`` -> MCQAResult
     defaults to the task's LLM backend.
@@ -126,7 +171,7 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
 
     s, module = task.scenario, SETTINGS[task.scenario.setting]
     mcqa = mcqa or llm_mcqa(task)
-    done, steps, prompts = (), [], []
+    done, steps, prompts, provenance = (), [], [], None
     for t in range(module.STEPS):
         acceptable = module.acceptable_at(s, done)
         if not acceptable:
@@ -137,43 +182,48 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
         true = acceptable_labels(result.actions, result.not_listed, acceptable)
         steps.append(result.to_step(true))
         prompts.append(result.prompt_sha256)
+        provenance = provenance or {**result.provenance, "code": task.code}
         if true == [result.not_listed]:
             break
         best = max(true, key=lambda y: result.scores[y])
         done = done + (result.actions[best],)
-    meta = {"setting": s.setting, "category": s.category, "seed": task.seed,
-            "options_mode": task.options_mode, "prompt_sha256": prompts}
+    meta = {"setting": s.setting, "category": s.category,
+            "phrasing": s.meta.get("phrasing"), "seed": task.seed,
+            "sampler_seed": task.sampler_seed, "options_mode": task.options_mode,
+            "prompt_sha256": prompts, "provenance": provenance}
     return Record.model_validate({"id": s.id, "steps": steps, "meta": meta}).to_json_line()
 
 
-def _parse_line(path: Path) -> Callable[[str, int], str]:
-    def parse(line: str, n: int) -> str:
-        try:
-            return json.loads(line)["id"]
-        except (json.JSONDecodeError, KeyError, TypeError):
-            raise InputError("not a record line (the file is not a collect journal)",
-                             path=str(path), line=n) from None
-    return parse
-
-
 def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: str,
-            seed: int = 0, executor, baselines: tuple[str, ...] = (),
-            options_mode: str = "grounded",
-            label: Callable[[CollectTask], str] = label_scenario,
+            seed: int = 0, sampler_seed: int | None = None, executor,
+            baselines: tuple[str, ...] = (), options_mode: str = "grounded",
+            formulation: str = "options", label: Callable[[CollectTask], str] = label_scenario,
             progress: Callable[[int], None] = lambda n=1: None) -> int:
     """Label every scenario not yet in ``out`` with ``label``; returns how many were added.
 
+    Each new record must have the provenance of the records already in ``out`` (of the
+    first new one when there are none): a mismatch is an InputError and is not appended.
     ``progress(n)`` is told of the scenarios already present, then of each one done.
     """
     out = Path(out)
-    have = set(read_journal(out, _parse_line(out)))
-    scenarios, config = list(scenarios), backend_config(backend)
-    todo = [CollectTask(s, config, scenario_seed(seed, s.id), baselines, options_mode)
+    journal = Journal(out, lambda line, n: parse_record(line, path=str(out), line=n))
+    expected = common_provenance(journal.entries, str(out))
+    expected_from = str(out) if journal.entries else None
+    have = {r.id for r in journal.entries}
+    scenarios, config, code = list(scenarios), backend_config(backend), code_version()
+    todo = [CollectTask(s, config, scenario_seed(seed, s.id), baselines, options_mode,
+                        formulation, code=code, sampler_seed=sampler_seed)
             for s in scenarios
             if s.id not in have]
     progress(len(scenarios) - len(todo))
-    with Journal(out) as journal:
+    with journal:
         for _, line in executor.run(label, todo):
+            record = parse_record(line, path="<new record>")
+            got_from = f"the new record {record.id!r}"
+            if expected_from is None:  # an empty journal: the first new record sets it
+                expected, expected_from = record.provenance, got_from
+            check_same(expected, record.provenance, expected_from=expected_from,
+                       got_from=got_from)
             journal.append(line)
             progress(1)
     return len(todo)

@@ -22,7 +22,7 @@ from calibration.methods import RecordOutcome, StepDecision, check_fields, judge
 from calibration.metrics import summarize
 from calibration.records import Record, dataset_sha256
 from calibration.sweep import split, sweep
-from knowno_drake.collect import Journal, read_journal
+from knowno_drake.collect import Journal
 from knowno_drake.plots import LABELS, plot_deviation, plot_success_curves
 from knowno_drake.scenarios.base import Scenario
 
@@ -139,8 +139,8 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
                              "none (pass its --scenarios file, or use --no-physics)")
     key = run_key([*records, *(test_records or ())], calibrate_on=calibrate_on,
                   epsilon=epsilon, delta=delta, seed=seed, physics=scenarios is not None)
-    journal_path = out / "outcomes.jsonl"
-    done = _journalled(journal_path, key)
+    journal = _journal(out / "outcomes.jsonl", key)
+    done = dict(kv for kv in journal.entries if kv is not None)
     tasks = []
     for m in methods:
         physics = scenarios is not None and m in PHYSICS_METHODS
@@ -150,7 +150,7 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
                                    scenarios=tuple(scenarios[r.id] for r in part) if physics
                                    else None))
     progress(len(methods) * len(test) - sum(len(t.records) for t in tasks))
-    with Journal(journal_path) as journal:
+    with journal:
         for _, rows in executor.run(judge_chunk, tasks):
             journal.append(*(json.dumps({"key": key, **row}) for row in rows))
             done.update(_keyed(row) for row in rows)
@@ -169,8 +169,9 @@ def _keyed(row: dict) -> tuple[tuple[str, str], RecordOutcome]:
     return (row.pop("method"), row["id"]), outcome_from_dict(row)
 
 
-def _journalled(path: Path, key: str) -> dict:
-    """Outcomes already in the journal for this run (other runs' lines are ignored)."""
+def _journal(path: Path, key: str) -> Journal:
+    """The outcomes journal; its entries are this run's outcomes by (method, id), or None
+    for other runs' lines."""
     def parse(line: str, n: int):
         try:
             row = json.loads(line)
@@ -178,7 +179,7 @@ def _journalled(path: Path, key: str) -> dict:
         except (json.JSONDecodeError, KeyError, TypeError):
             raise InputError("not an outcome line (the file is not an evaluate journal)",
                              path=str(path), line=n) from None
-    return dict(kv for kv in read_journal(path, parse) if kv is not None)
+    return Journal(path, parse)
 
 
 def _summary(outcomes: list[RecordOutcome], rule, epsilon: float) -> dict:

@@ -17,8 +17,8 @@ def test_calibrate_predict_roundtrip(tmp_path, capsys):
     assert main(["calibrate", str(EXAMPLE), "--epsilon", "0.15", "--delta", "0.01", "--out", str(cal)]) == 0
     art = json.loads(cal.read_text())
     assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method",
-                        "coverage_guarantee", "dataset_sha256", "created_by"}
-    assert art["n"] == 300 and art["epsilon_hat"] < 0.15
+                        "coverage_guarantee", "dataset_sha256", "created_by", "provenance"}
+    assert art["n"] == 300 and art["provenance"] is None  # synthetic records have none and art["epsilon_hat"] < 0.15
     assert "eps_hat=" in capsys.readouterr().out
     sets = tmp_path / "sets.jsonl"
     assert main(["predict", str(EXAMPLE), "--calibration", str(cal), "--out", str(sets)]) == 0

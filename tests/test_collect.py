@@ -146,7 +146,7 @@ def test_collect_errors(tmp_path, capsys):
     journal = tmp_path / "x.jsonl"
     journal.write_text("not json\n")
     assert main(["collect", "--setting", "kitchen", "--n", "1", "--out", str(journal)]) == 2
-    assert "x.jsonl:1: not a record line" in capsys.readouterr().err
+    assert "x.jsonl:1: invalid JSON" in capsys.readouterr().err
     assert main(["collect", "--setting", "kitchen", "--n", "1", "--baselines", "sentence",
                  "--out", str(tmp_path / "new.jsonl")]) == 2
     assert "unknown baseline(s) ['sentence']" in capsys.readouterr().err

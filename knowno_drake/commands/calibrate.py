@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 
 from calibration.conformal import SCORE_FIELDS, ConformalCalibrator
+from calibration.provenance import common_provenance, describe
 from calibration.records import load_records
 
 
@@ -11,7 +12,8 @@ def register(sub) -> None:
     p = sub.add_parser(
         "calibrate", help="calibrate conformal prediction on scored records",
         description="Calibrate KnowNo's conformal prediction on a JSONL file of calibration records "
-        "(DESIGN.md format) and write the calibration artifact (JSON): qhat, epsilon, eps_hat, N.",
+        "(DESIGN.md format) and write the calibration artifact (JSON): qhat, epsilon, eps_hat, N "
+        "and the records' provenance (records of different provenance are refused).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("records", help="calibration records, JSONL, one scenario per line")
     p.add_argument("--epsilon", type=float, required=True,
@@ -28,10 +30,13 @@ def register(sub) -> None:
 
 def run(args) -> int:
     calibrator = ConformalCalibrator(args.epsilon, args.delta, method=args.method)
-    artifact = calibrator.fit(load_records(args.records))
+    records = load_records(args.records)
+    common_provenance(records, args.records)  # mixed records: an error naming the file and line
+    artifact = calibrator.fit(records)
     artifact.save(args.out)
     print(f"calibrated {artifact.method} on N={artifact.n} records: epsilon={artifact.epsilon:g} "
           f"eps_hat={artifact.epsilon_hat:.4g} qhat={artifact.qhat:.6g}")
+    print(f"provenance: {describe(artifact.provenance)}")
     print(f"options with score >= {1 - artifact.qhat:.4g} enter the prediction set")
     print(artifact.coverage_guarantee)
     print(f"wrote {args.out}")

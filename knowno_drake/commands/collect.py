@@ -3,9 +3,11 @@ from __future__ import annotations
 
 from calibration.errors import InputError
 from knowno_drake.collect import collect
+from knowno_drake.commands.mcqa import add_formulation_arg
 from knowno_drake.executors import KINDS, make_executor
 from knowno_drake.progress import progress_bar
 from knowno_drake.scenarios import SETTINGS, get_setting, sample
+from knowno_drake.scenarios.seeds import check_seed
 from knowno_drake.scenarios.io import read_scenarios, write_scenarios
 
 
@@ -21,8 +23,9 @@ def add_scenario_options(p) -> None:
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the scenario sampler and of the LLM calls (default 0)")
     p.add_argument("--backend", default="embedded",
-                   help="LLM backend: 'embedded' (the bundled model) or a backend config "
-                   "YAML file (default: embedded)")
+                   help="LLM backend: 'embedded' (the bundled model with the shipped fine-tuned "
+                   "adapter), 'embedded-base' (the bare model) or a backend config YAML file "
+                   "(default: embedded)")
     p.add_argument("--executor", choices=KINDS, default=None,
                    help="where the work runs: serial, local processes, or Ray (default: local "
                    "processes for LLM and physics work; plan-level judging runs in-process, "
@@ -32,13 +35,13 @@ def add_scenario_options(p) -> None:
     p.add_argument("--baselines", default="all", metavar="LIST",
                    help="the baselines whose record fields are computed too: 'all' (default), "
                    "'none' (the records then serve knowno, simple and nohelp only) or a comma "
-                   "list of ensemble, prompt, binary, rawprob, perplexity. Cost per decision "
-                   "with the embedded model: none 3 s; rawprob,perplexity +0.3 s (they reuse "
-                   "the grounded options' scores); all about 20 s (ensemble: 20 prompts)")
+                   "list of ensemble, prompt, binary, rawprob, perplexity. Ensemble Set is 20 "
+                   "few-shot MCQA prompts per decision, by far the most costly")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="how the four options are made: 'grounded' (the grammar's actions the "
                    "LLM finds most likely; what the station's planner uses) or 'generate' (the "
                    "LLM writes them, as in the paper; about half the cost here)")
+    add_formulation_arg(p)
     p.add_argument("--ray-address", default=None,
                    help="address of a running Ray cluster for --executor ray "
                    "(default: start a local one)")
@@ -57,7 +60,13 @@ def load_scenarios(args) -> list:
     if args.n < 1:
         raise InputError(f"must be at least 1, got {args.n}", field="n")
     get_setting(args.setting)
+    check_seed(args.seed, training=False)
     return sample(args.setting, args.n, args.seed)
+
+
+def sampler_seed(args) -> int | None:
+    """The seed the scenarios were sampled with; None when they come from a file."""
+    return None if args.scenarios else args.seed
 
 
 def register(sub) -> None:
@@ -84,7 +93,8 @@ def run(args) -> int:
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
         added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
-                        executor=executor, baselines=baselines,
-                        options_mode=args.options_mode, progress=advance)
+                        sampler_seed=sampler_seed(args), executor=executor, baselines=baselines,
+                        options_mode=args.options_mode, formulation=args.formulation,
+                        progress=advance)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0

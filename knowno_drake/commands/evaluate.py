@@ -4,10 +4,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from calibration.errors import InputError
+from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
 from calibration.sweep import parse_methods
 from knowno_drake.collect import backend_config, collect
-from knowno_drake.commands.collect import add_scenario_options, baselines_arg, load_scenarios
+from knowno_drake.commands.collect import (add_scenario_options, baselines_arg, load_scenarios,
+                                           sampler_seed)
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
 from knowno_drake.plots import LABELS
@@ -65,8 +67,9 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
     else:
         with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
             collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
-                    executor=executor, baselines=baselines,
-                    options_mode=args.options_mode, progress=advance)
+                    sampler_seed=sampler_seed(args), executor=executor, baselines=baselines,
+                    options_mode=args.options_mode, formulation=args.formulation,
+                    progress=advance)
         records = load_records(out / "records.jsonl")
         wanted = {s.id for s in scenarios}
         records = [r for r in records if r.id in wanted]
@@ -94,9 +97,12 @@ def run(args) -> int:
     baselines = baselines_arg(args)
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     records, scenarios = _inputs(args, out, executor, baselines)
+    provenance = common_provenance(records, args.records or str(out / "records.jsonl"))
     test_records = load_records(args.test_records) if args.test_records else None
     if test_records:
         _check_setting(test_records, args.setting)
+        check_same(provenance, common_provenance(test_records, args.test_records),
+                   expected_from=args.records, got_from=args.test_records)
     calibrate_on = len(records) if args.calibrate_on is None else args.calibrate_on
     if args.executor is None and scenarios is None:
         executor = make_executor("serial")  # plan level: cheaper than starting workers

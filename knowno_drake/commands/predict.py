@@ -7,6 +7,7 @@ from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact
 from calibration.methods import ConformalRule, judge
 from calibration.metrics import summarize
+from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
 
 
@@ -15,7 +16,9 @@ def register(sub) -> None:
         "predict", help="prediction sets and help decisions for scored records",
         description="Build each record's prediction set with a calibration artifact and write one "
         'JSONL line per record: {"id", "steps": [{"set", "help"}], "help", "covered"}. '
-        "When the records carry true labels, prints coverage, set size and help rate.")
+        "When the records carry true labels, prints coverage, set size and help rate. The "
+        "records must have the provenance (model, adapter, prompts, options, code) the "
+        "artifact was calibrated on.")
     p.add_argument("records", help="records to predict (JSONL; 'true' labels optional)")
     p.add_argument("--calibration", required=True, help="calibration artifact from 'knowno calibrate'")
     p.add_argument("--out", required=True, help="where to write the prediction sets (JSONL)")
@@ -25,6 +28,8 @@ def register(sub) -> None:
 def run(args) -> int:
     artifact = CalibrationArtifact.load(args.calibration)
     records = load_records(args.records, labeled=False)
+    check_same(artifact.provenance, common_provenance(records, args.records),
+               expected_from=args.calibration, got_from=args.records)
     rule = ConformalRule(artifact)
     outcomes = []
     with atomic_write(args.out) as f:
