@@ -1,0 +1,112 @@
+"""``knowno finetune``: LoRA fine-tuning of the embedded model for per-option scoring."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+from calibration.atomic import atomic_write
+from calibration.errors import InputError
+
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def register(sub) -> None:
+    from knowno_drake.finetune.train import TrainConfig
+
+    d = TrainConfig()
+    p = sub.add_parser(
+        "finetune", help="fine-tune the embedded LLM (LoRA, CPU) for per-option scoring",
+        description="Fine-tune the packaged Gemma 3 270M with LoRA on yes/no examples made by "
+        "the scenario samplers (all settings, training seeds only, held-out phrasings "
+        "excluded), then export the adapter as GGUF with its card (adapter.json). Rerunning "
+        "the same command resumes from the last checkpoint. Needs the 'train' extra: "
+        "pip install -e '.[train]'.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--out", required=True, help="run directory (config, checkpoint, adapter)")
+    p.add_argument("--n-per-setting", type=_positive, default=d.n_per_setting,
+                   help="training scenarios per setting")
+    p.add_argument("--epochs", type=_positive, default=d.epochs)
+    p.add_argument("--seed", type=int, default=d.seed,
+                   help="sampler seed (must be a training seed, see scenarios/seeds.py)")
+    p.add_argument("--lr", type=float, default=d.lr, help="peak learning rate")
+    p.add_argument("--rank", type=_positive, default=d.rank, help="LoRA rank")
+    p.add_argument("--threads", type=_positive, default=d.threads, help="torch threads")
+    p.add_argument("--install", action="store_true",
+                   help="copy the adapter and its card into the package as the shipped default")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    try:
+        import peft  # noqa: F401
+        import torch  # noqa: F401
+        import transformers  # noqa: F401
+    except ImportError as e:
+        raise InputError(f"the train extra is not installed ({e.name} missing): "
+                         "pip install -e '.[train]'", field="finetune") from None
+    from knowno_drake.finetune.export import export_adapter
+    from knowno_drake.finetune.train import TrainConfig, train
+    from knowno_drake.progress import progress_bar
+    from knowno_drake.provenance import code_version
+    from knowno_drake.scenarios.seeds import check_seed
+    from planners.llm.backends import SHIPPED_ADAPTER, model_sha256, packaged_model_path
+
+    if not args.lr > 0:
+        raise InputError(f"--lr must be positive, got {args.lr}", field="lr")
+    check_seed(args.seed, training=True)
+    model_path = packaged_model_path()
+    config = TrainConfig(n_per_setting=args.n_per_setting, epochs=args.epochs, seed=args.seed,
+                         lr=args.lr, rank=args.rank, threads=args.threads,
+                         model_sha256=model_sha256(model_path))
+    run_dir = Path(args.out)
+    t0 = time.perf_counter()
+    bar = {}
+
+    def on_start(total: int, done: int) -> None:
+        bar["cm"] = progress_bar("fine-tuning", total)
+        bar["advance"] = bar["cm"].__enter__()
+        bar["advance"](done)
+
+    try:
+        result = train(config, model_path, run_dir, progress=lambda n=1: bar["advance"](n),
+                       on_start=on_start)
+    finally:
+        if "cm" in bar:
+            bar["cm"].__exit__(None, None, None)
+    adapter = export_adapter(result["model"], config.alpha, run_dir / SHIPPED_ADAPTER.name)
+    losses = result["losses"]
+    card = {"adapter": adapter.name, "adapter_sha256": model_sha256(adapter),
+            "base_model_sha256": config.model_sha256, "config": json.loads(config.to_json()),
+            "decisions": result["decisions"], "data_sha256": result["data_sha256"],
+            "steps": result["steps"],
+            "loss_first_25": sum(losses[:25]) / max(1, len(losses[:25])),
+            "loss_last_25": sum(losses[-25:]) / max(1, len(losses[-25:])),
+            "model_load_s": round(result["load_s"], 1), "train_s": round(result["train_s"], 1),
+            "wall_s": round(time.perf_counter() - t0, 1),
+            "s_per_example": round(result["train_s"] / max(1, result["examples_this_run"]), 3),
+            "created_by": code_version()}
+    with atomic_write(run_dir / "adapter.json") as f:
+        f.write(json.dumps(card, indent=2) + "\n")
+    print(f"trained {result['steps']} steps on {result['decisions']} decisions: loss "
+          f"{card['loss_first_25']:.3f} -> {card['loss_last_25']:.3f}; wrote {adapter}")
+    if args.install:
+        for src, dst in ((adapter, SHIPPED_ADAPTER),
+                         (run_dir / "adapter.json", SHIPPED_ADAPTER.parent / "adapter.json")):
+            tmp = dst.with_name(dst.name + ".tmp")
+            shutil.copyfile(src, tmp)
+            os.replace(tmp, dst)
+        print(f"installed as the shipped adapter: {SHIPPED_ADAPTER}")
+    return 0

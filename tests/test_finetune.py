@@ -1,0 +1,115 @@
+"""Fine-tuning with the real pipeline: the packaged Gemma 3 270M in torch, LoRA, the GGUF
+export loaded by llama.cpp, and the shipped adapter against the bare model's letters."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import pytest
+
+from calibration.errors import InputError
+from knowno_drake.collect import backend_config, backend_for
+from knowno_drake.finetune.examples import make_decisions
+from knowno_drake.finetune.export import export_adapter
+from knowno_drake.finetune.train import TrainConfig, check_run_dir, decision_loss, train
+from knowno_drake.human import acceptable_labels
+from knowno_drake.scenarios import SETTINGS, sample
+from knowno_drake.scenarios.phrasings import heldout
+from knowno_drake.scenarios.seeds import SEEDS, check_seed
+from planners.llm.backends import EmbeddedBackend, packaged_model_path
+from planners.llm.mcqa import run_mcqa
+from planners.llm.option_scores import answers
+
+CONFIG = TrainConfig(settings=("kitchen", "sorting"), n_per_setting=1, epochs=1,
+                     decisions_per_step=1, lr=5e-3, warmup_steps=1, checkpoint_every=1,
+                     model_sha256="test")
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("finetune")
+    return run_dir, train(CONFIG, packaged_model_path(), run_dir)
+
+
+def test_two_steps_lower_the_loss_on_their_slice(trained):
+    run_dir, result = trained
+    model, scorer = result["model"], result["scorer"]
+    decisions = make_decisions(list(CONFIG.settings), CONFIG.n_per_setting, CONFIG.seed)
+    assert result["steps"] == 2 and len(result["losses"]) == 2
+    with model.disable_adapter():
+        before = sum(float(decision_loss(scorer, d)) for d in decisions)
+    after = sum(float(decision_loss(scorer, d)) for d in decisions)
+    assert after < before
+    assert (run_dir / "checkpoint.pt").is_file() and json.loads(
+        (run_dir / "config.json").read_text())["lr"] == CONFIG.lr
+
+
+def test_run_directory_of_another_config_is_refused(trained):
+    run_dir, _ = trained
+    config = (run_dir / "config.json").read_bytes()
+    with pytest.raises(InputError, match="another config"):
+        check_run_dir(run_dir, dataclasses.replace(CONFIG, lr=1e-4))
+    assert (run_dir / "config.json").read_bytes() == config
+
+
+def test_exported_adapter_matches_torch_in_llama_cpp(trained, tmp_path):
+    """The GGUF adapter changes llama.cpp's P(yes) as the LoRA changes torch's. The bare
+    models already differ by up to ~0.03 (llama.cpp quantises activations in its Q4
+    kernels), so the adapter is judged by its effect: each P(yes) moves the same way."""
+    _, result = trained
+    model, scorer = result["model"], result["scorer"]
+    path = export_adapter(model, CONFIG.alpha, tmp_path / "adapter.gguf")
+    tuned, bare = EmbeddedBackend(adapter_path=path), EmbeddedBackend()
+    yes, no = answers()
+    decisions = make_decisions(["kitchen", "tabletop", "bimanual"], 1, 1999)
+    for d in decisions:
+        torch_ft = scorer.p_yes(d)
+        with model.disable_adapter():
+            torch_base = scorer.p_yes(d)
+        llama = [[math.exp(lp[yes]) / (math.exp(lp[yes]) + math.exp(lp[no]))
+                  for lp in b.suffix_label_logprobs(d.scene, d.queries, [yes, no])]
+                 for b in (tuned, bare)]
+        for t_ft, t_base, l_ft, l_base in zip(torch_ft, torch_base, *llama):
+            assert abs(t_ft - l_ft) < 0.05
+            assert abs((t_ft - t_base) - (l_ft - l_base)) < 0.02
+        assert max(abs(a - b) for a, b in zip(torch_ft, torch_base)) > 0.05  # a real change
+    tuned.close()
+    bare.close()
+
+
+def test_training_refuses_seeds_of_other_purposes():
+    for purpose in ("calibration", "test", "validation", "demo"):
+        with pytest.raises(InputError, match="not a training seed"):
+            make_decisions(["kitchen"], 1, SEEDS[purpose].start)
+    with pytest.raises(InputError, match="reserved for knowno finetune"):
+        check_seed(SEEDS["train"].start, training=False)
+
+
+def test_training_decisions_skip_held_out_phrasings_and_label_candidates():
+    decisions = make_decisions(list(SETTINGS), 30, SEEDS["train"].start)
+    drawn = {s.id: s for setting in SETTINGS for s in sample(setting, 200, SEEDS["train"].start)}
+    assert len(decisions) == 30 * len(SETTINGS)
+    assert not any(heldout(drawn[d.scenario_id].meta["phrasing"]) for d in decisions)
+    assert all(len(d.queries) == len(d.targets) >= 4 for d in decisions)
+    assert sum(any(d.targets) for d in decisions) > 0.8 * len(decisions)
+    sorting = [d for d in decisions if d.setting == "sorting"]
+    assert any("already done" in d.scene for d in sorting)  # later steps carry their history
+
+
+def test_shipped_adapter_beats_the_bare_models_letters():
+    """Top-1 (the highest-scored label is acceptable) on 40 fresh scenarios, 10 per setting
+    at the validation seed: the shipped planner's option scores against the bare model's
+    MCQA letter scores, the old default."""
+    tuned = backend_for(backend_config("embedded"))
+    bare = backend_for(backend_config("embedded-base"))
+    hits = {"options": 0, "letters": 0}
+    for setting, module in SETTINGS.items():
+        for s in sample(setting, 10, SEEDS["validation"].start):
+            for formulation, backend in (("options", tuned), ("letters", bare)):
+                r = run_mcqa(backend, setting=setting, objects=list(s.objects),
+                             instruction=s.instruction, places=list(s.places or module.PLACES),
+                             seed=7, formulation=formulation)
+                true = acceptable_labels(r.actions, r.not_listed, module.acceptable_at(s, ()))
+                hits[formulation] += max(r.scores, key=r.scores.get) in true
+    assert hits["options"] - hits["letters"] >= 0.3 * 40, hits
