@@ -115,7 +115,7 @@ Level = Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]
 
 
 class CalibrationArtifact(BaseModel):
-    """The result of calibration (DESIGN.md "Calibration artifact"), with the provenance of
+    """The result of calibration (docs/design.md "Calibration artifact"), with the provenance of
     the records it was fitted on (None for records without one)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)

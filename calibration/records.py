@@ -1,4 +1,4 @@
-"""Calibration records (DESIGN.md "Calibration record"): JSONL, one scenario a line.
+"""Calibration records (docs/design.md "Calibration record"): JSONL, one scenario a line.
 
 A record holds one step (single-step), several (multi-step), and one or more true
 labels per step (multi-label). Loading validates everything once, at the boundary;

@@ -1,6 +1,6 @@
 """The KnowNo planner as a Drake ``LeafSystem``: MCQA scores -> conformal set -> act or ask.
 
-Ports (DESIGN.md "Drake conventions"), all abstract-valued:
+Ports (docs/design.md "Drake conventions"), all abstract-valued:
 
 - inputs ``observation`` (:class:`planners.actions.Observation`), ``instruction`` (str),
   ``human_response`` (:class:`HumanResponse` or None), ``execution_status``
@@ -11,7 +11,7 @@ Ports (DESIGN.md "Drake conventions"), all abstract-valued:
 A periodic unrestricted update event advances a small state machine; it does work only when
 a decision is due: at the start, after the executive reports an action finished, and after
 the human answers a query. Every decision is kept in the state and can be turned into a
-calibration record (DESIGN.md format) with :func:`decisions_to_record`.
+calibration record (docs/design.md format) with :func:`decisions_to_record`.
 """
 from __future__ import annotations
 
@@ -225,7 +225,7 @@ def _answer_text(resp: HumanResponse | None, setting: str) -> str | None:
 
 def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
                         true_labels: Callable[[Decision], list[str]], meta: dict | None = None) -> Record:
-    """The episode's decisions as one calibration record (DESIGN.md), ready to re-calibrate.
+    """The episode's decisions as one calibration record (docs/design.md), ready to re-calibrate.
 
     ``true_labels(decision)`` gives the acceptable labels of that step (e.g. from the
     scenario); the prompt hash, set and outcome of each step go to ``meta["decisions"]``.

@@ -12,7 +12,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "calibrate", help="calibrate conformal prediction on scored records",
         description="Calibrate KnowNo's conformal prediction on a JSONL file of calibration records "
-        "(DESIGN.md format) and write the calibration artifact (JSON): qhat, epsilon, eps_hat, N "
+        "(docs/design.md format) and write the calibration artifact (JSON): qhat, epsilon, eps_hat, N "
         "and the records' provenance (records of different provenance are refused).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("records", help="calibration records, JSONL, one scenario per line")

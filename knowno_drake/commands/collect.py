@@ -16,7 +16,7 @@ def add_scenario_options(p) -> None:
     p.add_argument("--setting", required=True, choices=list(SETTINGS),
                    help="the paper's setting the scenarios belong to")
     p.add_argument("--scenarios", metavar="FILE",
-                   help="scenario file (JSONL or YAML list, DESIGN.md format); "
+                   help="scenario file (JSONL or YAML list, docs/design.md format); "
                    "default: sample --n scenarios from the setting's distribution")
     p.add_argument("--n", type=int, default=100,
                    help="scenarios to sample when no --scenarios file is given (default 100)")

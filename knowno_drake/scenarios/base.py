@@ -20,7 +20,7 @@ Entry = dict  # {"object": str | [str, ...], "target": str, "arm"?: "left" | "ri
 
 @dataclass(frozen=True)
 class Scenario:
-    """One scenario in DESIGN.md's "Scenario file" format."""
+    """One scenario in docs/design.md's "Scenario file" format."""
 
     id: str
     setting: str

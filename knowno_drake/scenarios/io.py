@@ -1,4 +1,4 @@
-"""Scenario files: JSONL (one scenario a line) or a YAML list, as DESIGN.md specifies.
+"""Scenario files: JSONL (one scenario a line) or a YAML list, as docs/design.md specifies.
 
 Reading validates every scenario against its setting's vocabulary and raises
 :class:`InputError` naming the file, the line and the offending value.

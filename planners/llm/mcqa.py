@@ -92,7 +92,7 @@ class MCQAResult:
     backend: dict = field(default_factory=dict)
 
     def to_step(self, true_labels: Sequence[str]) -> dict:
-        """This decision as a calibration record step (DESIGN.md / calibration.records)."""
+        """This decision as a calibration record step (docs/design.md / calibration.records)."""
         true = list(dict.fromkeys(true_labels))
         if not true or any(t not in self.options for t in true):
             raise InputError(f"true labels {list(true_labels)} must be a non-empty subset of "
