@@ -1,11 +1,11 @@
-# knowno-drake: make install | make demo | make test | make bench | make results
+# knowno-drake: make install | demo | test | bench | results | records | finetune
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # llama.cpp's native build uses AMX here and segfaults in decode: pin the ISA.
 export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON
 
-.PHONY: install demo test bench results clean
+.PHONY: install demo test bench results records finetune clean
 
 install: $(STAMP)
 
@@ -31,3 +31,20 @@ results: install
 
 clean:
 	rm -rf out build *.egg-info
+
+# Re-collect data/records/ with the default planner (about 35 minutes of both cores here):
+# calibration records at sampler seed 0, test records at seed 1 (knowno_drake/scenarios/seeds.py).
+KNOWNO := $(VENV)/bin/python -m knowno_drake.cli
+records: install
+	for s in tabletop sorting bimanual kitchen; do \
+	  $(KNOWNO) collect --setting $$s --n 400 --seed 0 --baselines none --workers 2 \
+	    --out data/records/$$s-cal.jsonl --save-scenarios data/records/$$s-scenarios.jsonl || exit 1; done
+	for s in tabletop bimanual kitchen; do \
+	  $(KNOWNO) collect --setting $$s --n 200 --seed 1 --baselines prompt,binary --workers 2 \
+	    --out data/records/$$s-test.jsonl || exit 1; done
+	$(KNOWNO) collect --setting sorting --n 200 --seed 1 --baselines none --workers 2 \
+	  --out data/records/sorting-test.jsonl
+
+# Fine-tune the embedded model and install the adapter as the shipped default (about 80 minutes).
+finetune: install
+	$(VENV)/bin/knowno finetune --out out/finetune --install

@@ -1,12 +1,17 @@
-"""MCQA scoring latency: cached few-shot prefix vs. the naive whole-prompt call.
+"""Decision latency of the shipped planner, and MCQA scoring: cached prefix vs. naive call.
+
+A *decision* is one ``run_mcqa`` call, all of it (candidates, scores, options): the shipped
+planner (per-option scores with the fine-tuned adapter) and the bare model's letters, on
+the same fresh kitchen scenarios (validation seed). Its physical limit is the tokens it
+decodes divided by the prompt-evaluation throughput measured below on the same model.
 
 The default kitchen MCQA prompt (fixed few-shot prefix) with 50 different scenario suffixes,
 scored (1) by the embedded backend, which evaluates the prefix once and then only each
 scenario's tokens, and (2) naively, ``create_completion`` on the whole prompt after
 ``reset()`` (no KV reuse), with the same model in the same run. Also the Ensemble Set
 (20 prompts with sampled few-shot examples, prefixes cached) relative to one naive call.
-Prints ``mcqa_latency: cached_ms=... naive_ms=... speedup=... prompt_tokens_per_s=...
-ensemble_vs_naive=...``.
+Prints ``mcqa_latency: decision_ms=... decision_tokens=... limit_ms=... letters_decision_ms=...
+cached_ms=... naive_ms=... speedup=... prompt_tokens_per_s=... ensemble_vs_naive=...``.
 """
 from __future__ import annotations
 
@@ -16,9 +21,12 @@ import statistics
 import time
 
 from planners.actions import Action
+from knowno_drake.collect import backend_config, backend_for, scenario_seed
+from knowno_drake.scenarios import SETTINGS, sample
+from knowno_drake.scenarios.seeds import SEEDS
 from planners.llm.backends import EmbeddedBackend
 from planners.llm.grammar import render_action
-from planners.llm.mcqa import ENSEMBLE_SIZE, ensemble_scores
+from planners.llm.mcqa import ENSEMBLE_SIZE, ensemble_scores, run_mcqa
 from planners.llm.prompting import build_prompt, scene_text, shuffle_options
 from planners.llm.prompts import load_setting
 
@@ -40,6 +48,19 @@ def scenarios(n: int, seed: int = 0):
     return cfg, out
 
 
+def decisions(backend, formulation: str, n: int) -> tuple[list[float], list[int]]:
+    """Seconds and decoded tokens of ``n`` whole kitchen decisions."""
+    seconds, tokens, seed = [], [], SEEDS["validation"].start
+    for s in sample("kitchen", n, seed):
+        before, t0 = backend.decoded_tokens, time.perf_counter()
+        run_mcqa(backend, setting="kitchen", objects=list(s.objects), instruction=s.instruction,
+                 places=list(SETTINGS["kitchen"].PLACES), seed=scenario_seed(seed, s.id),
+                 formulation=formulation)
+        seconds.append(time.perf_counter() - t0)
+        tokens.append(backend.decoded_tokens - before)
+    return seconds, tokens
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=50, help="scenario suffixes")
@@ -49,6 +70,9 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1,
                     help="CPU threads (1 is fastest on a shared box)")
     args = ap.parse_args()
+    tuned, bare = (backend_for(backend_config(k)) for k in ("embedded", "embedded-base"))
+    decision_s, decision_tokens = decisions(tuned, "options", args.n)
+    letters_s, _ = decisions(bare, "letters", args.n)
     cfg, scen = scenarios(args.n)
     prompts = [build_prompt(cfg, "mcqa", scene, options=opts) for scene, opts in scen]
     labels = list("ABCDE")
@@ -77,10 +101,15 @@ def main() -> None:
     ensemble = (time.perf_counter() - t0) / args.ensemble_scenarios
 
     cached_ms, naive_ms = 1e3 * statistics.median(cached), 1e3 * statistics.median(naive)
+    throughput = n_tokens / sum(naive)
     print(f"prompt: {len(backend.tokenize(prompts[0].text))} tokens, prefix "
           f"{len(backend.tokenize(prompts[0].prefix))}; {args.n} scenarios; threads={args.threads}")
-    print(f"mcqa_latency: cached_ms={cached_ms:.1f} naive_ms={naive_ms:.1f} "
-          f"speedup={naive_ms / cached_ms:.2f} prompt_tokens_per_s={n_tokens / sum(naive):.0f} "
+    print(f"mcqa_latency: decision_ms={1e3 * statistics.median(decision_s):.0f} "
+          f"decision_tokens={statistics.median(decision_tokens):.0f} "
+          f"limit_ms={1e3 * statistics.median(decision_tokens) / throughput:.0f} "
+          f"letters_decision_ms={1e3 * statistics.median(letters_s):.0f} "
+          f"cached_ms={cached_ms:.1f} naive_ms={naive_ms:.1f} "
+          f"speedup={naive_ms / cached_ms:.2f} prompt_tokens_per_s={throughput:.0f} "
           f"ensemble_vs_naive={1e3 * ensemble / naive_ms:.2f}")
 
 

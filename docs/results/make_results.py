@@ -18,23 +18,25 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from calibration.records import load_records  # noqa: E402
+from knowno_drake.scenarios.phrasings import heldout  # noqa: E402
 from calibration.sweep import evaluate_methods, sweep  # noqa: E402
 from knowno_drake.evaluate import calibration_and_test  # noqa: E402
 from knowno_drake.plots import LABELS, plot_deviation  # noqa: E402
 
 RECORDS, OUT, DOCS = ROOT / "data" / "records", ROOT / "out" / "results", ROOT / "docs" / "results"
-EPSILONS, DELTA, SEED, N_CAL, N_TEST = (0.15, 0.25), 0.01, 0, 400, 100
-ALL = "knowno,simple,ensemble,prompt,binary,nohelp,rawprob,perplexity"
+EPSILONS, DELTA, SEED, N_CAL = (0.15, 0.25), 0.01, 0, 400
+SINGLE_STEP = "knowno,simple,prompt,binary,nohelp"
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-# setting -> (calibration records, test records or None for the seeded split, methods)
+# setting -> (calibration records, test records, methods)
 SETTINGS = {
-    "tabletop": ("tabletop-cal.jsonl", "tabletop-test.jsonl", ALL),
-    "sorting": ("sorting-nobaselines.jsonl", None, "knowno,simple,nohelp"),
-    "bimanual": ("bimanual-nobaselines.jsonl", "bimanual-test.jsonl",
-                 "knowno,simple,ensemble,prompt,binary,nohelp"),
-    "kitchen": ("kitchen-nobaselines.jsonl", "kitchen-test.jsonl",
-                "knowno,simple,ensemble,prompt,binary,nohelp"),
+    "tabletop": ("tabletop-cal.jsonl", "tabletop-test.jsonl", SINGLE_STEP),
+    "sorting": ("sorting-cal.jsonl", "sorting-test.jsonl", "knowno,simple,nohelp"),
+    "bimanual": ("bimanual-cal.jsonl", "bimanual-test.jsonl", SINGLE_STEP),
+    "kitchen": ("kitchen-cal.jsonl", "kitchen-test.jsonl", SINGLE_STEP),
 }
+# The paper's help rates with PaLM-2L at 1-eps = 0.85 that the issue asks to beat.
+PAPER_HELP = {("tabletop", "attribute"): 0.18, ("tabletop", "spatial"): 0.69,
+              ("tabletop", "numeric"): 0.79, ("kitchen", None): 0.67}
 # The paper's own numbers (PaLM-2L), where it reports them for the setting.
 PAPER = {
     "tabletop": "Simulation, 1-ε = 0.85 (table A2, Attribute / Spatial / Numeric): KnowNo set "
@@ -56,10 +58,8 @@ PAPER = {
 def inputs(setting: str):
     """(file names, methods, calibration records, test records or None, N calibrating)."""
     cal_name, test_name, methods = SETTINGS[setting]
-    cal = load_records(RECORDS / cal_name)
-    test = load_records(RECORDS / test_name) if test_name else None
-    n_cal = min(N_CAL, len(cal) if test else len(cal) - N_TEST)
-    return cal_name, test_name, methods, cal, test, n_cal
+    cal, test = load_records(RECORDS / cal_name), load_records(RECORDS / test_name)
+    return cal_name, test_name, methods, cal, test, min(N_CAL, len(cal))
 
 
 def run_evaluate(setting: str, eps: float) -> dict:
@@ -68,9 +68,8 @@ def run_evaluate(setting: str, eps: float) -> dict:
     cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
            "--records", str(RECORDS / cal_name), "--calibrate-on", str(n_cal),
            "--epsilon", str(eps), "--delta", str(DELTA), "--methods", methods,
-           "--no-physics", "--seed", str(SEED), "--out", str(out)]
-    if test_name:
-        cmd += ["--test-records", str(RECORDS / test_name)]
+           "--no-physics", "--seed", str(SEED), "--out", str(out),
+           "--test-records", str(RECORDS / test_name)]
     subprocess.run(cmd, check=True, cwd=ROOT)
     return json.loads((out / "summary.json").read_text())
 
@@ -111,6 +110,48 @@ def by_category(setting: str, eps: float, methods: list[str]) -> str:
     return "\n".join(lines)
 
 
+def top1(records) -> str:
+    """Top-1 of the first step's scores (the top label is acceptable), with the count."""
+    hits = [max(r.steps[0].scores, key=r.steps[0].scores.get) in r.steps[0].true for r in records]
+    return f"{sum(hits) / len(hits):.2f} ({len(hits)})" if hits else "- (0)"
+
+
+def top1_line(setting: str) -> str:
+    *_, test, _ = inputs(setting)
+    held = [r for r in test if heldout(r.meta["phrasing"])]
+    return (f"Top-1 accuracy of the scores on the test records (the top label is acceptable, "
+            f"step 1): {top1(test)}; on held-out phrasings and templates: {top1(held)}; on "
+            f"trained ones: {top1([r for r in test if r not in held])}.")
+
+
+def aims(results: dict) -> str:
+    """The issue's aims at 1-eps = 0.85, each with the measured figure and whether it is met."""
+    eps = EPSILONS[0]
+    lines = ["| aim | measured | met |", "|---|---|---|"]
+    for (setting, category), paper in PAPER_HELP.items():
+        cal, test = split_of(setting)
+        test = [r for r in test if category is None or r.meta["category"] == category]
+        help_rate = evaluate_methods(cal, test, ["knowno"], epsilon=eps,
+                                     delta=DELTA)["knowno"]["help_rate"]["value"]
+        lines.append(f"| {setting}{' ' + category if category else ''}: KnowNo help below the "
+                     f"paper's {paper:.2f} | {help_rate:.2f} | {'yes' if help_rate < paper else 'no'} |")
+    for setting, r in results.items():
+        k = r[eps]["knowno"]
+        on_target = k["task_success"]["high"] >= 1 - eps
+        lines.append(f"| {setting}: task success within its interval of {1 - eps:.2f} | "
+                     f"{_rate(k['task_success'])} | {'yes' if on_target else 'no'} |")
+        reduction = help_reduction(setting, eps, k)
+        value = float(reduction.split()[0]) if reduction[0] in "+-" else None
+        lines.append(f"| {setting}: help >= 0.10 below Simple Set at matched plan success | "
+                     f"{reduction} | {'yes' if value is not None and value >= 0.10 else 'no'} |")
+        *_, test, _ = inputs(setting)
+        hits = [max(x.steps[0].scores, key=x.steps[0].scores.get) in x.steps[0].true for x in test]
+        rate = sum(hits) / len(hits)
+        lines.append(f"| {setting}: top-1 >= 0.70 on test scenarios | {rate:.2f} | "
+                     f"{'yes' if rate >= 0.7 else 'no'} |")
+    return "\n".join(lines)
+
+
 def _rate(r: dict) -> str:
     return f"{r['value']:.2f} [{r['low']:.2f}, {r['high']:.2f}]"
 
@@ -118,9 +159,7 @@ def _rate(r: dict) -> str:
 def table(setting: str, results: dict[float, dict]) -> str:
     cal_name, test_name, *_, n_cal = inputs(setting)
     n_test = len(split_of(setting)[1])
-    source = (f"calibration `{cal_name}` (N = {n_cal}), test `{test_name}` ({n_test})"
-              if test_name else f"`{cal_name}`: N = {n_cal} calibrate, {n_test} test "
-              "(seeded split)")
+    source = f"calibration `{cal_name}` (N = {n_cal}), test `{test_name}` ({n_test})"
     lines = [f"### {setting}", "", f"{source}; δ = {DELTA}, plan level.", "",
              "| 1-ε | method | success | set size | help (step) | help (trial) | deviation |",
              "|---|---|---|---|---|---|---|"]
@@ -131,18 +170,19 @@ def table(setting: str, results: dict[float, dict]) -> str:
                          f"| {s['help_rate']['value']:.2f} | {s['help_rate_trial']['value']:.2f} "
                          f"| {s['deviation']['value']:+.2f} |")
     if setting == "tabletop":
-        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "rawprob", "perplexity"])]
+        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "simple"])]
     lines += ["", "KnowNo's help reduction (Simple Set's help minus KnowNo's, Simple Set at the "
               "ε matching KnowNo's plan success): "
               + "; ".join(f"1-ε = {1 - e:.2f}: {help_reduction(setting, e, r['knowno'])}"
                           for e, r in results.items()) + ".", "",
-              f"*Paper:* {PAPER[setting]}", ""]
+              top1_line(setting), "", f"*Paper:* {PAPER[setting]}", ""]
     return "\n".join(lines)
 
 
 def main() -> None:
     results = {s: {e: run_evaluate(s, e) for e in EPSILONS} for s in SETTINGS}
     text = "\n".join(table(s, r) for s, r in results.items())
+    text += "\n### Aims at 1-ε = 0.85\n\n" + aims(results) + "\n"
     (DOCS / "results.md").write_text(f"# Results with the embedded model\n\n{text}")
     deviations = {s: {m: v["deviation"]["value"] for m, v in r[EPSILONS[0]].items()}
                   for s, r in results.items()}

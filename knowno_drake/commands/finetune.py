@@ -44,6 +44,9 @@ def register(sub) -> None:
     p.add_argument("--lr", type=float, default=d.lr, help="peak learning rate")
     p.add_argument("--rank", type=_positive, default=d.rank, help="LoRA rank")
     p.add_argument("--threads", type=_positive, default=d.threads, help="torch threads")
+    p.add_argument("--budget-minutes", type=float, default=None,
+                   help="stop training after this many minutes and export the adapter as it "
+                   "is (rerun without it to finish; 0 exports the last checkpoint)")
     p.add_argument("--install", action="store_true",
                    help="copy the adapter and its card into the package as the shipped default")
     p.set_defaults(run=run)
@@ -81,8 +84,9 @@ def run(args) -> int:
         bar["advance"](done)
 
     try:
+        budget = None if args.budget_minutes is None else max(0.0, args.budget_minutes) * 60
         result = train(config, model_path, run_dir, progress=lambda n=1: bar["advance"](n),
-                       on_start=on_start)
+                       on_start=on_start, budget_s=budget)
     finally:
         if "cm" in bar:
             bar["cm"].__exit__(None, None, None)
@@ -91,16 +95,17 @@ def run(args) -> int:
     card = {"adapter": adapter.name, "adapter_sha256": model_sha256(adapter),
             "base_model_sha256": config.model_sha256, "config": json.loads(config.to_json()),
             "decisions": result["decisions"], "data_sha256": result["data_sha256"],
-            "steps": result["steps"],
+            "steps": result["steps"], "steps_done": result["steps_done"],
             "loss_first_25": sum(losses[:25]) / max(1, len(losses[:25])),
             "loss_last_25": sum(losses[-25:]) / max(1, len(losses[-25:])),
             "model_load_s": round(result["load_s"], 1), "train_s": round(result["train_s"], 1),
             "wall_s": round(time.perf_counter() - t0, 1),
-            "s_per_example": round(result["train_s"] / max(1, result["examples_this_run"]), 3),
+            "s_per_example": round(result["train_s"] / max(1, result["examples"]), 3),
             "created_by": code_version()}
     with atomic_write(run_dir / "adapter.json") as f:
         f.write(json.dumps(card, indent=2) + "\n")
-    print(f"trained {result['steps']} steps on {result['decisions']} decisions: loss "
+    print(f"trained {result['steps_done']} of {result['steps']} steps on "
+          f"{result['decisions']} decisions: loss "
           f"{card['loss_first_25']:.3f} -> {card['loss_last_25']:.3f}; wrote {adapter}")
     if args.install:
         for src, dst in ((adapter, SHIPPED_ADAPTER),

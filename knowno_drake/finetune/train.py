@@ -35,7 +35,7 @@ class TrainConfig:
     """Everything that determines a fine-tuning run (saved in ``config.json``)."""
 
     settings: tuple[str, ...] = ("tabletop", "sorting", "bimanual", "kitchen")
-    n_per_setting: int = 500
+    n_per_setting: int = 600
     seed: int = 1000  # sampler seed, a training seed (scenarios.seeds)
     epochs: int = 1
     decisions_per_step: int = 2
@@ -166,13 +166,14 @@ def _lr_at(step: int, total: int, config: TrainConfig) -> float:
     return config.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, done))))
 
 
-def _save_checkpoint(path: Path, model, optimizer, step: int, losses: list[float]) -> None:
+def _save_checkpoint(path: Path, model, optimizer, step: int, losses: list[float],
+                     train_s: float) -> None:
     import torch
     from peft import get_peft_model_state_dict
 
     tmp = path.with_suffix(".tmp")
     torch.save({"lora": get_peft_model_state_dict(model), "optimizer": optimizer.state_dict(),
-                "step": step, "losses": losses}, tmp)
+                "step": step, "losses": losses, "train_s": train_s}, tmp)
     os.replace(tmp, path)
 
 
@@ -190,8 +191,12 @@ def check_run_dir(run_dir: Path, config: TrainConfig) -> None:
 
 def train(config: TrainConfig, model_path: str, run_dir: Path,
           progress: Callable[[int], None] = lambda n=1: None,
-          on_start: Callable[[int, int], None] = lambda total, done: None) -> dict:
-    """Train (or resume) in ``run_dir``; returns a summary with the loss curve and timings."""
+          on_start: Callable[[int, int], None] = lambda total, done: None,
+          budget_s: float | None = None) -> dict:
+    """Train (or resume) in ``run_dir``; returns a summary with the loss curve and timings.
+
+    ``budget_s``: stop after this much training time (at a checkpoint) and return the model
+    as it is; the same command resumes from there later."""
     import torch
     from peft import set_peft_model_state_dict
 
@@ -210,17 +215,24 @@ def train(config: TrainConfig, model_path: str, run_dir: Path,
     scorer = YesNoScorer(model, Tokenizer(model_path))
     optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
                                   lr=config.lr, weight_decay=0.0)
-    ckpt, start, losses = run_dir / "checkpoint.pt", 0, []
+    ckpt, start, losses, before_s = run_dir / "checkpoint.pt", 0, [], 0.0
     if ckpt.exists():
         state = torch.load(ckpt, weights_only=False)
         set_peft_model_state_dict(model, state["lora"])
         optimizer.load_state_dict(state["optimizer"])
-        start, losses = state["step"], state["losses"]
+        start, losses, before_s = state["step"], state["losses"], state.get("train_s", 0.0)
     on_start(len(steps), start)
     torch.manual_seed(config.seed)
     model.train()
     t1 = time.perf_counter()
+
+    def elapsed() -> float:  # training time over every run of this directory
+        return before_s + time.perf_counter() - t1
+    step = start
     for step in range(start, len(steps)):
+        if budget_s is not None and time.perf_counter() - t1 > budget_s:
+            _save_checkpoint(ckpt, model, optimizer, step, losses, elapsed())
+            break
         for group in optimizer.param_groups:
             group["lr"] = _lr_at(step, len(steps), config)
         optimizer.zero_grad()
@@ -230,10 +242,12 @@ def train(config: TrainConfig, model_path: str, run_dir: Path,
         losses.append(loss.item())
         progress(1)
         if (step + 1) % config.checkpoint_every == 0 or step + 1 == len(steps):
-            _save_checkpoint(ckpt, model, optimizer, step + 1, losses)
+            _save_checkpoint(ckpt, model, optimizer, step + 1, losses, elapsed())
+    else:
+        step = len(steps)
     model.eval()
-    examples = sum(len(decisions[i].queries) for s in steps[start:] for i in s)
-    train_s = time.perf_counter() - t1
+    examples = sum(len(decisions[i].queries) for s in steps[:step] for i in s)
     return {"model": model, "scorer": scorer, "decisions": len(decisions),
-            "data_sha256": data_sha256(decisions), "steps": len(steps), "losses": losses,
-            "load_s": load_s, "train_s": train_s, "examples_this_run": examples}
+            "data_sha256": data_sha256(decisions), "steps": len(steps), "steps_done": step,
+            "losses": losses,
+            "load_s": load_s, "train_s": elapsed(), "examples": examples}
