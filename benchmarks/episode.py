@@ -9,16 +9,17 @@ from __future__ import annotations
 
 import functools
 
-from planners.llm.backends import EmbeddedBackend, model_sha256
 from planners.llm.questions import help_question
+from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.demo import demo_scenarios, load_calibration
 from knowno_drake.episode import backend_mcqa, run_episode
 
 
 def main() -> None:
     scenario, seed = demo_scenarios()[0]
-    artifact = load_calibration(model_sha256())[scenario.setting]
-    results, llm = [], backend_mcqa(EmbeddedBackend())
+    backend = backend_for(backend_config("embedded"))
+    artifact = load_calibration(backend.describe())[scenario.setting]
+    results, llm = [], backend_mcqa(backend)
 
     @functools.cache
     def cached(**kw):

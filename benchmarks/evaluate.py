@@ -46,7 +46,7 @@ def physics_inputs():
     """Collected bimanual records that have a scenario file entry, and those scenarios."""
     scenarios = {s.id: s for s in read_scenarios(RECORDS / "bimanual-scenarios.jsonl",
                                                  setting="bimanual")}
-    records = [r for r in load_records(RECORDS / "bimanual-nobaselines.jsonl")
+    records = [r for r in load_records(RECORDS / "bimanual-cal.jsonl")
                if r.id in scenarios]
     return records, dict(scenarios=scenarios, backend=backend_config("embedded"))
 

@@ -1,102 +1,60 @@
 """``knowno demo``: a few KnowNo episodes through the stations' physics, with a report.
 
-The embedded model's calibration lives in ``data/calibration/``: per setting a record file
-(MCQA on scenarios sampled from the setting, labelled by their acceptable sets) and the
-artifact fitted on it, plus ``manifest.json`` naming the model's SHA-256. The demo refuses a
-calibration made for another model. ``knowno demo --calibrate`` regenerates all of it.
+The demo calibrates at 1-epsilon = 0.85, delta = 0.01 on the shipped calibration records
+(``data/records/S-cal.jsonl``, 400 scenarios each, collected with the default planner) and
+refuses records whose provenance (model, adapter, prompts, options mode, formulation)
+differs from the planner it runs. Its episodes are the first scenarios of each setting's
+sampler at the demo seed (``scenarios.seeds``), not picked by hand.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Callable
 
 from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact, ConformalCalibrator
-from calibration.errors import InputError
-from calibration.records import Record, dataset_sha256, load_records
+from calibration.provenance import check_same, common_provenance
+from calibration.records import load_records
 from knowno_drake.collect import scenario_seed
 from knowno_drake.episode import EpisodeResult, backend_mcqa, run_episode
-from knowno_drake.human import acceptable_labels
-from knowno_drake.scenarios import get_setting, sample
+from knowno_drake.scenarios import sample
 from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.seeds import SEEDS
 from planners.llm.grammar import render_action
+from planners.llm.mcqa import provenance
 
-CALIBRATION_DIR = Path(__file__).resolve().parent.parent / "data" / "calibration"
-CALIBRATE_COMMAND = "knowno demo --calibrate"
+RECORDS_DIR = Path(__file__).resolve().parent.parent / "data" / "records"
 SETTINGS = ("tabletop", "bimanual")
-EPSILON = 0.6
-CALIBRATION_N = 12
-CALIBRATION_SEED = 0
-
-# The demo's episodes: (setting, sampler seed, index, episode seed). Held out from the
-# calibration draws (seed 0), from the same distributions; the episode seed also seeds MCQA.
-DEMO_EPISODES = (("bimanual", 7, 0, 2), ("bimanual", 7, 2, 2), ("tabletop", 7, 0, 1))
+EPSILON, DELTA = 0.15, 0.01
+EPISODES_PER_SETTING = 3
+DEMO_SEED = SEEDS["demo"].start
 
 
-def demo_scenarios() -> list[tuple[Scenario, int]]:
-    """The demo's scenarios with their episode seeds."""
-    return [(sample(setting, index + 1, seed)[index], episode_seed)
-            for setting, seed, index, episode_seed in DEMO_EPISODES]
+def demo_scenarios(per_setting: int = EPISODES_PER_SETTING) -> list[tuple[Scenario, int]]:
+    """The first ``per_setting`` scenarios of each setting at the demo seed, each with the
+    per-scenario seed ``knowno collect`` would give it (it also seeds MCQA)."""
+    return [(s, scenario_seed(DEMO_SEED, s.id))
+            for setting in SETTINGS for s in sample(setting, per_setting, DEMO_SEED)]
 
 
-def _manifest_path(directory: Path) -> Path:
-    return directory / "manifest.json"
+def calibration_records(setting: str, directory: Path = RECORDS_DIR) -> Path:
+    return directory / f"{setting}-cal.jsonl"
 
 
-def collect_records(backend, setting: str, n: int, seed: int, progress: Callable = lambda n=1: None) -> list[Record]:
-    """MCQA scores of ``n`` sampled single-step scenarios, labelled from their acceptable sets."""
-    module, mcqa, records = get_setting(setting), backend_mcqa(backend), []
-    for s in sample(setting, n, seed):
-        result = mcqa(setting=setting, objects=list(s.objects), instruction=s.instruction,
-                      places=list(s.places or module.PLACES), seed=scenario_seed(seed, s.id))
-        true = acceptable_labels(result.actions, result.not_listed, module.acceptable_at(s, ()))
-        records.append(Record.model_validate({"id": s.id, "steps": [result.to_step(true)], "meta": {
-            "setting": setting, "category": s.category, "prompt_sha256": [result.prompt_sha256]}}))
-        progress()
-    return records
-
-
-def calibrate(backend, model_sha256: str, *, directory: Path = CALIBRATION_DIR, n: int = CALIBRATION_N,
-              epsilon: float = EPSILON, progress: Callable = lambda n=1: None) -> dict:
-    """Collect, calibrate and store every demo setting's records and artifact; the manifest."""
-    manifest = {"model_sha256": model_sha256, "epsilon": epsilon, "n": n, "seed": CALIBRATION_SEED,
-                "regenerate": CALIBRATE_COMMAND, "settings": {}}
-    for setting in SETTINGS:
-        records = collect_records(backend, setting, n, CALIBRATION_SEED, progress)
-        with atomic_write(directory / f"{setting}.jsonl") as f:
-            f.writelines(r.to_json_line() + "\n" for r in records)
-        ConformalCalibrator(epsilon).fit(records).save(directory / f"{setting}.artifact.json")
-        manifest["settings"][setting] = {"records": f"{setting}.jsonl", "artifact": f"{setting}.artifact.json"}
-    with atomic_write(_manifest_path(directory)) as f:
-        f.write(json.dumps(manifest, indent=2) + "\n")
-    return manifest
-
-
-def load_calibration(model_sha256: str, directory: Path = CALIBRATION_DIR,
-                     epsilon: float | None = None) -> dict[str, CalibrationArtifact]:
-    """The stored artifacts, checked against the model's hash and their record files; with
-    ``epsilon``, refitted on the stored records at that level instead."""
-    path = _manifest_path(directory)
-    try:
-        manifest = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"no usable calibration manifest ({e}); run '{CALIBRATE_COMMAND}'", path=str(path)) from None
-    if manifest.get("model_sha256") != model_sha256:
-        raise InputError(f"calibrated for model {manifest.get('model_sha256')!r}, but the model is "
-                         f"{model_sha256!r}; run '{CALIBRATE_COMMAND}'", path=str(path), field="model_sha256")
+def load_calibration(backend_description: dict, *, directory: Path = RECORDS_DIR,
+                     epsilon: float = EPSILON, delta: float | None = DELTA,
+                     formulation: str = "options") -> dict[str, CalibrationArtifact]:
+    """Per demo setting, CP fitted on its shipped records, after checking that they were
+    scored by the planner described (``backend.describe()``) with ``formulation``."""
     artifacts = {}
     for setting in SETTINGS:
-        entry = manifest.get("settings", {}).get(setting)
-        if entry is None:
-            raise InputError(f"no calibration for {setting!r}; run '{CALIBRATE_COMMAND}'", path=str(path),
-                             field="settings")
-        artifact = CalibrationArtifact.load(directory / entry["artifact"])
-        records = load_records(directory / entry["records"])
-        if artifact.dataset_sha256 != dataset_sha256(records):
-            raise InputError(f"the artifact was not fitted on {entry['records']}; run '{CALIBRATE_COMMAND}'",
-                             path=str(directory / entry["artifact"]), field="dataset_sha256")
-        artifacts[setting] = artifact if epsilon is None else ConformalCalibrator(epsilon).fit(records)
+        path = calibration_records(setting, directory)
+        records = load_records(path)
+        recorded = common_provenance(records, path) or {}
+        check_same(recorded, provenance(backend_description, setting, "grounded", formulation),
+                   expected_from=str(path), got_from="the planner in use",
+                   keys=("model", "adapter", "prompt_template", "options_mode", "formulation"))
+        artifacts[setting] = ConformalCalibrator(epsilon, delta).fit(records)
     return artifacts
 
 
@@ -155,8 +113,10 @@ def _episode_section(i: int, r: EpisodeResult, artifact: CalibrationArtifact) ->
 
 def write_report(path: Path, results: list[EpisodeResult], artifacts: dict[str, CalibrationArtifact]) -> None:
     """``report.md``: the calibration used, a summary table, then each episode in full."""
-    lines = ["# KnowNo demo", "", "Calibration (embedded model):", ""]
-    lines += [f"- {k}: epsilon={a.epsilon:g}, n={a.n}, qhat={a.qhat:.4f}. {a.coverage_guarantee}"
+    lines = ["# KnowNo demo", "", f"Episodes: the first scenarios of each setting at sampler "
+             f"seed {DEMO_SEED}. Calibration: the shipped records `data/records/S-cal.jsonl`:", ""]
+    lines += [f"- {k}: n={a.n}, epsilon={a.epsilon:g}, delta={a.delta}, epsilon_hat="
+              f"{a.epsilon_hat:.4f}, qhat={a.qhat:.4f}. {a.coverage_guarantee}"
               for k, a in artifacts.items()]
     lines += ["", "| # | scenario | asked | plan success | task success | total s |", "|---|---|---|---|---|---|"]
     lines += [f"| {i} | {r.scenario.id} | {_yes(r.asked)} | {_yes(r.plan_success)} | {_yes(r.task_success)} | "

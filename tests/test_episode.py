@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ from planners.llm.grammar import render_action
 from planners.llm.mcqa import MCQAResult
 from planners.llm.questions import help_question
 from station.layout import station
-from knowno_drake.demo import CALIBRATION_DIR, load_calibration
+from knowno_drake.demo import EPSILON, SETTINGS, load_calibration
 from knowno_drake.episode import run_episode
 from knowno_drake.scenarios.base import Scenario
 
@@ -81,18 +80,25 @@ def test_failed_plan_is_reported_not_raised():
     assert np.allclose(r.final_positions["Coke can"][:2], (0.45, 0.2), atol=0.01)  # never moved
 
 
-def test_demo_refuses_a_calibration_of_another_model(tmp_path):
-    shutil.copytree(CALIBRATION_DIR, tmp_path / "cal")
-    manifest = json.loads((tmp_path / "cal" / "manifest.json").read_text())
-    artifacts = load_calibration(manifest["model_sha256"], tmp_path / "cal")
-    assert set(artifacts) == {"tabletop", "bimanual"} and artifacts["bimanual"].epsilon == manifest["epsilon"]
-    assert load_calibration(manifest["model_sha256"], tmp_path / "cal", epsilon=0.3)["tabletop"].epsilon == 0.3
-    with pytest.raises(InputError, match="run 'knowno demo --calibrate'") as e:
-        load_calibration("f" * 64, tmp_path / "cal")
-    assert e.value.field == "model_sha256"
-    (tmp_path / "cal" / "bimanual.jsonl").write_text((tmp_path / "cal" / "tabletop.jsonl").read_text())
-    with pytest.raises(InputError, match="not fitted on bimanual.jsonl"):
-        load_calibration(manifest["model_sha256"], tmp_path / "cal")
+def test_demo_refuses_records_of_another_planner(tmp_path):
+    """The demo calibrates on the shipped records only when they were scored by the planner
+    it runs: same model, adapter, prompts, options mode and formulation."""
+    from planners.llm.mcqa import provenance
+
+    described = {"backend": "embedded", "model_sha256": "a" * 64, "adapter_sha256": "b" * 64}
+    for setting in SETTINGS:
+        meta = {"provenance": {**provenance(described, setting, "grounded", "options"),
+                               "code": {"version": "0", "commit": "c" * 40, "dirty": False}}}
+        lines = [json.dumps({"id": f"{setting}-{i}", "steps": [{"scores": {"A": 0.9, "B": 0.1},
+                 "true": ["A" if i % 7 else "B"]}], "meta": meta}) for i in range(60)]
+        (tmp_path / f"{setting}-cal.jsonl").write_text("\n".join(lines) + "\n")
+    artifacts = load_calibration(described, directory=tmp_path)
+    assert set(artifacts) == set(SETTINGS) and artifacts["bimanual"].epsilon == EPSILON
+    for other in ({**described, "adapter_sha256": None}, {**described, "model_sha256": "f" * 64}):
+        with pytest.raises(InputError, match="differs"):
+            load_calibration(other, directory=tmp_path)
+    with pytest.raises(InputError, match="differs"):
+        load_calibration(described, directory=tmp_path, formulation="letters")
 
 
 def test_bimanual_scenes_become_stations_without_overlaps():

@@ -1,7 +1,9 @@
 """KnowNoPlanner as a LeafSystem in a real Diagram: with the real embedded model and a fixed
-calibration artifact it asks for an ambiguous instruction and acts on an unambiguous one;
+calibration it decides as the shipped records say: asks or acts;
 its state machine carries multi-step history, answers and failures, and logs records."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 from pydrake.common.value import AbstractValue
@@ -9,16 +11,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from calibration.records import Record
+from calibration.conformal import ConformalCalibrator
+from calibration.records import Record, load_records
 from planners.actions import Action, Observation, ObservedObject
-from planners.llm.backends import EmbeddedBackend
 from planners.llm.grammar import render_action
 from planners.llm.questions import help_question
 from knowno_drake.episode import backend_mcqa
 from knowno_drake.human import ScriptedHuman
 from knowno_drake.planner_system import (ExecutionStatus, KnowNoPlanner, PlannerConfig,
                                          decisions_to_record)
-from knowno_drake.collect import scenario_seed
+from knowno_drake.collect import backend_config, backend_for, scenario_seed
 from knowno_drake.scenarios import get_setting, sample
 from test_episode import artifact, fixed_mcqa
 
@@ -50,40 +52,55 @@ class Harness:
 
 
 # --- with the real embedded model --------------------------------------------------------
-# Two bimanual scenarios of the calibration draw (knowno demo --calibrate) with the MCQA seeds
-# that draw uses, and a fixed threshold (1 - 0.771, about the draw's at epsilon=0.6): the model
-# spreads its mass over several options for "Pick up the Sprite can." (which arm? where to?)
-# and favours one for "Move the pink plushie to the front of the table."
-QHAT = 0.771
+# The shipped planner in the Diagram decides exactly what the shipped calibration records
+# say (same scenario, same MCQA seed): CP at the demo's level asks where the record's set
+# is not one actionable option and acts where it is. The scenarios are the first of each
+# kind among the kitchen calibration records, so no model output is hard-coded here.
+CAL = load_records(Path(__file__).resolve().parent.parent / "data" / "records" / "kitchen-cal.jsonl")
+ARTIFACT = ConformalCalibrator(0.15, 0.01).fit(CAL)
 
 
 @pytest.fixture(scope="module")
 def llm():
-    return backend_mcqa(EmbeddedBackend())
+    return backend_mcqa(backend_for(backend_config("embedded")))
 
 
-def decide_in_diagram(mcqa, scenario_id: str):
-    s = next(s for s in sample("bimanual", 12, 0) if s.id == scenario_id)
-    cfg = PlannerConfig(setting="bimanual", artifact=artifact(QHAT), mcqa=mcqa, question=help_question,
-                        places=get_setting("bimanual").PLACES, seed=scenario_seed(0, s.id))
+def first_record(asks: bool):
+    for r in CAL:
+        step = r.steps[0]
+        pred = ARTIFACT.prediction_set(step.scores)
+        if (len(pred) != 1 or pred == [step.not_listed]) == asks:
+            return r
+    pytest.fail(f"no kitchen calibration record that {'asks' if asks else 'acts'}")
+
+
+def decide_in_diagram(mcqa, record):
+    s = next(s for s in sample("kitchen", len(CAL), 0) if s.id == record.id)
+    cfg = PlannerConfig(setting="kitchen", artifact=ARTIFACT, mcqa=mcqa, question=help_question,
+                        places=get_setting("kitchen").PLACES, seed=scenario_seed(0, s.id))
     return Harness(cfg, s.objects, s.instruction).advance(0.01)
 
 
 def test_ambiguous_instruction_gets_a_help_query(llm):
-    action, query, state = decide_in_diagram(llm, "bimanual-0-1")  # "Pick up the Sprite can."
+    record = first_record(asks=True)
+    action, query, state = decide_in_diagram(llm, record)
     d, = state.decisions
+    assert d.mcqa.scores == pytest.approx(record.steps[0].scores, abs=1e-9)  # online = offline
     assert action is None and query is not None and d.asked and state.phase == "asking"
     scores = d.mcqa.scores
-    assert list(query.ranked) == sorted((k for k in scores if scores[k] >= 1 - QHAT), key=lambda k: -scores[k])
-    assert len(query.ranked) >= 2 and query.question.endswith("?")
+    assert list(query.ranked) == sorted((k for k in scores if scores[k] >= 1 - ARTIFACT.qhat),
+                                        key=lambda k: -scores[k])
+    assert query.question.endswith("?")
     assert dict(query.options) == d.mcqa.options and query.not_listed == d.mcqa.not_listed
 
 
 def test_unambiguous_instruction_gets_an_action(llm):
-    action, query, state = decide_in_diagram(llm, "bimanual-0-10")  # "Move the pink plushie to the front ..."
+    record = first_record(asks=False)
+    action, query, state = decide_in_diagram(llm, record)
     d, = state.decisions
+    assert d.mcqa.scores == pytest.approx(record.steps[0].scores, abs=1e-9)
     assert query is None and action is not None and not d.asked and d.prediction_set == (action.label,)
-    assert action.action == Action(("pink plushie",), "front of table", "right") and state.phase == "acting"
+    assert action.action == d.mcqa.actions[action.label] and state.phase == "acting"
     assert d.llm_s > 0 and d.cp_s < d.llm_s
 
 

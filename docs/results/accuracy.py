@@ -102,8 +102,9 @@ def main(argv=None) -> int:
             return 2
         measure(contender, args.n, journal)
     text = ("Top-1 accuracy (fraction of scenarios whose highest-scored label is acceptable; "
-            f"scenario count in brackets), {args.n} validation scenarios per setting, step 0. "
-            "Made by `python docs/results/accuracy.py`.\n\n" + table(rows(journal)) + "\n")
+            "scenario count in brackets) on the first validation scenarios of each setting "
+            "(sampler seed 2), step 0. Made by `python docs/results/accuracy.py`.\n\n"
+            + table(rows(journal)) + "\n")
     (HERE / "accuracy.md").write_text(text)
     print(text)
     return 0

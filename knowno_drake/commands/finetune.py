@@ -38,7 +38,8 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="run directory (config, checkpoint, adapter)")
     p.add_argument("--n-per-setting", type=_positive, default=d.n_per_setting,
                    help="training scenarios per setting")
-    p.add_argument("--epochs", type=_positive, default=d.epochs)
+    p.add_argument("--epochs", type=_positive, default=d.epochs,
+                   help="passes over the training decisions")
     p.add_argument("--seed", type=int, default=d.seed,
                    help="sampler seed (must be a training seed, see scenarios/seeds.py)")
     p.add_argument("--lr", type=float, default=d.lr, help="peak learning rate")
