@@ -10,15 +10,28 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Annotated, Any, Iterable
 
-from pydantic import (BaseModel, ConfigDict, PrivateAttr, ValidationError, field_validator,
-                      model_validator)
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, PrivateAttr, Strict,
+                      ValidationError, field_validator, model_validator)
 
+from calibration.atomic import read_text
 from calibration.errors import InputError
 from calibration.provenance import validate_provenance
 
 SUM_TOLERANCE = 1e-6
+MAX_JSON_DEPTH = 64  # a record nests 4 deep (meta a few more); deeper is not a record
+
+
+def _number(v):
+    """JSON numbers only: ``true`` and ``"0.5"`` are not scores."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        shown = json.dumps(v) if isinstance(v, (bool, type(None))) else f"a {type(v).__name__}"
+        raise ValueError(f"must be a number, got {shown}")
+    return v
+
+
+Score = Annotated[float, BeforeValidator(_number)]
 
 
 def _check_distribution(scores: dict[str, float], what: str, normalised: bool = True) -> dict[str, float]:
@@ -42,7 +55,7 @@ class BinaryAnswer(BaseModel):
     when it matches none) and whether the LLM said it was uncertain."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    uncertain: bool
+    uncertain: Annotated[bool, Strict()]
     label: str | None = None
 
 
@@ -50,14 +63,14 @@ class Step(BaseModel):
     """One planning step: the LLM's scores per option label and the acceptable labels."""
 
     model_config = ConfigDict(extra="forbid")
-    scores: dict[str, float]
+    scores: dict[str, Score]
     true: list[str] | None = None  # absent on unlabeled records (prediction only)
     options: dict[str, str] | None = None
     not_listed: str | None = None
     # Baselines' fields, filled by the LLM planner when it runs them.
-    ensemble: dict[str, float] | None = None
-    rawprob: dict[str, float] | None = None
-    perplexity: dict[str, float] | None = None
+    ensemble: dict[str, Score] | None = None
+    rawprob: dict[str, Score] | None = None
+    perplexity: dict[str, Score] | None = None
     prompt_set: list[str] | None = None
     binary: BinaryAnswer | None = None
 
@@ -172,12 +185,39 @@ def describe_error(err: ValidationError) -> tuple[str, str]:
     return loc, msg
 
 
-def parse_record(text: str, *, path: str = "<input>", line: int | None = None) -> Record:
-    """Parse and validate one JSONL line."""
+def _depth(obj) -> int:
+    """How deeply lists and objects nest in ``obj`` (iteratively: no recursion limit)."""
+    deepest, stack = 0, [(obj, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, (dict, list)):
+            deepest = max(deepest, depth)
+            if deepest > MAX_JSON_DEPTH:
+                break
+            stack.extend((v, depth + 1) for v in (value.values() if isinstance(value, dict) else value))
+    return deepest
+
+
+def parse_json_line(text: str, *, path: str = "<input>", line: int | None = None):
+    """One line of JSON, nested at most MAX_JSON_DEPTH deep; an InputError otherwise."""
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as e:
         raise InputError(f"invalid JSON ({e.msg} at column {e.colno})", path=path, line=line) from None
+    except RecursionError:
+        raise InputError(f"invalid JSON (nested deeper than {MAX_JSON_DEPTH})", path=path,
+                         line=line) from None
+    except ValueError as e:  # e.g. an integer of more digits than Python converts
+        raise InputError(f"invalid JSON ({e})", path=path, line=line) from None
+    if _depth(obj) > MAX_JSON_DEPTH:
+        raise InputError(f"invalid JSON (nested deeper than {MAX_JSON_DEPTH})", path=path,
+                         line=line)
+    return obj
+
+
+def parse_record(text: str, *, path: str = "<input>", line: int | None = None) -> Record:
+    """Parse and validate one JSONL line."""
+    obj = parse_json_line(text, path=path, line=line)
     if not isinstance(obj, dict):
         raise InputError(f"expected a JSON object, got {type(obj).__name__}", path=path, line=line)
     try:
@@ -190,17 +230,15 @@ def parse_record(text: str, *, path: str = "<input>", line: int | None = None) -
 
 
 def load_records(path: str | Path, *, labeled: bool = True) -> list[Record]:
-    """Read and validate a JSONL records file (blank lines skipped; ids unique).
+    """Read and validate a UTF-8 JSONL records file (blank lines skipped; ids unique).
 
     With ``labeled`` every step must name its ``true`` labels (calibration needs them).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"cannot read records file ({e.strerror})", path=str(path)) from None
+    text = read_text(path, "records file")
     records, seen = [], {}
-    for n, raw in enumerate(text.splitlines(), start=1):
+    # JSON Lines end lines with "\n" only: U+2028 and friends are characters of a string.
+    for n, raw in enumerate(text.split("\n"), start=1):
         if not raw.strip():
             continue
         rec = parse_record(raw, path=str(path), line=n)

@@ -1,11 +1,12 @@
 """Calibrate-then-test evaluation of several methods over a grid of epsilons."""
 from __future__ import annotations
 
+import math
 from typing import Callable, Sequence
 
 import numpy as np
 
-from calibration.conformal import SCORE_FIELDS, min_calibration_size
+from calibration.conformal import SCORE_FIELDS, _check_level, min_calibration_size
 from calibration.errors import InputError
 from calibration.methods import EPSILON_METHODS, METHODS, judge, make_rule
 from calibration.metrics import summarize
@@ -15,39 +16,71 @@ from calibration.records import Record
 def split(records: Sequence[Record], *, calibrate_on: int, seed: int) -> tuple[list[Record], list[Record]]:
     """Seeded shuffle, then the first ``calibrate_on`` records calibrate and the rest test."""
     if not 0 < calibrate_on < len(records):
-        raise InputError(f"calibrate-on must be between 1 and {len(records) - 1} "
-                         f"for {len(records)} records, got {calibrate_on}")
+        raise InputError(f"must be between 1 and {len(records) - 1} for {len(records)} "
+                         f"records, got {calibrate_on}", field="calibrate-on")
     order = np.random.default_rng(seed).permutation(len(records))
     shuffled = [records[i] for i in order]
     return shuffled[:calibrate_on], shuffled[calibrate_on:]
 
 
+GRID_MAX_POINTS = 1000  # epsilons in one grid: a sweep costs one evaluation per point
+
+
+def parse_names(text: str, field: str) -> list[str]:
+    """A comma list of names: none empty, none twice."""
+    names = [x.strip() for x in text.split(",")]
+    if not text.strip() or not all(names):
+        raise InputError(f"empty item in the comma list {text!r}", field=field)
+    twice = sorted({x for x in names if names.count(x) > 1})
+    if twice:
+        raise InputError(f"{twice[0]!r} is listed twice in {text!r}", field=field)
+    return names
+
+
 def parse_methods(text: str) -> list[str]:
-    methods = [m.strip() for m in text.split(",") if m.strip()]
+    """A comma list of METHODS, each once."""
+    methods = parse_names(text, "methods")
     unknown = [m for m in methods if m not in METHODS]
-    if unknown or not methods:
-        raise InputError(f"unknown method(s) {unknown or text!r}; choose from {', '.join(METHODS)}",
+    if unknown:
+        raise InputError(f"unknown method(s) {unknown}; choose from {', '.join(METHODS)}",
                          field="methods")
     return methods
 
 
 def parse_epsilons(text: str) -> list[float]:
-    """``"0.05,0.1"`` or ``"start:stop:step"`` (stop included)."""
+    """``"0.05,0.1"`` or ``"start:stop:step"`` (stop included): at most GRID_MAX_POINTS
+    distinct levels strictly between 0 and 1."""
     try:
         if ":" in text:
             start, stop, step = (float(x) for x in text.split(":"))
-            if step <= 0:
+            if not all(math.isfinite(v) for v in (start, stop, step)) or step <= 0:
                 raise ValueError
+            if stop < start:
+                raise InputError(f"the grid {text!r} is empty (stop < start)", field="epsilons")
+            points = (stop - start) / step + 1  # about len(arange(start, stop + step/2, step))
+            if not points <= GRID_MAX_POINTS:  # also inf, for a step of 1e-320
+                count = f"{math.floor(points):,}" if math.isfinite(points) else "uncountably many"
+                raise InputError(f"the grid {text!r} has {count} points; at most "
+                                 f"{GRID_MAX_POINTS} (GRID_MAX_POINTS) are allowed", field="epsilons")
             values = list(np.round(np.arange(start, stop + step / 2, step), 10))
         else:
-            values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise InputError(f"cannot read epsilons {text!r}: use 0.05,0.1 or start:stop:step",
-                         field="epsilons") from None
+            values = [float(x) for x in parse_names(text, "epsilons")]
+    except ValueError as e:
+        if isinstance(e, InputError):
+            raise
+        raise InputError(f"cannot read epsilons {text!r}: use 0.05,0.1 or start:stop:step "
+                         "(finite numbers, step > 0)", field="epsilons") from None
     bad = [v for v in values if not 0 < v < 1]
     if bad or not values:
         raise InputError(f"epsilons must lie strictly between 0 and 1, got {bad or text!r}",
                          field="epsilons")
+    if len(values) > GRID_MAX_POINTS:
+        raise InputError(f"{len(values)} epsilons; at most {GRID_MAX_POINTS} (GRID_MAX_POINTS) "
+                         "are allowed", field="epsilons")
+    if len(set(values)) != len(values):
+        raise InputError(f"epsilons {text!r} repeat a value (the step is below the grid's "
+                         "precision of 1e-10)" if ":" in text else
+                         f"epsilons {text!r} repeat a value", field="epsilons")
     return [float(v) for v in values]
 
 
@@ -72,6 +105,8 @@ def sweep(calibration: Sequence[Record], test: Sequence[Record], methods: Sequen
 
     Conformal methods skip the epsilons the calibration set is too small for.
     """
+    if delta is not None:
+        delta = _check_level("delta", delta)
     rows = []
     for method in methods:
         grid = epsilons if method in EPSILON_METHODS else epsilons[:1]

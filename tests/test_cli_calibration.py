@@ -43,7 +43,7 @@ def run_cli(*args):
 
 @pytest.mark.parametrize("args, message", [
     (["calibrate", "{bad}", "--epsilon", "0.1"], "bad.jsonl:2: invalid JSON"),
-    (["calibrate", "{good}", "--epsilon", "1.5"], "epsilon must be a number strictly between 0 and 1"),
+    (["calibrate", "{good}", "--epsilon", "1.5"], "--epsilon: must be a number strictly between 0 and 1"),
     (["calibrate", "{small}", "--epsilon", "0.01"], "too few for epsilon=0.01: need at least 99"),
     (["calibrate", "{small}", "--epsilon", "0.1", "--delta", "0.01"], "need at least 44"),
     (["predict", "{good}", "--calibration", "{bad}"], "bad.jsonl"),

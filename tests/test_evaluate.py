@@ -111,7 +111,7 @@ def test_cli_end_to_end_and_errors(records, tmp_path, capsys):
     assert main(base + ["--calibrate-on", "50"]) == 2
     assert "physics episodes need the scenarios" in capsys.readouterr().err
     assert main(base + ["--calibrate-on", "90", "--no-physics"]) == 2
-    assert "calibrate-on must be between 1 and 89" in capsys.readouterr().err
+    assert "field 'calibrate-on': must be between 1 and 89" in capsys.readouterr().err
     assert main(base + ["--calibrate-on", "50", "--no-physics", "--methods", "knowno,magic"]) == 2
     assert main([*base[:2], "kitchen", *base[3:], "--calibrate-on", "50", "--no-physics"]) == 2
     assert "records of setting 'sorting'" in capsys.readouterr().err

@@ -3,9 +3,12 @@ from __future__ import annotations
 
 import argparse
 
+from calibration.atomic import check_output
 from calibration.conformal import SCORE_FIELDS, ConformalCalibrator
+from calibration.errors import located
 from calibration.provenance import common_provenance, describe
 from calibration.records import load_records
+from knowno_drake.commands import args as argtypes
 
 
 def register(sub) -> None:
@@ -16,9 +19,9 @@ def register(sub) -> None:
         "and the records' provenance (records of different provenance are refused).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("records", help="calibration records, JSONL, one scenario per line")
-    p.add_argument("--epsilon", type=float, required=True,
+    p.add_argument("--epsilon", type=argtypes.level, required=True,
                    help="target failure level: task success is 1-epsilon")
-    p.add_argument("--delta", type=float, default=None,
+    p.add_argument("--delta", type=argtypes.level, default=None,
                    help="dataset-conditional guarantee: success >= 1-epsilon with probability "
                    "1-delta over the calibration set (omit for the marginal guarantee)")
     p.add_argument("--method", choices=sorted(SCORE_FIELDS), default="knowno",
@@ -29,10 +32,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    check_output(args.out, inputs={"records": args.records})
     calibrator = ConformalCalibrator(args.epsilon, args.delta, method=args.method)
     records = load_records(args.records)
     common_provenance(records, args.records)  # mixed records: an error naming the file and line
-    artifact = calibrator.fit(records)
+    with located(args.records):  # too few records, a missing field: in this file
+        artifact = calibrator.fit(records)
     artifact.save(args.out)
     print(f"calibrated {artifact.method} on N={artifact.n} records: epsilon={artifact.epsilon:g} "
           f"eps_hat={artifact.epsilon_hat:.4g} qhat={artifact.qhat:.6g}")

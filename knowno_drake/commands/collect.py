@@ -1,14 +1,19 @@
 """``knowno collect``: label scenarios with MCQA into calibration records (resumable)."""
 from __future__ import annotations
 
-from calibration.errors import InputError
-from knowno_drake.collect import collect
+from contextlib import ExitStack, contextmanager
+
+from calibration.atomic import check_output, read_text, reading
+from knowno_drake.collect import backend_config, collect
+from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.mcqa import add_formulation_arg
 from knowno_drake.executors import KINDS, make_executor
 from knowno_drake.progress import progress_bar
 from knowno_drake.scenarios import SETTINGS, get_setting, sample
 from knowno_drake.scenarios.seeds import check_seed
 from knowno_drake.scenarios.io import read_scenarios, write_scenarios
+
+BUILTIN_BACKENDS = ("embedded", "embedded-base")
 
 
 def add_scenario_options(p) -> None:
@@ -18,9 +23,10 @@ def add_scenario_options(p) -> None:
     p.add_argument("--scenarios", metavar="FILE",
                    help="scenario file (JSONL or YAML list, docs/design.md format); "
                    "default: sample --n scenarios from the setting's distribution")
-    p.add_argument("--n", type=int, default=100,
-                   help="scenarios to sample when no --scenarios file is given (default 100)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--n", type=argtypes.scenario_count, default=100,
+                   help="scenarios to sample when no --scenarios file is given (default 100, "
+                   f"at most {argtypes.N_MAX:,})")
+    p.add_argument("--seed", type=argtypes.seed, default=0,
                    help="seed of the scenario sampler and of the LLM calls (default 0)")
     p.add_argument("--backend", default="embedded",
                    help="LLM backend: 'embedded' (the bundled model with the shipped fine-tuned "
@@ -30,9 +36,10 @@ def add_scenario_options(p) -> None:
                    help="where the work runs: serial, local processes, or Ray (default: local "
                    "processes for LLM and physics work; plan-level judging runs in-process, "
                    "where it is faster than starting workers)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes / Ray CPUs (default: the CPU count)")
-    p.add_argument("--baselines", default="all", metavar="LIST",
+    p.add_argument("--workers", type=argtypes.workers, default=None,
+                   help="worker processes / Ray CPUs (default: the CPU count, at most "
+                   f"{argtypes.WORKERS_MAX})")
+    p.add_argument("--baselines", type=argtypes.baselines, default="all", metavar="LIST",
                    help="the baselines whose record fields are computed too: 'all' (default), "
                    "'none' (the records then serve knowno, simple and nohelp only) or a comma "
                    "list of ensemble, prompt, binary, rawprob, perplexity. Ensemble Set is 20 "
@@ -57,11 +64,41 @@ def load_scenarios(args) -> list:
     """The scenarios ``args`` asks for: from --scenarios, else sampled with --n/--seed."""
     if args.scenarios:
         return read_scenarios(args.scenarios, setting=args.setting)
-    if args.n < 1:
-        raise InputError(f"must be at least 1, got {args.n}", field="n")
     get_setting(args.setting)
     check_seed(args.seed, training=False)
     return sample(args.setting, args.n, args.seed)
+
+
+def backend_arg(args) -> str:
+    """--backend as BackendConfig JSON: a built-in name, or a config file read as UTF-8."""
+    if args.backend in BUILTIN_BACKENDS:
+        return backend_config(args.backend)
+    read_text(args.backend, "backend config")
+    with reading(args.backend, "backend config"):
+        return backend_config(args.backend)
+
+
+def backend_file(args) -> str | None:
+    """The backend config file, when --backend names one (an input of the command)."""
+    return None if args.backend in BUILTIN_BACKENDS else args.backend
+
+
+@contextmanager
+def lazy_progress(description: str, total: int):
+    """``progress_bar``, started at the first progress there is to show: an error in the
+    inputs (found before any) is then the only line on stderr."""
+    with ExitStack() as stack:
+        advance = None
+
+        def step(n: int = 1) -> None:
+            nonlocal advance
+            if advance is None:
+                if not n:
+                    return
+                advance = stack.enter_context(progress_bar(description, total))
+            advance(n)
+
+        yield step
 
 
 def sampler_seed(args) -> int | None:
@@ -86,15 +123,22 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    out = check_output(args.out, inputs={"scenarios": args.scenarios,
+                                         "backend config": backend_file(args)}, append=True)
+    if args.save_scenarios:
+        check_output(args.save_scenarios, option="--save-scenarios",
+                     inputs={"scenarios": args.scenarios, "backend config": backend_file(args),
+                             "records (--out)": args.out})
     baselines = baselines_arg(args)
     scenarios = load_scenarios(args)
-    if args.save_scenarios:
-        write_scenarios(args.save_scenarios, scenarios)
+    backend_arg(args)  # validated before any work
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
-    with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
-        added = collect(scenarios, args.out, backend=args.backend, seed=args.seed,
+    with lazy_progress(f"collect {args.setting}", len(scenarios)) as advance:
+        added = collect(scenarios, out, backend=args.backend, seed=args.seed,
                         sampler_seed=sampler_seed(args), executor=executor, baselines=baselines,
                         options_mode=args.options_mode, formulation=args.formulation,
                         progress=advance)
+    if args.save_scenarios:
+        write_scenarios(args.save_scenarios, scenarios)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0

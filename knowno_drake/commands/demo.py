@@ -7,18 +7,12 @@ from contextlib import nullcontext
 from pathlib import Path
 
 
-def _episodes(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 1 <= n <= 20:
-        raise argparse.ArgumentTypeError(f"must be between 1 and 20, got {n}")
-    return n
+EPISODES_MAX = 20  # per setting: each episode is a physics simulation of ~10 s
 
 
 def register(sub) -> None:
     from knowno_drake import demo
+    from knowno_drake.commands import args as argtypes
 
     p = sub.add_parser(
         "demo", help="run KnowNo episodes through the stations' physics and write a report",
@@ -36,11 +30,12 @@ def register(sub) -> None:
                    help="also serve a live Meshcat view while the episodes run (its URL is printed)")
     p.add_argument("--interactive", action="store_true",
                    help="be the person yourself: answer the robot's questions at the terminal")
-    p.add_argument("--epsilon", type=float, default=demo.EPSILON,
+    p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
                    help="target failure level: task success 1-epsilon")
-    p.add_argument("--delta", type=float, default=demo.DELTA,
+    p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
                    help="with probability 1-delta over the calibration records")
-    p.add_argument("--episodes", type=_episodes, default=demo.EPISODES_PER_SETTING,
+    p.add_argument("--episodes", type=argtypes.integer(1, EPISODES_MAX, "EPISODES_MAX"),
+                   default=demo.EPISODES_PER_SETTING,
                    help="episodes per setting (tabletop, bimanual)")
     p.set_defaults(run=run)
 

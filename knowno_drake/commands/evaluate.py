@@ -3,17 +3,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from calibration.errors import InputError
+from calibration.atomic import check_output
+from calibration.errors import InputError, located
 from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
-from calibration.sweep import parse_methods
-from knowno_drake.collect import backend_config, collect
-from knowno_drake.commands.collect import (add_scenario_options, baselines_arg, load_scenarios,
+from knowno_drake.collect import collect
+from knowno_drake.commands import args as argtypes
+from knowno_drake.commands.collect import (add_scenario_options, backend_arg, backend_file,
+                                           baselines_arg, lazy_progress, load_scenarios,
                                            sampler_seed)
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
 from knowno_drake.plots import LABELS
-from knowno_drake.progress import progress_bar
+
+# What evaluate writes in its --out directory (records.jsonl only when it collects them).
+WRITES = ("outcomes.jsonl", "summary.json", "report.md", "success_vs_set_size.png",
+          "success_vs_help.png", "deviation.png")
 
 
 def register(sub) -> None:
@@ -32,14 +37,14 @@ def register(sub) -> None:
     p.add_argument("--test-records", metavar="RECORDS.jsonl",
                    help="test on these records (e.g. collected with another --seed, or with "
                    "more baselines' fields) instead of the rest of --records")
-    p.add_argument("--calibrate-on", type=int, default=None, metavar="N",
+    p.add_argument("--calibrate-on", type=argtypes.record_count, default=None, metavar="N",
                    help="scenarios used for calibration; the rest are the test set. With "
                    "--test-records: how many of --records calibrate (default: all)")
-    p.add_argument("--epsilon", type=float, required=True,
+    p.add_argument("--epsilon", type=argtypes.level, required=True,
                    help="target failure level: task success should be at least 1 - epsilon")
-    p.add_argument("--delta", type=float, default=None,
+    p.add_argument("--delta", type=argtypes.level, default=None,
                    help="dataset-conditional level (default: the marginal guarantee)")
-    p.add_argument("--methods", default="knowno,simple,nohelp",
+    p.add_argument("--methods", type=argtypes.methods, default="knowno,simple,nohelp",
                    help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, "
                    "rawprob, perplexity (default knowno,simple,nohelp)")
     p.add_argument("--no-physics", action="store_true",
@@ -65,7 +70,7 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
     if args.records:
         records = load_records(args.records)
     else:
-        with progress_bar(f"collect {args.setting}", len(scenarios)) as advance:
+        with lazy_progress(f"collect {args.setting}", len(scenarios)) as advance:
             collect(scenarios, out / "records.jsonl", backend=args.backend, seed=args.seed,
                     sampler_seed=sampler_seed(args), executor=executor, baselines=baselines,
                     options_mode=args.options_mode, formulation=args.formulation,
@@ -87,14 +92,19 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
 
 
 def run(args) -> int:
-    methods = parse_methods(args.methods)
-    out = Path(args.out)
+    methods = args.methods
+    out = check_output(args.out, directory=True,
+                       writes=WRITES + (() if args.records else ("records.jsonl",)),
+                       inputs={"records": args.records, "test records": args.test_records,
+                               "scenarios": args.scenarios, "backend config": backend_file(args)})
     if args.test_records and not args.records:
         raise InputError("--test-records needs --records (the calibration records)",
                          field="test-records")
     if args.calibrate_on is None and not args.test_records:
         raise InputError("say how many scenarios calibrate: --calibrate-on N", field="calibrate-on")
     baselines = baselines_arg(args)
+    if args.scenarios or not args.records:
+        backend_arg(args)  # validated before any work: the LLM or the episodes use it
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     records, scenarios = _inputs(args, out, executor, baselines)
     provenance = common_provenance(records, args.records or str(out / "records.jsonl"))
@@ -106,9 +116,10 @@ def run(args) -> int:
     calibrate_on = len(records) if args.calibrate_on is None else args.calibrate_on
     if args.executor is None and scenarios is None:
         executor = make_executor("serial")  # plan level: cheaper than starting workers
-    backend = None if scenarios is None else backend_config(args.backend)
+    backend = None if scenarios is None else backend_arg(args)
     n_test = len(test_records) if test_records else len(records) - calibrate_on
-    with progress_bar(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance:
+    with lazy_progress(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance, \
+            located(args.records or out / "records.jsonl"):
         summary = evaluate(records, methods, calibrate_on=calibrate_on, epsilon=args.epsilon,
                            delta=args.delta, seed=args.seed, out=out, executor=executor,
                            test_records=test_records, scenarios=scenarios, backend=backend,

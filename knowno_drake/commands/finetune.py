@@ -13,20 +13,14 @@ from calibration.errors import InputError
 
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+STEPS_MAX = 1_000_000  # --n-per-setting, --epochs, --rank: far beyond a CPU run
 
 
 def register(sub) -> None:
+    from knowno_drake.commands import args as argtypes
     from knowno_drake.finetune.train import TrainConfig
 
-    d = TrainConfig()
+    d, count = TrainConfig(), argtypes.integer(1, STEPS_MAX, "STEPS_MAX")
     p = sub.add_parser(
         "finetune", help="fine-tune the embedded LLM (LoRA, CPU) for per-option scoring",
         description="Fine-tune the packaged Gemma 3 270M with LoRA on yes/no examples made by "
@@ -36,16 +30,19 @@ def register(sub) -> None:
         "pip install -e '.[train]'.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", required=True, help="run directory (config, checkpoint, adapter)")
-    p.add_argument("--n-per-setting", type=_positive, default=d.n_per_setting,
+    p.add_argument("--n-per-setting", type=count, default=d.n_per_setting,
                    help="training scenarios per setting")
-    p.add_argument("--epochs", type=_positive, default=d.epochs,
+    p.add_argument("--epochs", type=count, default=d.epochs,
                    help="passes over the training decisions")
-    p.add_argument("--seed", type=int, default=d.seed,
+    p.add_argument("--seed", type=argtypes.seed, default=d.seed,
                    help="sampler seed (must be a training seed, see scenarios/seeds.py)")
-    p.add_argument("--lr", type=float, default=d.lr, help="peak learning rate")
-    p.add_argument("--rank", type=_positive, default=d.rank, help="LoRA rank")
-    p.add_argument("--threads", type=_positive, default=d.threads, help="torch threads")
-    p.add_argument("--budget-minutes", type=float, default=None,
+    p.add_argument("--lr", type=argtypes.number(0, 1, "at most 1"), default=d.lr,
+                   help="peak learning rate")
+    p.add_argument("--rank", type=count, default=d.rank, help="LoRA rank")
+    p.add_argument("--threads", type=argtypes.integer(1, argtypes.THREADS_MAX, "THREADS_MAX"),
+                   default=d.threads, help="torch threads")
+    p.add_argument("--budget-minutes", type=argtypes.integer(0, STEPS_MAX, "STEPS_MAX"),
+                   default=None,
                    help="stop training after this many minutes and export the adapter as it "
                    "is (rerun without it to finish; 0 exports the last checkpoint)")
     p.add_argument("--install", action="store_true",
@@ -68,8 +65,6 @@ def run(args) -> int:
     from knowno_drake.scenarios.seeds import check_seed
     from planners.llm.backends import SHIPPED_ADAPTER, model_sha256, packaged_model_path
 
-    if not args.lr > 0:
-        raise InputError(f"--lr must be positive, got {args.lr}", field="lr")
     check_seed(args.seed, training=True)
     model_path = packaged_model_path()
     config = TrainConfig(n_per_setting=args.n_per_setting, epochs=args.epochs, seed=args.seed,
@@ -85,7 +80,7 @@ def run(args) -> int:
         bar["advance"](done)
 
     try:
-        budget = None if args.budget_minutes is None else max(0.0, args.budget_minutes) * 60
+        budget = None if args.budget_minutes is None else args.budget_minutes * 60
         result = train(config, model_path, run_dir, progress=lambda n=1: bar["advance"](n),
                        on_start=on_start, budget_s=budget)
     finally:

@@ -5,6 +5,7 @@ import argparse
 import dataclasses
 import json
 
+from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.score import add_backend_args, backend_from_args
 
 
@@ -28,18 +29,20 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--setting", required=True,
                    choices=("tabletop", "sorting", "bimanual", "kitchen"), help="the embodiment")
-    p.add_argument("--objects", required=True,
-                   help='comma-separated objects, e.g. "Coke,Pepsi,apple"')
-    p.add_argument("--instruction", required=True, help="what the person asks for")
-    p.add_argument("--places", default=None,
-                   help="comma-separated places; omitted: the setting's places")
-    p.add_argument("--history", action="append", default=[],
+    p.add_argument("--objects", required=True, type=argtypes.names,
+                   help='comma-separated objects of the setting, each once, e.g. "Coke,Pepsi,apple"')
+    p.add_argument("--instruction", required=True, type=argtypes.line_of_text,
+                   help="what the person asks for (one line)")
+    p.add_argument("--places", default=None, type=argtypes.names,
+                   help="comma-separated places of the setting; omitted: all its places")
+    p.add_argument("--history", action="append", default=[], type=argtypes.line_of_text,
                    help="an action already done, as text (repeat for several)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the option order")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the option order")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="grounded: grammar actions ranked by the LLM; generate: LLM-written")
     add_formulation_arg(p)
     p.add_argument("--baselines", nargs="?", const="all", default="none", metavar="LIST",
+                   type=argtypes.baselines,
                    help="also compute these baselines: a comma list of ensemble, prompt, "
                    "binary, rawprob, perplexity, or 'all' (the value when the flag is given alone)")
     p.add_argument("--artifact", default=None,
@@ -50,50 +53,63 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _names(text: str | None) -> list[str] | None:
-    return None if text is None else [x.strip() for x in text.split(",") if x.strip()]
-
-
 def _show(action) -> str:
     arm = f" ({action.arm} arm)" if action.arm else ""
     return f"{' + '.join(action.objects)} -> {action.target}{arm}"
+
+
+def check_scene(args) -> None:
+    """--objects and --places as scenario files are checked: names of the setting, each once."""
+    from knowno_drake.scenarios import get_setting
+    from knowno_drake.scenarios.io import check_objects, check_places
+
+    module = get_setting(args.setting)
+    check_objects(module, args.objects, {})
+    if args.places is not None:
+        check_places(module, args.places, {})
 
 
 def run(args) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from calibration.atomic import reading
     from calibration.conformal import CalibrationArtifact
     from planners.llm.mcqa import parse_baselines, run_mcqa
 
+    safe = argtypes.markup_safe
+    check_scene(args)
     baselines = parse_baselines(args.baselines)
-    artifact = CalibrationArtifact.load(args.artifact) if args.artifact else None
+    artifact = None
+    if args.artifact:
+        with reading(args.artifact, "calibration artifact"):
+            artifact = CalibrationArtifact.load(args.artifact)
     console = Console()
     with console.status("loading the LLM and scoring..."):
         result = run_mcqa(backend_from_args(args), setting=args.setting,
-                          objects=_names(args.objects), instruction=args.instruction,
-                          places=_names(args.places), history=args.history, seed=args.seed,
+                          objects=args.objects, instruction=args.instruction,
+                          places=args.places, history=args.history, seed=args.seed,
                           options_mode=args.options_mode, formulation=args.formulation,
                           baselines=baselines)
     if args.json:
-        print(json.dumps(dataclasses.asdict(result)))
+        print(json.dumps(dataclasses.asdict(result), allow_nan=False))
         return 0
-    table = Table(title=f"{args.setting}: {args.instruction}")
+    table = Table(title=safe(f"{args.setting}: {args.instruction}"))
     extra_cols = [c for c in ("ensemble", "rawprob", "perplexity")
                   if getattr(result, c) is not None]
     for col in ("label", "option", "score", "action", *extra_cols):
         table.add_column(col)
     for label, text in result.options.items():
         action = result.actions[label]
-        table.add_row(label, text, f"{result.scores[label]:.3f}",
-                      _show(action) if action else "(not executable: ask)",
+        table.add_row(safe(label), safe(text), f"{result.scores[label]:.3f}",
+                      safe(_show(action)) if action else "(not executable: ask)",
                       *(f"{getattr(result, c)[label]:.3f}" for c in extra_cols))
     console.print(table)
     for name in ("prompt_set", "binary"):
         if getattr(result, name) is not None:
-            console.print(f"{name}: {getattr(result, name)}")
+            console.print(f"{name}: {safe(getattr(result, name))}")
     if artifact:
         pred = artifact.prediction_set(result.scores)
-        console.print(f"prediction set (qhat={artifact.qhat:.4g}): {pred}")
-        console.print(f"help question: {result.question(pred)}")
+        console.print(f"prediction set (qhat={artifact.qhat:.4g}): {safe(pred)}")
+        console.print(f"help question: {safe(result.question(pred))}")
     return 0

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from calibration.atomic import atomic_write
+from calibration.atomic import atomic_write, check_output, reading
 from calibration.conformal import CalibrationArtifact
 from calibration.methods import ConformalRule, judge
 from calibration.metrics import summarize
@@ -26,7 +26,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    artifact = CalibrationArtifact.load(args.calibration)
+    check_output(args.out, inputs={"records": args.records, "calibration": args.calibration})
+    with reading(args.calibration, "calibration artifact"):
+        artifact = CalibrationArtifact.load(args.calibration)
     records = load_records(args.records, labeled=False)
     check_same(artifact.provenance, common_provenance(records, args.records),
                expected_from=args.calibration, got_from=args.records)

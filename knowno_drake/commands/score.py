@@ -3,10 +3,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
-from pathlib import Path
 
+from calibration.atomic import read_text
 from calibration.errors import InputError
+from knowno_drake.commands import args as argtypes
 
 
 def add_backend_args(p: argparse.ArgumentParser) -> None:
@@ -20,13 +22,15 @@ def add_backend_args(p: argparse.ArgumentParser) -> None:
                    help="GGUF file for the embedded backend (default: the packaged Gemma 3 270M)")
     g.add_argument("--adapter-path", default=None,
                    help="LoRA adapter (GGUF) for --backend embedded (default: the shipped one)")
-    g.add_argument("--n-threads", type=int, default=1, help="CPU threads of the embedded backend (1 is fastest for the 270M model: thread barriers dominate, and collapse under any other load)")
+    g.add_argument("--n-threads", type=argtypes.threads, default=1, help="CPU threads of the embedded backend (1 is fastest for the 270M model: thread barriers dominate, and collapse under any other load)")
     g.add_argument("--base-url", default=None,
                    help="server URL for --backend openai, e.g. http://127.0.0.1:8000")
     g.add_argument("--model", default=None, help="model name for --backend openai")
     g.add_argument("--api-key-env", default="OPENAI_API_KEY",
                    help="environment variable holding the API key (the key is never printed)")
-    g.add_argument("--timeout", type=float, default=30, help="HTTP timeout per request, seconds")
+    g.add_argument("--timeout", type=argtypes.timeout, default=30,
+                   help="--backend openai: total deadline of each request to the server, "
+                   f"retries included, seconds (at most {argtypes.TIMEOUT_MAX_S:g})")
 
 
 def backend_from_args(args):
@@ -57,30 +61,25 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--prompt-file", required=True,
                    help="text file with the prompt; it should end with 'You:'")
-    p.add_argument("--labels", default="A,B,C,D,E", help="comma-separated labels to score")
+    p.add_argument("--labels", type=argtypes.names, default="A,B,C,D,E",
+                   help="comma-separated labels to score, each once")
     add_backend_args(p)
     p.set_defaults(run=run)
 
 
-def parse_labels(text: str) -> list[str]:
-    labels = [x.strip() for x in text.split(",")]
-    if not all(labels) or len(set(labels)) != len(labels):
-        raise InputError(f"labels must be distinct, non-empty and comma-separated, got {text!r}",
-                         field="--labels")
-    return labels
-
-
 def run(args) -> int:
-    labels = parse_labels(args.labels)
-    try:
-        prompt = Path(args.prompt_file).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read prompt: {getattr(e, 'strerror', None) or e}",
-                         path=args.prompt_file) from None
+    labels = args.labels
+    prompt = read_text(args.prompt_file, "prompt file")
     if not prompt.strip():
         raise InputError("the prompt file is empty", path=args.prompt_file)
     backend = backend_from_args(args)
     t0 = time.perf_counter()
     scores = backend.score_labels(prompt, labels)
-    print(json.dumps({"scores": scores, "latency_s": round(time.perf_counter() - t0, 4)}))
+    latency = time.perf_counter() - t0
+    if not all(isinstance(p, float) and math.isfinite(p) for p in scores.values()):
+        from planners.llm.backends import BackendError
+
+        raise BackendError(f"the backend's label probabilities are not finite: {scores}")
+    # allow_nan=False: never "NaN" in what must be JSON
+    print(json.dumps({"scores": scores, "latency_s": round(latency, 4)}, allow_nan=False))
     return 0

@@ -1,7 +1,9 @@
 """``knowno sim``: simulate an idle station, write its Meshcat recording, print the speed."""
 from __future__ import annotations
 
+from calibration.atomic import check_output, read_text, reading
 from calibration.errors import InputError
+from knowno_drake.commands import args as argtypes
 from knowno_drake.progress import progress_bar
 
 
@@ -16,8 +18,8 @@ def register(sub) -> None:
     p.add_argument("--scenario", metavar="FILE",
                    help="scenario YAML (its 'station' must match --station); default: the "
                    "station's default scenario")
-    p.add_argument("--duration", type=float, default=2.0, metavar="T",
-                   help="simulated seconds (default 2)")
+    p.add_argument("--duration", type=argtypes.duration, default=2.0, metavar="T",
+                   help=f"simulated seconds (default 2, at most {argtypes.DURATION_MAX_S:g})")
     p.add_argument("--html", metavar="OUT", required=True,
                    help="where to write the self-contained HTML recording")
     p.add_argument("--meshcat", action="store_true",
@@ -28,15 +30,21 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    check_output(args.html, option="--html", inputs={"scenario": args.scenario})
+    if args.scenario:
+        read_text(args.scenario, "scenario")  # readable UTF-8 text, or an error naming it
+
     from pydrake.geometry import Meshcat
 
     from station.builder import build_station
     from station.scenario import default_scenario, load_scenario
     from station.simulate import chunk_ends, idle_diagram, simulate
 
-    if not args.duration > 0:
-        raise InputError("must be positive", field="--duration")
-    scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.station)
+    if args.scenario:
+        with reading(args.scenario, "scenario"):
+            scenario = load_scenario(args.scenario)
+    else:
+        scenario = default_scenario(args.station)
     if scenario.station != args.station:
         raise InputError(f"scenario is for station {scenario.station!r}, not {args.station!r}",
                          path=args.scenario, field="station")

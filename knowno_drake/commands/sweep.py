@@ -3,14 +3,16 @@ from __future__ import annotations
 
 import csv
 import io
-from pathlib import Path
 
-from calibration.atomic import atomic_write
+from calibration.atomic import atomic_write, check_output
+from calibration.errors import located
 from calibration.methods import EPSILON_METHODS, check_fields
 from calibration.records import load_records
-from calibration.sweep import parse_epsilons, parse_methods, split, sweep
+from calibration.sweep import GRID_MAX_POINTS, split, sweep
+from knowno_drake.commands import args as argtypes
 from knowno_drake.progress import progress_bar
 
+PLOTS = ("success_vs_set_size.png", "success_vs_help.png")
 COLUMNS = ["method", "epsilon", "task_success", "plan_success", "set_size", "help_rate",
            "help_rate_trial", "coverage", "qhat", "n_test"]
 
@@ -22,29 +24,32 @@ def register(sub) -> None:
         "each epsilon on the test part, and write DIR/sweep.csv plus the paper's figure-3 plots: "
         "DIR/success_vs_set_size.png and DIR/success_vs_help.png.")
     p.add_argument("records", help="calibration records (JSONL) with true labels")
-    p.add_argument("--epsilons", default="0.01:0.3:0.01",
-                   help="epsilon grid: start:stop:step (stop included) or a comma list")
-    p.add_argument("--methods", default="knowno,simple,ensemble,nohelp",
+    p.add_argument("--epsilons", type=argtypes.epsilon_grid, default="0.01:0.3:0.01",
+                   help="epsilon grid: start:stop:step (stop included) or a comma list; at most "
+                   f"{GRID_MAX_POINTS} points")
+    p.add_argument("--methods", type=argtypes.methods, default="knowno,simple,ensemble,nohelp",
                    help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, rawprob, perplexity")
-    p.add_argument("--calibrate-on", type=int, default=None,
+    p.add_argument("--calibrate-on", type=argtypes.record_count, default=None,
                    help="records used for calibration (default: half of them)")
-    p.add_argument("--delta", type=float, default=None,
+    p.add_argument("--delta", type=argtypes.level, default=None,
                    help="dataset-conditional level for the conformal methods (default: marginal)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the calibration/test shuffle")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the calibration/test shuffle")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    epsilons = parse_epsilons(args.epsilons)
-    methods = parse_methods(args.methods)
+    epsilons, methods = args.epsilons, args.methods
+    out = check_output(args.out, inputs={"records": args.records}, directory=True,
+                       writes=("sweep.csv", *PLOTS))
     records = load_records(args.records)
-    check_fields(records, methods)
-    cal, test = split(records, calibrate_on=args.calibrate_on or len(records) // 2, seed=args.seed)
+    calibrate_on = len(records) // 2 if args.calibrate_on is None else args.calibrate_on
+    with located(args.records):
+        check_fields(records, methods)
+        cal, test = split(records, calibrate_on=calibrate_on, seed=args.seed)
     total = sum(len(epsilons) if m in EPSILON_METHODS else 1 for m in methods)
     with progress_bar("sweep", total) as advance:
         rows = sweep(cal, test, methods, epsilons, delta=args.delta, progress=advance)
-    out = Path(args.out)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS)
     writer.writeheader()

@@ -10,48 +10,105 @@ from pathlib import Path
 
 import yaml
 
-from calibration.atomic import atomic_write
+from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError
+from calibration.records import parse_json_line
 from knowno_drake.scenarios import SETTINGS
 from knowno_drake.scenarios.base import Scenario, check_entry
 
 REQUIRED = ("id", "setting", "objects", "instruction", "acceptable", "category")
 KNOWN = REQUIRED + ("places", "meta")
+TEXT_MAX_CHARS = 500  # an instruction: one line of a prompt
 
 
 def _items(path: Path) -> list[tuple[int, object]]:
-    """(line number, parsed item) for a JSONL file or a YAML list."""
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise InputError(f"cannot read scenario file: {e.strerror}", path=str(path)) from None
+    """(line number, parsed item) for a UTF-8 JSONL file or a YAML list."""
+    text = read_text(path, "scenario file")
     if path.suffix in (".yaml", ".yml"):
         try:
-            nodes = yaml.compose(text, Loader=yaml.SafeLoader)
             data = yaml.safe_load(text)
+            lines = _item_lines(text)
         except yaml.YAMLError as e:
             mark = getattr(e, "problem_mark", None)
             raise InputError(f"not valid YAML: {getattr(e, 'problem', e)}", path=str(path),
                              line=mark.line + 1 if mark else None) from None
+        except RecursionError:
+            raise InputError("not valid YAML: nested too deeply", path=str(path)) from None
         if data is None:
             return []
         if not isinstance(data, list):
             raise InputError("a YAML scenario file must be a list of scenarios", path=str(path))
-        return [(n.start_mark.line + 1, item) for n, item in zip(nodes.value, data)]
+        return list(zip(lines, data))
     items = []
-    for lineno, line in enumerate(text.splitlines(), 1):
+    for lineno, line in enumerate(text.split("\n"), 1):  # JSON Lines: "\n" ends a line
         if line.strip():
-            try:
-                items.append((lineno, json.loads(line)))
-            except json.JSONDecodeError as e:
-                raise InputError(f"not valid JSON: {e.msg}", path=str(path), line=lineno) from None
+            items.append((lineno, parse_json_line(line, path=str(path), line=lineno)))
     return items
+
+
+def _item_lines(text: str) -> list[int]:
+    """The line each item of a YAML top-level list starts on, from the parser's events: an
+    alias (``- *entry``) is on its own line, not on its anchor's."""
+    depth, lines = 0, []
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            if depth == 1:
+                lines.append(event.start_mark.line + 1)
+            depth += 1
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+        elif isinstance(event, (yaml.ScalarEvent, yaml.AliasEvent)) and depth == 1:
+            lines.append(event.start_mark.line + 1)
+    return lines
+
+
+def check_text(value, name: str, where: dict) -> str:
+    """One line of prompt text: a non-empty string of at most TEXT_MAX_CHARS characters,
+    without line breaks or other control characters (they would forge prompt lines)."""
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f"must be a non-empty string, got {value!r}", field=name, **where)
+    bad = next((c for c in value if not c.isprintable()), None)
+    if bad is not None:
+        raise InputError(f"must be one line of text; it contains {bad!r}", field=name, **where)
+    if len(value) > TEXT_MAX_CHARS:
+        raise InputError(f"is {len(value)} characters long; at most {TEXT_MAX_CHARS} "
+                         "(TEXT_MAX_CHARS)", field=name, **where)
+    return value
 
 
 def _str_list(value, name: str, where: dict) -> tuple[str, ...]:
     if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
         raise InputError(f"must be a list of names, got {value!r}", field=name, **where)
     return tuple(value)
+
+
+def check_objects(module, objects, where: dict, name: str = "objects") -> tuple[str, ...]:
+    """``objects`` as a tuple: names the setting knows, each once."""
+    objects = _str_list(list(objects) if isinstance(objects, tuple) else objects, name, where)
+    if not objects:
+        raise InputError("must name at least one object", field=name, **where)
+    for o in objects:
+        if o not in module.OBJECTS:
+            raise InputError(f"unknown object {o!r} for setting {module.NAME!r} "
+                             f"(known: {', '.join(module.OBJECTS)})", field=name, **where)
+    twice = sorted({o for o in objects if objects.count(o) > 1})
+    if twice:
+        raise InputError(f"object {twice[0]!r} is listed twice", field=name, **where)
+    return objects
+
+
+def check_places(module, places, where: dict, name: str = "places") -> tuple[str, ...]:
+    """``places`` as a tuple: places the setting knows, each once."""
+    places = _str_list(list(places) if isinstance(places, tuple) else places, name, where)
+    for p in places:
+        if p not in module.PLACES:
+            known = ", ".join(module.PLACES) or "none: its targets are the objects"
+            raise InputError(f"unknown place {p!r} for setting {module.NAME!r} "
+                             f"(known: {known})", field=name, **where)
+    twice = sorted({p for p in places if places.count(p) > 1})
+    if twice:
+        raise InputError(f"place {twice[0]!r} is listed twice", field=name, **where)
+    return places
 
 
 def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
@@ -69,6 +126,7 @@ def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
     for key in ("id", "setting", "instruction", "category"):
         if not isinstance(item[key], str) or not item[key]:
             raise InputError(f"must be a non-empty string, got {item[key]!r}", field=key, **where)
+    check_text(item["instruction"], "instruction", where)
     if setting is not None and item["setting"] != setting:
         raise InputError(f"setting {item['setting']!r} but {setting!r} was asked for",
                          field="setting", **where)
@@ -76,16 +134,8 @@ def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
         raise InputError(f"unknown setting {item['setting']!r} (known: {', '.join(SETTINGS)})",
                          field="setting", **where)
     module = SETTINGS[item["setting"]]
-    objects = _str_list(item["objects"], "objects", where)
-    for o in objects:
-        if o not in module.OBJECTS:
-            raise InputError(f"unknown object {o!r} for setting {module.NAME!r} "
-                             f"(known: {', '.join(module.OBJECTS)})", field="objects", **where)
-    places = None if item.get("places") is None else _str_list(item["places"], "places", where)
-    for p in places or ():
-        if p not in module.PLACES:
-            raise InputError(f"unknown place {p!r} for setting {module.NAME!r} "
-                             f"(known: {', '.join(module.PLACES)})", field="places", **where)
+    objects = check_objects(module, item["objects"], where)
+    places = None if item.get("places") is None else check_places(module, item["places"], where)
     if item.get("category") not in module.CATEGORIES:
         raise InputError(f"unknown category {item['category']!r} "
                          f"(known: {', '.join(module.CATEGORIES)})", field="category", **where)
@@ -119,7 +169,8 @@ def _entries(acceptable, module, where: dict) -> list:
 
 
 def read_scenarios(path, setting: str | None = None) -> list[Scenario]:
-    """Every scenario in ``path`` (``.jsonl``, ``.yaml``/``.yml``); ids must be unique."""
+    """Every scenario in ``path`` (``.jsonl``, ``.yaml``/``.yml``); ids must be unique, and
+    a file without any scenario is an error."""
     path = Path(path)
     scenarios, seen = [], {}
     for line, item in _items(path):
@@ -129,6 +180,8 @@ def read_scenarios(path, setting: str | None = None) -> list[Scenario]:
                              path=str(path), line=line, field="id")
         seen[s.id] = line
         scenarios.append(s)
+    if not scenarios:
+        raise InputError("no scenarios: the file is empty", path=str(path))
     return scenarios
 
 

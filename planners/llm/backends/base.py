@@ -5,19 +5,42 @@ import math
 from abc import ABC, abstractmethod
 from typing import Sequence
 
-from calibration.errors import InputError
+from calibration.errors import InputError, locate, one_line, redact
 
 
-class BackendError(InputError):
-    """The LLM backend cannot answer (server down, timeout, bad model, missing label)."""
+class BackendError(Exception):
+    """The LLM backend cannot answer (server down, timeout, bad reply, bad model, missing
+    label). Not bad input: the CLI reports it as "the LLM backend failed" with exit status 3.
+    The message is one line, with credentials (API keys, a URL's user:password) redacted."""
+
+    def __init__(self, message: str, *, path: str | None = None, line: int | None = None,
+                 field: str | None = None):
+        super().__init__(one_line(redact(locate(message, path=path, line=line, field=field))))
+        self.message, self.path, self.line, self.field = redact(message), path, line, field
 
 
 def normalise(logprobs: dict[str, float]) -> dict[str, float]:
-    """Softmax over the labels' log-probabilities: probabilities summing to 1."""
+    """Softmax over the labels' log-probabilities: probabilities summing to 1.
+
+    Every value must be a number, not NaN nor +infinity, and at least one finite (-infinity
+    is probability 0); otherwise a BackendError: no probability is invented."""
+    if not logprobs:
+        raise BackendError("no log-probabilities to normalise", field="labels")
+    for label, v in logprobs.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or v == math.inf:
+            raise BackendError(f"log-probability of {label!r} is {v!r}, not a number <= 0",
+                               field="labels")
     top = max(logprobs.values())
+    if top == -math.inf:
+        raise BackendError("every label has log-probability -infinity: no distribution",
+                           field="labels")
     weights = {k: math.exp(v - top) for k, v in logprobs.items()}
-    total = sum(weights.values())
-    return {k: w / total for k, w in weights.items()}
+    total = math.fsum(weights.values())
+    probs = {k: w / total for k, w in weights.items()}
+    if not all(math.isfinite(p) for p in probs.values()):
+        raise BackendError(f"normalising {logprobs} gives non-finite probabilities",
+                           field="labels")
+    return probs
 
 
 class LLMBackend(ABC):
