@@ -82,33 +82,32 @@ def _str_list(value, name: str, where: dict) -> tuple[str, ...]:
     return tuple(value)
 
 
+def _known_names(values, known: tuple[str, ...], kind: str, module, where: dict,
+                 name: str) -> tuple[str, ...]:
+    """``values`` as a tuple of names from ``known``, each once."""
+    values = _str_list(list(values) if isinstance(values, tuple) else values, name, where)
+    for v in values:
+        if v not in known:
+            listed = ", ".join(known) or "none: its targets are the objects"
+            raise InputError(f"unknown {kind} {v!r} for setting {module.NAME!r} "
+                             f"(known: {listed})", field=name, **where)
+    twice = sorted({v for v in values if values.count(v) > 1})
+    if twice:
+        raise InputError(f"{kind} {twice[0]!r} is listed twice", field=name, **where)
+    return values
+
+
 def check_objects(module, objects, where: dict, name: str = "objects") -> tuple[str, ...]:
-    """``objects`` as a tuple: names the setting knows, each once."""
-    objects = _str_list(list(objects) if isinstance(objects, tuple) else objects, name, where)
+    """``objects`` as a tuple: names the setting knows, each once, at least one."""
+    objects = _known_names(objects, module.OBJECTS, "object", module, where, name)
     if not objects:
         raise InputError("must name at least one object", field=name, **where)
-    for o in objects:
-        if o not in module.OBJECTS:
-            raise InputError(f"unknown object {o!r} for setting {module.NAME!r} "
-                             f"(known: {', '.join(module.OBJECTS)})", field=name, **where)
-    twice = sorted({o for o in objects if objects.count(o) > 1})
-    if twice:
-        raise InputError(f"object {twice[0]!r} is listed twice", field=name, **where)
     return objects
 
 
 def check_places(module, places, where: dict, name: str = "places") -> tuple[str, ...]:
     """``places`` as a tuple: places the setting knows, each once."""
-    places = _str_list(list(places) if isinstance(places, tuple) else places, name, where)
-    for p in places:
-        if p not in module.PLACES:
-            known = ", ".join(module.PLACES) or "none: its targets are the objects"
-            raise InputError(f"unknown place {p!r} for setting {module.NAME!r} "
-                             f"(known: {known})", field=name, **where)
-    twice = sorted({p for p in places if places.count(p) > 1})
-    if twice:
-        raise InputError(f"place {twice[0]!r} is listed twice", field=name, **where)
-    return places
+    return _known_names(places, module.PLACES, "place", module, where, name)
 
 
 def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
