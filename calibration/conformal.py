@@ -15,7 +15,7 @@ from typing import Annotated, Iterable, Mapping, Sequence
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from calibration.atomic import atomic_write
+from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError
 from calibration.provenance import Provenance, common_provenance
 from calibration.records import Record, dataset_sha256, describe_error
@@ -158,10 +158,7 @@ class CalibrationArtifact(BaseModel):
 
     @classmethod
     def load(cls, path: str | Path) -> "CalibrationArtifact":
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as e:
-            raise InputError(f"cannot read calibration artifact ({e.strerror})", path=str(path)) from None
+        text = read_text(path, "calibration artifact")
         try:
             return cls.model_validate_json(text)
         except ValidationError as e:

@@ -23,6 +23,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
+from calibration.atomic import read_text
 from calibration.errors import InputError
 from calibration.provenance import check_same, common_provenance
 from calibration.records import Record, parse_record
@@ -123,10 +124,9 @@ def backend_config(spec: str) -> str:
 
     if spec in ("embedded", "embedded-base"):
         return BackendConfig(kind=spec).model_dump_json()
+    text = read_text(spec, "backend config")
     try:
-        data = yaml.safe_load(Path(spec).read_text())
-    except OSError as e:
-        raise InputError(f"cannot read backend config: {e.strerror}", path=spec) from None
+        data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise InputError(f"not valid YAML: {e}", path=spec) from None
     try:

@@ -299,7 +299,7 @@ CASES = [
     ("predict-records-utf8", ["predict", "{BADUTF}", "--calibration", "{CAL}", "--out", "{OUT}"],
      2, ["badutf.jsonl:1: records file is not UTF-8"]),
     ("predict-artifact-utf8", ["predict", "{R}", "--calibration", "{BADUTF}", "--out", "{OUT}"],
-     2, ["badutf.jsonl: calibration artifact is not UTF-8"]),
+     2, ["badutf.jsonl:1: calibration artifact is not UTF-8"]),
     ("sweep-records-utf8", ["sweep", "{BADUTF}", "--out", "{OUTDIR}"], 2, ["not UTF-8"]),
     ("evaluate-records-utf8", ["evaluate", "--setting", "kitchen", "--records", "{BADUTF}",
                                "--epsilon", "0.2", "--calibrate-on", "1", "--no-physics",

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from contextlib import ExitStack, contextmanager
 
-from calibration.atomic import check_output, read_text, reading
+from calibration.atomic import check_output, reading
 from knowno_drake.collect import backend_config, collect
 from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.mcqa import add_formulation_arg
@@ -71,9 +71,6 @@ def load_scenarios(args) -> list:
 
 def backend_arg(args) -> str:
     """--backend as BackendConfig JSON: a built-in name, or a config file read as UTF-8."""
-    if args.backend in BUILTIN_BACKENDS:
-        return backend_config(args.backend)
-    read_text(args.backend, "backend config")
     with reading(args.backend, "backend config"):
         return backend_config(args.backend)
 
