@@ -71,6 +71,7 @@ def run(args) -> int:
                          lr=args.lr, rank=args.rank, threads=args.threads,
                          model_sha256=model_sha256(model_path))
     run_dir = Path(args.out)
+    code = code_version()  # the code that trains, before anyone commits during the run
     t0 = time.perf_counter()
     bar = {}
 
@@ -97,7 +98,7 @@ def run(args) -> int:
             "model_load_s": round(result["load_s"], 1), "train_s": round(result["train_s"], 1),
             "wall_s": round(time.perf_counter() - t0, 1),
             "s_per_example": round(result["train_s"] / max(1, result["examples"]), 3),
-            "created_by": code_version()}
+            "created_by": code}
     with atomic_write(run_dir / "adapter.json") as f:
         f.write(json.dumps(card, indent=2) + "\n")
     print(f"trained {result['steps_done']} of {result['steps']} steps on "
