@@ -119,9 +119,13 @@ def top1(records) -> str:
 def top1_line(setting: str) -> str:
     *_, test, _ = inputs(setting)
     held = [r for r in test if heldout(r.meta["phrasing"])]
+    cats = sorted({r.meta["category"] for r in test})
+    per_category = ", ".join(f"{c} {top1([r for r in test if r.meta['category'] == c])}"
+                             for c in cats)
     return (f"Top-1 accuracy of the scores on the test records (the top label is acceptable, "
             f"step 1): {top1(test)}; on held-out phrasings and templates: {top1(held)}; on "
-            f"trained ones: {top1([r for r in test if r not in held])}.")
+            f"trained ones: {top1([r for r in test if r not in held])}. By category: "
+            f"{per_category}.")
 
 
 def aims(results: dict) -> str:
