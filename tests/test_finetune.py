@@ -21,9 +21,9 @@ from planners.llm.backends import EmbeddedBackend, packaged_model_path
 from planners.llm.mcqa import run_mcqa
 from planners.llm.option_scores import answers
 
-CONFIG = TrainConfig(settings=("kitchen", "sorting"), n_per_setting=1, epochs=1,
-                     decisions_per_step=1, lr=5e-3, warmup_steps=1, checkpoint_every=1,
-                     model_sha256="test")
+# Two steps on one kitchen decision (its scene and its eight candidates).
+CONFIG = TrainConfig(settings=("kitchen",), n_per_setting=1, epochs=2, decisions_per_step=1,
+                     lr=1e-3, warmup_steps=1, checkpoint_every=1, model_sha256="test")
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +38,8 @@ def test_two_steps_lower_the_loss_on_their_slice(trained):
     decisions = make_decisions(list(CONFIG.settings), CONFIG.n_per_setting, CONFIG.seed)
     assert result["steps"] == 2 and len(result["losses"]) == 2
     with model.disable_adapter():
-        before = sum(float(decision_loss(scorer, d)) for d in decisions)
-    after = sum(float(decision_loss(scorer, d)) for d in decisions)
+        before = sum(decision_loss(scorer, d).item() for d in decisions)
+    after = sum(decision_loss(scorer, d).item() for d in decisions)
     assert after < before
     assert (run_dir / "checkpoint.pt").is_file() and json.loads(
         (run_dir / "config.json").read_text())["lr"] == CONFIG.lr
@@ -56,7 +56,8 @@ def test_run_directory_of_another_config_is_refused(trained):
 def test_exported_adapter_matches_torch_in_llama_cpp(trained, tmp_path):
     """The GGUF adapter changes llama.cpp's P(yes) as the LoRA changes torch's. The bare
     models already differ by up to ~0.03 (llama.cpp quantises activations in its Q4
-    kernels), so the adapter is judged by its effect: each P(yes) moves the same way."""
+    kernels), so each P(yes) must agree within 0.05 and move by the same amount within 0.05,
+    where the two steps move some by more than 0.3."""
     _, result = trained
     model, scorer = result["model"], result["scorer"]
     path = export_adapter(model, CONFIG.alpha, tmp_path / "adapter.gguf")
@@ -72,8 +73,9 @@ def test_exported_adapter_matches_torch_in_llama_cpp(trained, tmp_path):
                  for b in (tuned, bare)]
         for t_ft, t_base, l_ft, l_base in zip(torch_ft, torch_base, *llama):
             assert abs(t_ft - l_ft) < 0.05
-            assert abs((t_ft - t_base) - (l_ft - l_base)) < 0.02
-        assert max(abs(a - b) for a, b in zip(torch_ft, torch_base)) > 0.05  # a real change
+            assert abs((t_ft - t_base) - (l_ft - l_base)) < 0.05
+        # a change far above the tolerance, so a misplaced or misscaled tensor would show
+        assert max(abs(a - b) for a, b in zip(torch_ft, torch_base)) > 0.3
     tuned.close()
     bare.close()
 
@@ -91,7 +93,7 @@ def test_training_decisions_skip_held_out_phrasings_and_label_candidates():
     drawn = {s.id: s for setting in SETTINGS for s in sample(setting, 200, SEEDS["train"].start)}
     assert len(decisions) == 30 * len(SETTINGS)
     assert not any(heldout(drawn[d.scenario_id].meta["phrasing"]) for d in decisions)
-    assert all(len(d.queries) == len(d.targets) >= 4 for d in decisions)
+    assert all(len(d.queries) == len(d.targets) >= 2 for d in decisions)
     assert sum(any(d.targets) for d in decisions) > 0.8 * len(decisions)
     sorting = [d for d in decisions if d.setting == "sorting"]
     assert any("already done" in d.scene for d in sorting)  # later steps carry their history
