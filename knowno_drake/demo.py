@@ -24,9 +24,9 @@ from planners.llm.grammar import render_action
 from planners.llm.mcqa import provenance
 
 RECORDS_DIR = Path(__file__).resolve().parent.parent / "data" / "records"
-SETTINGS = ("tabletop", "bimanual")
+SETTINGS = ("tabletop", "bimanual", "kitchen")
 EPSILON, DELTA = 0.15, 0.01
-EPISODES_PER_SETTING = 3
+EPISODES_PER_SETTING = 2
 DEMO_SEED = SEEDS["demo"].start
 
 

@@ -156,6 +156,21 @@ def aims(results: dict) -> str:
     return "\n".join(lines)
 
 
+def planner_summary() -> str:
+    """The shipped adapter's training (its card) and the formulations' accuracy table
+    (``accuracy.md``, from ``docs/results/accuracy.py``)."""
+    card = json.loads((ROOT / "planners" / "llm" / "adapter" / "adapter.json").read_text())
+    cfg = card["config"]
+    training = (f"The shipped adapter (`{card['adapter']}`, SHA-256 `{card['adapter_sha256'][:12]}`) "
+                f"was trained for {card['steps']} steps on {card['decisions']} decisions "
+                f"({cfg['n_per_setting']} per setting, sampler seed {cfg['seed']}, {cfg['epochs']} "
+                f"epoch, LoRA rank {cfg['rank']}, lr {cfg['lr']:g}) in {card['train_s'] / 60:.0f} "
+                f"minutes on one CPU thread ({card['s_per_example']} s per candidate prompt); "
+                f"loss {card['loss_first_25']:.3f} -> {card['loss_last_25']:.3f} (first / last 25 "
+                "steps).")
+    return training + "\n\n" + (DOCS / "accuracy.md").read_text()
+
+
 def _rate(r: dict) -> str:
     return f"{r['value']:.2f} [{r['low']:.2f}, {r['high']:.2f}]"
 
@@ -187,6 +202,7 @@ def main() -> None:
     results = {s: {e: run_evaluate(s, e) for e in EPSILONS} for s in SETTINGS}
     text = "\n".join(table(s, r) for s, r in results.items())
     text += "\n### Aims at 1-ε = 0.85\n\n" + aims(results) + "\n"
+    text += "\n### The planner's scores\n\n" + planner_summary() + "\n"
     (DOCS / "results.md").write_text(f"# Results with the embedded model\n\n{text}")
     deviations = {s: {m: v["deviation"]["value"] for m, v in r[EPSILONS[0]].items()}
                   for s, r in results.items()}

@@ -1,4 +1,4 @@
-"""``knowno demo``: KnowNo episodes in the tabletop and bimanual stations, with a report."""
+"""``knowno demo``: KnowNo episodes in the tabletop, bimanual and kitchen stations, with a report."""
 from __future__ import annotations
 
 import argparse
@@ -36,7 +36,7 @@ def register(sub) -> None:
                    help="with probability 1-delta over the calibration records")
     p.add_argument("--episodes", type=argtypes.integer(1, EPISODES_MAX, "EPISODES_MAX"),
                    default=demo.EPISODES_PER_SETTING,
-                   help="episodes per setting (tabletop, bimanual)")
+                   help="episodes per setting (tabletop, bimanual, kitchen)")
     p.set_defaults(run=run)
 
 
