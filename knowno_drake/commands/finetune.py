@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from contextlib import ExitStack
 import json
 import os
 import shutil
@@ -73,20 +74,16 @@ def run(args) -> int:
     run_dir = Path(args.out)
     code = code_version()  # the code that trains, before anyone commits during the run
     t0 = time.perf_counter()
-    bar = {}
+    budget = None if args.budget_minutes is None else args.budget_minutes * 60
+    with ExitStack() as stack:  # the bar opens once train() knows how many steps there are
+        bar = {}
 
-    def on_start(total: int, done: int) -> None:
-        bar["cm"] = progress_bar("fine-tuning", total)
-        bar["advance"] = bar["cm"].__enter__()
-        bar["advance"](done)
+        def on_start(total: int, done: int) -> None:
+            bar["advance"] = stack.enter_context(progress_bar("fine-tuning", total))
+            bar["advance"](done)
 
-    try:
-        budget = None if args.budget_minutes is None else args.budget_minutes * 60
         result = train(config, model_path, run_dir, progress=lambda n=1: bar["advance"](n),
                        on_start=on_start, budget_s=budget)
-    finally:
-        if "cm" in bar:
-            bar["cm"].__exit__(None, None, None)
     adapter = export_adapter(result["model"], config.alpha, run_dir / SHIPPED_ADAPTER.name)
     losses = result["losses"]
     card = {"adapter": adapter.name, "adapter_sha256": model_sha256(adapter),

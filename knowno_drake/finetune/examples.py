@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from knowno_drake.human import entry_action
+from knowno_drake.human import entry_action, is_acceptable
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.phrasings import heldout
 from knowno_drake.scenarios.seeds import check_seed
@@ -54,10 +54,8 @@ def decisions_for(scenario, rng: np.random.Generator) -> Decision:
     if len(candidates) < N_OPTIONS:  # deployment pads with "do nothing" and scores it
         candidates.append(templates()["pad_option"])
     scene = scene_text(cfg, objects, scenario.instruction, history)
-    targets = []
-    for text in candidates:
-        action = parse_action(text, objects, places, cfg.name)
-        targets.append(int(action is not None and any(action.matches(e) for e in acceptable)))
+    targets = [int(is_acceptable(parse_action(t, objects, places, cfg.name), acceptable))
+               for t in candidates]
     return Decision(scenario.setting, scenario.id, scene,
                     tuple(option_prompt(scene, t).query for t in candidates), tuple(targets))
 

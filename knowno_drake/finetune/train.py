@@ -119,7 +119,7 @@ class YesNoScorer:
         """(candidates, 2) logits of " Yes" and " No" after each candidate's prompt.
 
         The scene is run once and its KV cache shared by the candidates (right-padded: a
-        causal model never attends to the padding), which halves the cost of a decision."""
+        causal model never attends to the padding), so each decision runs its scene once."""
         import torch
 
         prefix = self.tokenize(decision.scene)
