@@ -1,59 +1,61 @@
-"""Build a station Diagram from a scenario: plant, arms and their controllers, fixtures,
-objects, suction, cameras and perception, Meshcat.
+"""Build a station Diagram: ``MakeHardwareStation`` on the station's Drake scenario (plant,
+fixtures, robots and their ``model_drivers``, cameras, Meshcat), with the suction tools and
+the observations added in its ``prebuild_callback``.
 
-Exported ports are ``"{model_instance}.{port}"``: per arm ``<arm>.position`` (input,
-joint positions to track) and ``<arm>.state_estimated``; per suction tool
-``<tool>.command`` (input, 1 = on) and ``<tool>.grasped`` -- the tool is ``suction`` on a
-one-arm station, ``suction_left``/``suction_right`` on the iiwa hands (``Station.grippers``
-maps arm to tool); per camera ``<cam>.rgb_image`` and ``<cam>.depth_image``;
-``query_object``, ``body_poses``, ``observation`` (oracle or perception, as the scenario
-says), ``oracle.observation`` and, with cameras, ``perception.observation``.
+Ports are ``"{model_instance}.{port}"``: per arm ``<arm>.position`` (input, joint
+positions to track; turned into the driver's ``<arm>.desired_state``) and
+``<arm>.state_estimated``; per suction tool ``<tool>.command`` (input, 1 = on) and
+``<tool>.grasped`` -- the tool is ``suction`` on a one-arm station,
+``suction_left``/``suction_right`` on the iiwa hands (``Station.grippers`` maps arm to
+tool); per camera ``<cam>.rgb_image`` and ``<cam>.depth_image`` (rendered when read);
+``query_object``, ``body_poses`` and the plant's other outputs; ``observation`` (oracle or
+perception, as the config says), ``oracle.observation`` and, with cameras,
+``perception.observation``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Box as BoxShape
-from pydrake.geometry import Cylinder, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from manipulation.station import MakeHardwareStation
+from pydrake.geometry import Meshcat, MeshcatVisualizer, Role
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
-                                     MultibodyPlantConfig)
-from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
+from calibration.errors import InputError
 from planners.motion.geometry import RobotMount
-from station import layout as layouts
-from station.cameras import SKY_RGB, add_cameras
+from station.cameras import SKY_RGB, camera_views
 from station.objects import object_sdf
 from station.observation import OracleObservation, PerceptionObservation
-from station.scenario import Scenario, placements
+from station.package import PACKAGE_XML
+from station.scenario import StationConfig, drake_scenario, placements
 from station.suction import Gripper, SuctionGrippers
 
 _TOOL_FRAME = {"iiwa": "iiwa_grasp", "ur5": "suction_tip"}
-_FRICTION = CoulombFriction(0.8, 0.6)
-_FLOOR_Z = -0.75  # the work surfaces are at z = 0, table height above the floor
-_PLATE_RGBA = {"blue plate": (0.15, 0.35, 0.85, 1.0), "green plate": (0.2, 0.7, 0.3, 1.0)}
+_FORCES = "suction_grippers.spatial_forces"
 
 
 @dataclass
 class Station:
-    """A built station: the Diagram and what planners need without reaching inside it."""
+    """A built station: the Diagram and what planners need without reaching inside it.
+    ``scenario`` is the config it was built from, ``hardware`` the inner
+    ``MakeHardwareStation`` Diagram of the Drake scenario ``hardware_scenario``."""
 
     diagram: Diagram
+    hardware: Diagram
+    hardware_scenario: object
     plant: MultibodyPlant
     scene_graph: object
-    scenario: Scenario
+    scenario: StationConfig
     robots: tuple[RobotMount, ...]
     grippers: dict[str, str]  # robot name -> suction tool (port prefix)
     object_bodies: dict[str, object]  # object name -> RigidBody
     suction: SuctionGrippers
-    background_rgb: list = field(default_factory=list)  # non-object colours seen by cameras
+    background_rgb: list  # non-object colours seen by cameras
     meshcat: Meshcat | None = None
     visualizer: MeshcatVisualizer | None = None
-    _keep: list = field(default_factory=list, repr=False)
 
     def plant_context(self, root_context):
         """The plant's (mutable) context inside ``root_context`` of this or an outer Diagram."""
@@ -89,63 +91,17 @@ def _gripper_names(robots) -> dict[str, str]:
     return {r.name: f"suction_{r.side}" for r in robots}
 
 
-def _add_robot(parser: Parser, plant: MultibodyPlant, mount: RobotMount):
-    (instance,) = parser.AddModels(mount.sdf)
-    plant.RenameModelInstance(instance, mount.name)
-    base = plant.get_body(plant.GetBodyIndices(instance)[0])
-    plant.WeldFrames(plant.world_frame(), base.body_frame(),
-                     RigidTransform(RollPitchYaw(0, 0, mount.base_yaw), list(mount.base_xyz)))
-    return instance
-
-
-def _add_fixtures(plant: MultibodyPlant, station: layouts.Station):
-    """The layout's fixture boxes, the plates of the places named like one, and a floor
-    (so a dropped object lands somewhere)."""
-    world = plant.world_body()
-    shapes = [(b.name, BoxShape(*b.size), RigidTransform(RollPitchYaw(0, 0, b.yaw), list(b.center)),
-               b.rgba) for b in station.fixtures]
-    shapes.append(("floor", BoxShape(4.0, 4.0, 0.02), RigidTransform([0, 0, _FLOOR_Z - 0.01]),
-                   (0.3, 0.3, 0.3, 1.0)))
-    for place in station.places:
-        if place.name in _PLATE_RGBA:
-            x, y, z = place.position
-            shapes.append((place.name, Cylinder(0.09, z), RigidTransform([x, y, z / 2]),
-                           _PLATE_RGBA[place.name]))
-    for name, shape, X, rgba in shapes:
-        plant.RegisterCollisionGeometry(world, X, shape, name, _FRICTION)
-        plant.RegisterVisualGeometry(world, X, shape, name, np.array(rgba))
-
-
-def _add_objects(parser: Parser, plant: MultibodyPlant, scenario: Scenario):
-    bodies = {}
-    for p in placements(scenario):
-        (instance,) = parser.AddModelsFromString(object_sdf(p.spec, mass=p.mass), "sdf")
-        body = plant.GetBodyByName("body", instance)
-        plant.SetDefaultFloatingBaseBodyPose(body, RigidTransform(RollPitchYaw(0, 0, p.yaw),
-                                                          list(p.position)))
-        bodies[p.spec.name] = body
-    return bodies
-
-
-def _add_arm_control(builder, plant, instance, mount, scenario, keep: list):
-    control = MultibodyPlant(scenario.plant.time_step)
-    _add_robot(Parser(control), control, mount)
-    control.Finalize()
-    keep.append(control)
-    n = control.num_positions()
-    c = scenario.controller
-    ctrl = builder.AddSystem(InverseDynamicsController(
-        control, [c.kp] * n, [c.ki] * n, [c.kd] * n, False))
-    ctrl.set_name(f"{mount.name}.controller")
-    interp = builder.AddSystem(StateInterpolatorWithDiscreteDerivative(
-        n, scenario.plant.time_step, suppress_initial_transient=True))
-    interp.set_name(f"{mount.name}.desired_state")
-    builder.Connect(plant.get_state_output_port(instance), ctrl.get_input_port_estimated_state())
-    builder.Connect(interp.get_output_port(), ctrl.get_input_port_desired_state())
-    builder.Connect(ctrl.get_output_port_control(), plant.get_actuation_input_port(instance))
-    builder.ExportInput(interp.get_input_port(), f"{mount.name}.position")
-    builder.ExportOutput(plant.get_state_output_port(instance), f"{mount.name}.state_estimated")
-    plant.SetDefaultPositions(instance, list(mount.home))
+def _add_heavy_objects(config: StationConfig):
+    """A parser_prefinalize_callback adding the objects whose mass the config overrides
+    (a directive's SDF file carries the table's mass)."""
+    def add(parser):
+        plant = parser.plant()
+        for p in placements(config):
+            if p.mass != p.spec.mass:
+                (instance,) = parser.AddModelsFromString(object_sdf(p.spec, mass=p.mass), "sdf")
+                plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName("body", instance),
+                                                      RigidTransform(RollPitchYaw(0, 0, p.yaw), list(p.position)))
+    return add
 
 
 def _background_colors(plant, scene_graph, object_bodies) -> list:
@@ -162,55 +118,63 @@ def _background_colors(plant, scene_graph, object_bodies) -> list:
     return sorted(colors)
 
 
-def _add_suction(builder, plant, scene_graph, scenario: Scenario, bodies: dict):
-    """One suction tool per robot, wired to the plant; exports ``<tool>.command``/``.grasped``."""
-    robots = scenario.layout.robots
-    names = _gripper_names(robots)
-    suction = builder.AddSystem(SuctionGrippers(
-        plant, [Gripper(names[r.name], _TOOL_FRAME[r.kind], r.name) for r in robots],
-        list(bodies.values()), rated_force=scenario.suction.rated_force,
-        seal_distance=scenario.suction.seal_distance,
-        leak_distance=scenario.suction.leak_distance, period=scenario.plant.time_step))
-    suction.set_name("suction_grippers")
-    builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    suction.GetInputPort("body_spatial_velocities"))
-    builder.Connect(scene_graph.get_query_output_port(), suction.GetInputPort("query_object"))
-    builder.Connect(suction.GetOutputPort("spatial_forces"),
-                    plant.get_applied_spatial_force_input_port())
-    for g in names.values():
-        builder.ExportInput(suction.GetInputPort(f"{g}.command"), f"{g}.command")
-        builder.ExportOutput(suction.GetOutputPort(f"{g}.grasped"), f"{g}.grasped")
-    return names, suction
+class _Extras:
+    """The prebuild_callback: suction and observation systems beside the station's own."""
 
+    def __init__(self, config: StationConfig, scenario):
+        self.config, self.scenario = config, scenario
 
-def _add_observations(builder, plant, scene_graph, scenario: Scenario, bodies: dict) -> list:
-    """Oracle and (with cameras) perception observations; exports ``observation`` (the one the
-    scenario selects), ``oracle.observation`` and ``perception.observation``. Returns the
-    background colours perception tells apart from the objects."""
-    places = scenario.layout.place_names
-    specs = [(p.spec, bodies[p.spec.name].index()) for p in placements(scenario)]
-    oracle = builder.AddSystem(OracleObservation(specs, places))
-    oracle.set_name("oracle")
-    builder.Connect(plant.get_body_poses_output_port(), oracle.GetInputPort("body_poses"))
-    builder.ExportOutput(oracle.GetOutputPort("observation"), "oracle.observation")
-    chosen = oracle
-    cameras = add_cameras(builder, scene_graph, scenario) if scenario.camera_configs() else []
-    background = _background_colors(plant, scene_graph, bodies)
-    if cameras:
-        perception = builder.AddSystem(PerceptionObservation(
-            [v for _, v in cameras], [s for s, _ in specs], background, places))
-        perception.set_name("perception")
-        for cam, view in cameras:
-            builder.Connect(cam.color_image_output_port(),
-                            perception.GetInputPort(f"{view.name}.rgb_image"))
-            builder.Connect(cam.depth_image_32F_output_port(),
-                            perception.GetInputPort(f"{view.name}.depth_image"))
-        builder.ExportOutput(perception.GetOutputPort("observation"), "perception.observation")
-        if scenario.observation == "perception":
-            chosen = perception
-    builder.ExportOutput(chosen.GetOutputPort("observation"), "observation")
-    return background
+    def __call__(self, builder: DiagramBuilder) -> None:
+        plant = builder.GetSubsystemByName("plant")
+        scene_graph = builder.GetSubsystemByName("scene_graph")
+        config, robots = self.config, self.config.layout.robots
+        self.bodies = {p.spec.name: plant.GetBodyByName("body", plant.GetModelInstanceByName(
+            p.spec.model_name)) for p in placements(config)}
+        self.names = _gripper_names(robots)
+        s = config.suction
+        suction = builder.AddNamedSystem("suction_grippers", SuctionGrippers(
+            plant, [Gripper(self.names[r.name], _TOOL_FRAME[r.kind], r.name) for r in robots],
+            list(self.bodies.values()), rated_force=s.rated_force, seal_distance=s.seal_distance,
+            leak_distance=s.leak_distance, period=plant.time_step()))
+        builder.Connect(plant.get_body_poses_output_port(), suction.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        suction.GetInputPort("body_spatial_velocities"))
+        builder.Connect(scene_graph.get_query_output_port(), suction.GetInputPort("query_object"))
+        builder.ExportOutput(suction.GetOutputPort("spatial_forces"), _FORCES)
+        for g in self.names.values():
+            builder.ExportInput(suction.GetInputPort(f"{g}.command"), f"{g}.command")
+            builder.ExportOutput(suction.GetOutputPort(f"{g}.grasped"), f"{g}.grasped")
+        self.suction = suction
+        self.background = _background_colors(plant, scene_graph, self.bodies)
+        self._add_observations(builder, plant)
+
+    def _add_observations(self, builder, plant) -> None:
+        """Oracle and (with cameras) perception; perception reads the cameras' images only
+        when its ``observation`` is evaluated (a decision), so motion renders nothing."""
+        config = self.config
+        places = config.layout.place_names
+        specs = [(p.spec, self.bodies[p.spec.name].index()) for p in placements(config)]
+        oracle = builder.AddNamedSystem("oracle", OracleObservation(specs, places))
+        builder.Connect(plant.get_body_poses_output_port(), oracle.GetInputPort("body_poses"))
+        builder.ExportOutput(oracle.GetOutputPort("observation"), "oracle.observation")
+        chosen = oracle
+        views = camera_views(self.scenario.cameras.values())
+        if views:
+            perception = builder.AddNamedSystem("perception", PerceptionObservation(
+                views, [s for s, _ in specs], self.background, places))
+            for view in views:
+                cam = builder.GetSubsystemByName(f"rgbd_sensor_{view.name}")
+                builder.Connect(cam.color_image_output_port(),
+                                perception.GetInputPort(f"{view.name}.rgb_image"))
+                builder.Connect(cam.depth_image_32F_output_port(),
+                                perception.GetInputPort(f"{view.name}.depth_image"))
+            builder.ExportOutput(perception.GetOutputPort("observation"), "perception.observation")
+            if config.observation == "perception":
+                chosen = perception
+        elif config.observation == "perception":
+            raise InputError("observation 'perception' needs a camera; the station has none "
+                             "left", path=config._path, field="observation")
+        builder.ExportOutput(chosen.GetOutputPort("observation"), "observation")
 
 
 def _frame_work_area(meshcat: Meshcat, area) -> None:
@@ -220,34 +184,46 @@ def _frame_work_area(meshcat: Meshcat, area) -> None:
     meshcat.SetCameraPose(target + [1.3, -0.5, 0.8], target)
 
 
-def build_station(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Station:
-    """The station Diagram of ``scenario`` (see the module docstring for its ports)."""
-    lay = scenario.layout
-    builder = DiagramBuilder()
-    cfg = scenario.plant
-    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=cfg.time_step, contact_model=cfg.contact_model,
-        discrete_contact_approximation=cfg.discrete_contact_approximation), builder)
-    parser = Parser(plant)
-    instances = [_add_robot(parser, plant, r) for r in lay.robots]
-    _add_fixtures(plant, lay)
-    bodies = _add_objects(parser, plant, scenario)
-    plant.Finalize()
-    keep: list = []
-    for instance, mount in zip(instances, lay.robots):
-        _add_arm_control(builder, plant, instance, mount, scenario, keep)
+def _make_hardware(scenario, meshcat, config: StationConfig, extras: _Extras) -> Diagram:
+    try:
+        return MakeHardwareStation(scenario, meshcat, package_xmls=[PACKAGE_XML],
+                                   parser_prefinalize_callback=_add_heavy_objects(config),
+                                   prebuild_callback=extras)
+    except RuntimeError as e:  # a directive naming a model or frame that is not there
+        raise InputError(f"cannot build the station: {str(e).splitlines()[0]}",
+                         path=config._path, field="drake.directives") from None
 
-    names, suction = _add_suction(builder, plant, scene_graph, scenario, bodies)
-    background = _add_observations(builder, plant, scene_graph, scenario, bodies)
-    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
 
-    visualizer = None
+def build_station(scenario: StationConfig, *, meshcat: Meshcat | None = None) -> Station:
+    """The station Diagram of ``scenario`` (see the module docstring for its ports): its
+    ``MakeHardwareStation`` Diagram, and per arm the position-to-desired-state
+    interpolator, with the suction forces fed back to the plant."""
+    drake = drake_scenario(scenario)
+    extras = _Extras(scenario, drake)
     if meshcat is not None:
-        _frame_work_area(meshcat, lay.object_area)
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
-            publish_period=scenario.visualization.publish_period))
+        _frame_work_area(meshcat, scenario.layout.object_area)
+    hardware = _make_hardware(drake, meshcat, scenario, extras)
+    builder = DiagramBuilder()
+    hw = builder.AddNamedSystem("hardware_station", hardware)
+    plant = hardware.GetSubsystemByName("plant")
+    for r in scenario.layout.robots:
+        n = plant.num_positions(plant.GetModelInstanceByName(r.name))
+        interp = builder.AddNamedSystem(f"{r.name}.desired_state", StateInterpolatorWithDiscreteDerivative(
+            n, plant.time_step(), suppress_initial_transient=True))
+        builder.Connect(interp.get_output_port(), hw.GetInputPort(f"{r.name}.desired_state"))
+        builder.ExportInput(interp.get_input_port(), f"{r.name}.position")
+    builder.Connect(hw.GetOutputPort(_FORCES), hw.GetInputPort("applied_spatial_force"))
+    for i in range(hw.num_input_ports()):
+        port = hw.get_input_port(i)
+        if not builder.IsConnectedOrExported(port):
+            builder.ExportInput(port, port.get_name())
+    for i in range(hw.num_output_ports()):
+        if hw.get_output_port(i).get_name() != _FORCES:
+            builder.ExportOutput(hw.get_output_port(i), hw.get_output_port(i).get_name())
     diagram = builder.Build()
     diagram.set_name(f"{scenario.station}_station")
-    return Station(diagram, plant, scene_graph, scenario, lay.robots, names, bodies, suction,
-                   background, meshcat, visualizer, keep)
+    visualizer = next((s for s in hardware.GetSystems() if isinstance(s, MeshcatVisualizer)
+                       and "illustration" in s.get_name()), None)
+    return Station(diagram, hardware, drake, plant, hardware.GetSubsystemByName("scene_graph"), scenario,
+                   scenario.layout.robots, extras.names, extras.bodies, extras.suction,
+                   extras.background, meshcat, visualizer)

@@ -22,6 +22,9 @@ UR5_SDF = str(MODELS / "robots" / "ur5_suction.sdf")
 IIWA7_ACCELERATION_LIMITS = (8.57,) * 7
 UR5_ACCELERATION_LIMITS = (8.0,) * 6
 
+# Plates are thin cylinders at the places named like one.
+PLATE_RGBA = {"blue plate": (0.15, 0.35, 0.85, 1.0), "green plate": (0.2, 0.7, 0.3, 1.0)}
+
 IIWA_HOME = (0.0, 0.35, 0.0, -1.6, 0.0, 1.2, 0.0)
 UR5_HOME = (0.0, -1.9, 1.9, -1.571, -1.571, 0.0)
 
@@ -35,8 +38,9 @@ class Area:
 
 
 @dataclass(frozen=True)
-class Station:
-    """One station: its robots, fixture boxes, named places and object area."""
+class Layout:
+    """One station's geometry: its robots, fixture boxes, named places and object area (the
+    fixture models of the package are generated from it, see :mod:`station.package`)."""
 
     name: str
     robots: tuple[RobotMount, ...]
@@ -61,7 +65,7 @@ def _table(center_x: float, size_xy: tuple[float, float], name: str = "table") -
     return Box(name, (size_xy[0], size_xy[1], 0.05), (center_x, 0.0, -0.025), rgba=(0.55, 0.4, 0.25, 1.0))
 
 
-def _bimanual() -> Station:
+def _bimanual() -> Layout:
     robots = (
         RobotMount("iiwa_left", "iiwa", IIWA7_SDF, (0.0, 0.4, 0.0), side="left", home=IIWA_HOME),
         RobotMount("iiwa_right", "iiwa", IIWA7_SDF, (0.0, -0.4, 0.0), side="right", home=IIWA_HOME),
@@ -78,23 +82,23 @@ def _bimanual() -> Station:
         Place("pick-up", (0.4, 0.3, 0.3), side="left", hold=True),
         Place("pick-up", (0.4, -0.3, 0.3), side="right", hold=True),
     )
-    return Station("bimanual", robots, (_table(0.45, (0.6, 1.4)),) + bins, places, Area((0.3, 0.62), (-0.6, 0.6)))
+    return Layout("bimanual", robots, (_table(0.45, (0.6, 1.4)),) + bins, places, Area((0.3, 0.62), (-0.6, 0.6)))
 
 
-def _tabletop() -> Station:
+def _tabletop() -> Layout:
     robots = (RobotMount("ur5", "ur5", UR5_SDF, (0.0, 0.0, 0.0), home=UR5_HOME),)
     places = (
         Place("blue plate", (0.5, 0.4, 0.01)),
         Place("green plate", (0.5, -0.4, 0.01)),
         Place("pick-up", (0.35, 0.0, 0.3), hold=True),
     )
-    return Station("tabletop", robots, (_table(0.5, (0.8, 1.2)),), places, Area((0.3, 0.62), (-0.28, 0.28)))
+    return Layout("tabletop", robots, (_table(0.5, (0.8, 1.2)),), places, Area((0.3, 0.62), (-0.28, 0.28)))
 
 
 KITCHEN_BINS = {"landfill bin": 0.0, "recycling bin": 0.22, "compost bin": 0.44}
 
 
-def _kitchen() -> Station:
+def _kitchen() -> Layout:
     robots = (RobotMount("ur5", "ur5", UR5_SDF, (0.0, 0.0, 0.0), home=UR5_HOME),)
     counter = Box("counter", (0.6, 0.6, 0.04), (0.45, 0.0, -0.02), rgba=(0.8, 0.8, 0.75, 1.0))
     cabinet = Box("drawer cabinet", (0.3, 0.34, 0.5), (0.69, 0.47, -0.25), rgba=(0.7, 0.6, 0.5, 1.0))
@@ -123,13 +127,13 @@ def _kitchen() -> Station:
         Place("pick-up", (0.3, 0.0, 0.3), hold=True),
     )
     fixtures = (counter, cabinet) + top_drawer + bottom_drawer + bins + microwave + (cooktop,)
-    return Station("kitchen", robots, fixtures, places, Area((0.25, 0.42), (-0.25, 0.1)))
+    return Layout("kitchen", robots, fixtures, places, Area((0.25, 0.42), (-0.25, 0.1)))
 
 
-STATIONS: dict[str, Station] = {s.name: s for s in (_bimanual(), _tabletop(), _kitchen())}
+STATIONS: dict[str, Layout] = {s.name: s for s in (_bimanual(), _tabletop(), _kitchen())}
 
 
-def station(name: str) -> Station:
+def station(name: str) -> Layout:
     """The layout of station ``name`` (``bimanual``, ``tabletop`` or ``kitchen``)."""
     try:
         return STATIONS[name]

@@ -1,8 +1,12 @@
-"""Typed scenario configs (YAML) for the three stations, and their object placements.
+"""Station configs (YAML): which station, which objects where, and overlays on its Drake
+scenario; and their object placements.
 
-A scenario names the station, the objects (explicit positions, or placed at random with a
-seed inside the station's object area, no overlaps), the cameras, the plant, the suction
-and the simulator. Bad input raises :class:`calibration.errors.InputError` naming the field.
+A :class:`StationConfig` names the station, the objects (explicit positions, or placed at
+random with a seed inside the station's object area, no overlaps), the cameras kept, what
+the planner observes, the suction cup, and a ``drake`` overlay on the station's scenario
+YAML (:mod:`station.hardware`). :func:`drake_scenario` turns it into the
+``manipulation.station.Scenario`` that ``MakeHardwareStation`` builds. Bad input raises
+:class:`calibration.errors.InputError` naming the file and field.
 """
 from __future__ import annotations
 
@@ -13,10 +17,11 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator,
+                      model_validator)
 
 from calibration.errors import InputError
-from station import layout
+from station import hardware, layout
 from station.objects import ObjectSpec, get_object
 
 Vec3 = tuple[float, float, float]
@@ -50,40 +55,6 @@ class RandomPlacement(_Config):
     random_yaw: bool = True
 
 
-class CameraConfig(_Config):
-    """An RGB-D camera at ``position`` looking at ``target`` (world frame, m)."""
-
-    name: str = "camera0"
-    position: Vec3 | None = None
-    target: Vec3 | None = None
-    width: int = Field(640, ge=16, le=4096)
-    height: int = Field(480, ge=16, le=4096)
-    fov_y_deg: float = Field(55.0, gt=1, lt=170)
-    fps: float | None = Field(None, gt=0, description="image updates per simulated second; "
-                              "None renders when an image is read (always current)")
-
-    @model_validator(mode="after")
-    def _looks_somewhere(self):
-        if self.position is not None and self.target is not None and \
-                math.dist(self.position, self.target) < 1e-3:
-            raise ValueError("camera position and target coincide")
-        return self
-
-
-class PlantConfig(_Config):
-    time_step: float = Field(0.004, gt=0, le=0.02)
-    contact_model: Literal["point", "hydroelastic_with_fallback"] = "point"
-    discrete_contact_approximation: Literal["sap", "tamsi", "lagged", "similar"] = "sap"
-
-
-class ControllerConfig(_Config):
-    """Per-joint inverse-dynamics PID gains (shared by every arm)."""
-
-    kp: float = Field(200.0, gt=0)
-    kd: float = Field(30.0, ge=0)
-    ki: float = Field(5.0, ge=0)
-
-
 class SuctionConfig(_Config):
     rated_force: float = Field(15.0, gt=0, description="N the cup holds before it slips")
     seal_distance: float = Field(0.005, gt=0, le=0.05, description="m, cup to surface")
@@ -94,59 +65,36 @@ class SimulatorConfig(_Config):
     target_realtime_rate: float = Field(0.0, ge=0)
 
 
-class VisualizationConfig(_Config):
-    publish_period: float = Field(1 / 30, gt=0)
-
-
-# Default cameras (position, target in m), placed where neither the arms nor the fixtures
-# hide objects: the tabletop UR5 stands at x = 0, so its camera looks from beyond the table;
-# the kitchen's microwave is beyond the counter (+x) and its bins below it (-y); the iiwa
-# arms reach out over the table at y = +-0.4, so two cameras look under them from the far
-# corners (perception keeps each object's largest view).
-_DEFAULT_CAMERAS = {
-    "tabletop": [((0.91, 0.0, 0.9), (0.46, 0.0, 0.0))],
-    "kitchen": [((0.385, -0.525, 0.9), (0.335, -0.075, 0.0))],
-    "bimanual": [((1.0, 0.9, 1.0), (0.46, 0.2, 0.0)), ((1.0, -0.9, 1.0), (0.46, -0.2, 0.0))],
-}
-
-
-class Scenario(_Config):
-    """A whole station scenario; ``cameras`` None means one default camera per work area."""
+class StationConfig(_Config):
+    """What one run of a station holds: which station, its objects and how they are
+    placed, the cameras kept, what the planner observes, the suction cup, and ``drake``, a
+    Drake scenario overlay (``manipulation.station.Scenario`` fields) on the station's YAML."""
 
     station: Literal["bimanual", "tabletop", "kitchen"]
     objects: list[ObjectConfig] = Field(default_factory=list)
     random_placement: RandomPlacement = Field(default_factory=RandomPlacement)
-    cameras: list[CameraConfig] | None = None
+    cameras: list[str] | None = Field(None, description="names of the station's cameras to "
+                                      "keep; None keeps them all, [] none")
     observation: Literal["oracle", "perception"] = "oracle"
-    plant: PlantConfig = Field(default_factory=PlantConfig)
-    controller: ControllerConfig = Field(default_factory=ControllerConfig)
     suction: SuctionConfig = Field(default_factory=SuctionConfig)
     simulator: SimulatorConfig = Field(default_factory=SimulatorConfig)
-    visualization: VisualizationConfig = Field(default_factory=VisualizationConfig)
+    drake: dict | None = Field(None, description="overlay on the station's scenario YAML "
+                               "(plant_config, cameras, model_drivers, visualization, ...); "
+                               "its directives are appended")
 
     @model_validator(mode="after")
     def _consistent(self):
         if self.observation == "perception" and self.cameras == []:
             raise ValueError("observation 'perception' needs at least one camera")
-        names = [c.name for c in self.cameras or []]
-        if len(set(names)) < len(names):
-            raise ValueError(f"camera names must be unique, got {names}")
+        if self.cameras and len(set(self.cameras)) < len(self.cameras):
+            raise ValueError(f"camera names must be unique, got {self.cameras}")
         return self
 
-    @property
-    def layout(self) -> layout.Station:
-        return layout.station(self.station)
+    _path: str | None = PrivateAttr(None)  # the file it came from, for errors at build
 
-    def camera_configs(self) -> list[CameraConfig]:
-        """The cameras: the station's defaults (``cameras`` None), or the given ones with a
-        missing position or target taken from the station's first default camera."""
-        defaults = _DEFAULT_CAMERAS[self.station]
-        if self.cameras is None:
-            return [CameraConfig(name=f"camera{k}", position=p, target=t)
-                    for k, (p, t) in enumerate(defaults)]
-        p0, t0 = defaults[0]
-        return [c.model_copy(update={"position": c.position or p0, "target": c.target or t0})
-                for c in self.cameras]
+    @property
+    def layout(self) -> layout.Layout:
+        return layout.station(self.station)
 
 
 @dataclass(frozen=True)
@@ -168,32 +116,82 @@ def _from_validation_error(e: ValidationError, path: str | None) -> InputError:
     return InputError(msg, path=path, field=where or None)
 
 
-def parse_scenario(data: object, *, path: str | None = None) -> Scenario:
-    """Validate a mapping into a :class:`Scenario` (InputError naming the bad field)."""
+def parse_scenario(data: object, *, path: str | None = None) -> StationConfig:
+    """Validate a mapping into a :class:`StationConfig` (InputError naming the bad field)."""
     if not isinstance(data, dict):
         raise InputError("a scenario must be a mapping with at least 'station'", path=path)
     try:
-        scenario = Scenario.model_validate(data)
+        config = StationConfig.model_validate(data)
     except ValidationError as e:
         raise _from_validation_error(e, path) from None
-    placements(scenario, path=path)  # overlaps / unplaceable objects are config errors too
-    return scenario
+    config._path = path
+    placements(config, path=path)  # overlaps / unplaceable objects are config errors too
+    if config.drake is not None or config.cameras:
+        drake_scenario(config)  # the overlay's fields, tags, model files, drivers; cameras
+    return config
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario YAML file."""
-    p = str(path)
+def _read_yaml(path: str):
     try:
-        text = Path(p).read_text()
+        text = Path(path).read_text()
     except OSError as e:
-        raise InputError(f"cannot read scenario: {e.strerror}", path=p) from None
+        raise InputError(f"cannot read scenario: {e.strerror}", path=path) from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.load(text, Loader=hardware.TagLoader)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
-        raise InputError(f"not valid YAML: {getattr(e, 'problem', e)}", path=p,
+        raise InputError(f"not valid YAML: {getattr(e, 'problem', e)}", path=path,
                          line=mark.line + 1 if mark else None) from None
-    return parse_scenario(data, path=p)
+
+
+def _overlay(base: dict, top: dict) -> dict:
+    """``top`` merged into ``base``: mappings recursively, ``objects`` by name (an object
+    of ``top`` updates the same-named one of ``base`` or is added), anything else replaced."""
+    out = dict(base)
+    for key, value in top.items():
+        if key == "objects" and isinstance(value, list) and isinstance(base.get(key), list):
+            objs = {o.get("name"): dict(o) for o in base[key] if isinstance(o, dict)}
+            for o in value:
+                name = o.get("name") if isinstance(o, dict) else None
+                objs[name] = {**objs.get(name, {}), **o} if name in objs else o
+            out[key] = list(objs.values())
+        elif isinstance(value, dict) and isinstance(base.get(key), dict):
+            out[key] = _overlay(base[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def load_scenario(path: str | Path, *overlays: str | Path) -> StationConfig:
+    """Read and validate a station config YAML file, with ``overlays`` (files of the same
+    format) merged on top in order; errors name the last file read."""
+    files = [str(p) for p in (path, *overlays)]
+    data = _read_yaml(files[0])
+    for f in files[1:]:
+        top = _read_yaml(f)
+        if not isinstance(top, dict):
+            raise InputError("an overlay must be a mapping", path=f)
+        data = _overlay(data, top) if isinstance(data, dict) else data
+    return parse_scenario(data, path=files[-1])
+
+
+def drake_scenario(config: StationConfig):
+    """The ``manipulation.station.Scenario`` of ``config``: the station's YAML, the
+    ``drake`` overlay, only the kept cameras, and an ``add_model`` directive per object
+    (objects with a mass override are added from generated SDF by the builder instead)."""
+    scenario = hardware.load_station_scenario(config.station, config.drake, path=config._path)
+    if config.cameras is not None:
+        known = {c.name for c in scenario.cameras.values()}
+        for i, name in enumerate(config.cameras):
+            if name not in known:
+                raise InputError(f"unknown camera {name!r}; station cameras: "
+                                 f"{', '.join(sorted(known))}", path=config._path,
+                                 field=f"cameras.{i}")
+        scenario.cameras = {k: c for k, c in scenario.cameras.items() if c.name in config.cameras}
+    for p in placements(config):
+        if p.mass == p.spec.mass:
+            scenario.directives.append(hardware.object_directive(p.spec, p.position, p.yaw))
+    return scenario
 
 
 _DEFAULT_OBJECTS = {
@@ -203,7 +201,7 @@ _DEFAULT_OBJECTS = {
 }
 
 
-def default_scenario(station: str) -> Scenario:
+def default_scenario(station: str) -> StationConfig:
     """The default scenario of ``station``: a few of its objects at seeded random places."""
     if station not in _DEFAULT_OBJECTS:
         raise InputError(f"unknown station {station!r}; expected one of "
@@ -212,7 +210,7 @@ def default_scenario(station: str) -> Scenario:
                            "objects": [{"name": n} for n in _DEFAULT_OBJECTS[station]]})
 
 
-def placements(scenario: Scenario, *, path: str | None = None) -> list[Placement]:
+def placements(scenario: StationConfig, *, path: str | None = None) -> list[Placement]:
     """Start poses of every object: explicit ones as given, the rest drawn with the seed.
 
     Random centres lie in the area (the arm's reach); footprints plus ``min_gap`` do not

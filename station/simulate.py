@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
@@ -59,7 +59,9 @@ def simulate(station: Station, diagram: Diagram, duration: float, *, html: str |
     the run on the station's Meshcat and write the self-contained page there. ``on_chunk``
     is called after every ``chunk`` s of simulated time (progress bars)."""
     simulator = Simulator(diagram)
-    simulator.set_target_realtime_rate(station.scenario.simulator.target_realtime_rate)
+    ApplySimulatorConfig(station.hardware_scenario.simulator_config, simulator)
+    if station.scenario.simulator.target_realtime_rate:
+        simulator.set_target_realtime_rate(station.scenario.simulator.target_realtime_rate)
     recording = html is not None and station.visualizer is not None
     if html is not None and not recording:
         raise ValueError("an HTML recording needs a station built with meshcat=")

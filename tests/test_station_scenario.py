@@ -1,10 +1,11 @@
-"""Scenario configs: defaults, YAML loading, random placement, and errors naming the field."""
+"""Station configs: defaults, YAML loading, random placement, and errors naming the field."""
 import math
 
 import pytest
 
 from calibration.errors import InputError
-from station.scenario import default_scenario, load_scenario, parse_scenario, placements
+from station.scenario import (default_scenario, drake_scenario, load_scenario, parse_scenario,
+                              placements)
 
 
 @pytest.mark.parametrize("station", ["bimanual", "tabletop", "kitchen"])
@@ -31,22 +32,27 @@ def test_seed_decides_the_random_placement():
 def test_yaml_file_with_explicit_pose_and_mass(tmp_path):
     f = tmp_path / "s.yaml"
     f.write_text("station: kitchen\nobjects:\n  - {name: Coke, position: [0.3, 0.0], mass: 2.0}\n"
-                 "plant: {time_step: 0.002}\n")
-    (p,) = placements(load_scenario(f))
+                 "drake: {plant_config: {time_step: 0.002}}\n")
+    config = load_scenario(f)
+    (p,) = placements(config)
     assert p.position[:2] == (0.3, 0.0) and p.mass == 2.0
     assert abs(p.position[2] - p.spec.rest_z) < 1e-12
+    assert drake_scenario(config).plant_config.time_step == 0.002
 
 
 @pytest.mark.parametrize("data, field", [
     ({"station": "garage"}, "station"),
     ({"station": "tabletop", "objects": [{"name": "unicorn"}]}, "objects.0.name"),
-    ({"station": "tabletop", "plant": {"time_step": -1}}, "plant.time_step"),
-    ({"station": "tabletop", "plant": {"contact_model": "magic"}}, "plant.contact_model"),
-    ({"station": "tabletop", "cameras": [{"fps": 0}]}, "cameras.0.fps"),
+    ({"station": "tabletop", "drake": {"plant_config": {"time_stepp": 1}}},
+     "drake.plant_config.time_stepp"),
+    ({"station": "tabletop", "drake": {"cameras": {"camera0": {"fpss": 1}}}},
+     "drake.cameras.camera0.fpss"),
+    ({"station": "tabletop", "drake": {"directives": [{"add_model": {
+        "name": "x", "file": "package://knowno_drake/objects/nope.sdf"}}]}},
+     "drake.directives.0.add_model.file"),
     ({"station": "tabletop", "suction": {"rated_force": 0}}, "suction.rated_force"),
     ({"station": "tabletop", "bogus": 1}, "bogus"),
-    ({"station": "tabletop", "cameras": [{"position": [0, 0, 1], "target": [0, 0, 1]}]},
-     "cameras.0"),
+    ({"station": "tabletop", "cameras": ["camera7"]}, "cameras.0"),
     ({"station": "tabletop", "objects": [{"name": "red block", "position": [0.4, 0]},
                                         {"name": "blue block", "position": [0.41, 0]}]},
      "objects.1.position"),
@@ -74,7 +80,7 @@ def test_bad_yaml_names_file_and_line(tmp_path):
 
 @pytest.mark.parametrize("data", [
     {"station": "tabletop", "observation": "perception", "cameras": []},
-    {"station": "tabletop", "cameras": [{"name": "c"}, {"name": "c"}]}])
+    {"station": "tabletop", "cameras": ["camera0", "camera0"]}])
 def test_camera_set_errors(data):
     with pytest.raises(InputError) as e:
         parse_scenario(data)
@@ -86,3 +92,5 @@ def test_the_example_scenario_file_is_valid():
     scenario = load_scenario(Path(__file__).parents[1] / "examples" / "kitchen_scenario.yaml")
     assert scenario.station == "kitchen" and scenario.observation == "perception"
     assert len(placements(scenario)) == 3
+    gains = drake_scenario(scenario).model_drivers["ur5"].gains  # the overlay merges
+    assert gains["wrist_3_joint"].kp == 100 and gains["elbow_joint"].kp == 200
