@@ -1,4 +1,6 @@
 """``knowno sim`` writes a self-contained recording and reports the speed; bad input exits 2."""
+import pytest
+
 from knowno_drake.cli import main
 
 
@@ -18,3 +20,27 @@ def test_sim_rejects_a_scenario_for_another_station(tmp_path, capsys):
                  "--html", str(tmp_path / "x.html")])
     assert code == 2 and "station" in capsys.readouterr().err
     assert not (tmp_path / "x.html").exists()
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("station: tabletop\nobjects: [{name: unicorn}]\n", "field 'objects.0.name': unknown object"),
+    ("station: tabletop\ndrake: {directives: [{add_model: {name: x, file: "
+     "package://knowno_drake/objects/unicorn.sdf}}]}\n",
+     "field 'drake.directives.0.add_model.file': model file"),
+    ("station: tabletop\ndrake: {model_drivers: {ur5: !PidDriver {}}}\n",
+     "field 'drake.model_drivers.ur5': unknown type !PidDriver"),
+    ("station: tabletop\ndrake: {model_drivers: {ur6: !InverseDynamicsDriver {}}}\n",
+     "field 'drake.model_drivers.ur6': driver for unknown model"),
+    ("station: tabletop\ndrake: {plant_config: {time_stepp: 0.01}}\n",
+     "field 'drake.plant_config.time_stepp': unknown field"),
+    ("station: tabletop\ndrake: {directives: [{add_weld: {parent: world, child: ur6::base}}]}\n",
+     "field 'drake.directives': cannot build the station"),
+], ids=["object", "model-file", "driver-type", "driver-model", "typo", "weld-model"])
+def test_sim_rejects_a_bad_scenario_in_one_line(tmp_path, capsys, text, expected):
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    code = main(["sim", "--station", "tabletop", "--scenario", str(f), "--duration", "0.1",
+                 "--html", str(tmp_path / "x.html")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and f"{f}, {expected}" in err, err
+    assert f.read_text() == text and not (tmp_path / "x.html").exists()
