@@ -1,19 +1,16 @@
-"""Bimanual (two iiwa 7): drive both arms' position ports with joint trajectories and record
-the run in Meshcat.
+"""Bimanual (two iiwa 7): build the station from its scenario YAML and drive both arms'
+position ports with joint trajectories in Meshcat.
 
-Run: python examples/bimanual_station.py  (writes out/bimanual.html)
+Run: python examples/bimanual.py [--duration T] [--scenario CONFIG.yaml ...]
 """
 import numpy as np
-from pydrake.geometry import Meshcat
+from _example import build, parse_args, run
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from station.builder import build_station
-from station.scenario import default_scenario
-from station.simulate import simulate
-
-station = build_station(default_scenario("bimanual"), meshcat=Meshcat())
+args = parse_args("bimanual", __doc__)
+station = build("bimanual", args, cameras=[])
 builder = DiagramBuilder()
 hw = builder.AddSystem(station.diagram)
 for arm, sign in (("iiwa_left", 1.0), ("iiwa_right", -1.0)):
@@ -26,8 +23,8 @@ for arm, sign in (("iiwa_left", 1.0), ("iiwa_right", -1.0)):
 for tool in station.grippers.values():
     off = builder.AddSystem(ConstantVectorSource([0.0]))
     builder.Connect(off.get_output_port(), hw.GetInputPort(f"{tool}.command"))
-simulator, result = simulate(station, builder.Build(), 3.0, html="out/bimanual.html")
+simulator = run(station, builder.Build(), args)
 state = hw.GetOutputPort("iiwa_left.state_estimated").Eval(
     station.diagram.GetMyContextFromRoot(simulator.get_context()))
-print(f"left arm back home within {np.abs(state[:7] - station.home('iiwa_left')).max():.4f} rad; "
-      f"realtime_factor={result.realtime_factor:.2f}; recording in out/bimanual.html")
+print(f"left arm {np.abs(state[:7] - station.home('iiwa_left')).max():.4f} rad from home "
+      f"at t = {args.duration:g} s")

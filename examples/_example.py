@@ -1,0 +1,42 @@
+"""What the station examples share: their command line and the Meshcat run."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pydrake.geometry import Meshcat
+
+from station.builder import Station, build_station
+from station.scenario import default_scenario, load_scenario
+from station.simulate import simulate
+
+
+def parse_args(station: str, doc: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=doc,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", metavar="FILE", nargs="+",
+                        help="station config YAML, then overlays (default: the station's "
+                        f"default config over station/scenarios/{station}.yaml)")
+    parser.add_argument("--duration", type=float, default=3.0, metavar="T",
+                        help="simulated seconds (default 3)")
+    parser.add_argument("--html", default=f"out/{station}.html", metavar="OUT",
+                        help=f"where to write the Meshcat recording (default out/{station}.html)")
+    return parser.parse_args()
+
+
+def build(station: str, args: argparse.Namespace, **updates) -> Station:
+    """The station of ``args.scenario`` (or the default config, with ``updates``) shown in
+    a new Meshcat, whose URL is printed."""
+    config = load_scenario(*args.scenario) if args.scenario else \
+        default_scenario(station).model_copy(update=updates)
+    meshcat = Meshcat()
+    print(f"meshcat: {meshcat.web_url()}")
+    return build_station(config, meshcat=meshcat)
+
+
+def run(station: Station, diagram, args: argparse.Namespace):
+    """Simulate ``diagram`` for ``args.duration`` s recording to ``args.html``."""
+    Path(args.html).parent.mkdir(parents=True, exist_ok=True)
+    simulator, result = simulate(station, diagram, args.duration, html=args.html)
+    print(f"realtime_factor={result.realtime_factor:.2f}; recording in {args.html}")
+    return simulator
