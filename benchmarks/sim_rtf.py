@@ -1,53 +1,90 @@
-"""Real-time factor of each idle station over 5 s of simulated time, without and with cameras.
+"""Real-time factor of each idle station, without and with on-demand perception, and what
+the plant's time step costs.
 
-``<station>`` is simulated / wall-clock seconds (``_cam``: cameras rendering at 4 fps); ``<station>_cpu`` is simulated / CPU seconds
-of this process (the speed on an otherwise idle core: other jobs on a shared machine move
-the wall-clock figure, not this one). Baseline in the same run: each station without its
-objects (arms, fixtures, controllers, suction only); ``contact_cost`` and ``camera_cost``
-are median CPU-time ratios. Prints one line: ``sim_rtf: bimanual=... bimanual_cpu=...
-bimanual_cam=... bimanual_empty=... ... contact_cost=...x camera_cost=...x``.
+Per station, the same default config (objects at the seeded places, arms holding home) is
+simulated for ``--duration`` s: ``<station>`` without cameras (the oracle observes),
+``<station>_perception`` with the station's cameras and the perception observation read
+once at t = 0 and then every ``DECISION_S`` s of simulated time, as the planner reads it
+once per decision (the cameras render only then). Figures are simulated / wall-clock
+seconds; ``_cpu`` is simulated / CPU seconds of this process and ``_wall_over_cpu`` their
+ratio (below 1 when other jobs share the machine); ``perception_cost`` is the CPU ratio of
+the two runs, of which ``idle_cameras_cost`` (cameras built in but never read: SceneGraph
+moves the render engine's copies of the geometry at every pose update) is the part that
+is not rendering or segmenting. ``time_step_cost``: the CPU factor of each station without
+perception at plant time steps 0.004 s and 0.006 s, beside the YAMLs' 0.005 s. Prints two
+lines: ``sim_rtf: tabletop=... tabletop_cpu=... tabletop_wall_over_cpu=...
+tabletop_perception=... tabletop_perception_cpu=... tabletop_perception_cost=...x
+tabletop_idle_cameras_cost=...x ...`` and ``time_step_cost: ...``.
 """
 from __future__ import annotations
 
 import argparse
-import statistics
 
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from planners.actions import Observation
 from station.builder import build_station
 from station.scenario import default_scenario
-from station.simulate import idle_diagram, simulate
+from station.simulate import SimResult, idle_diagram, simulate
 
-STATIONS = ("bimanual", "tabletop", "kitchen")
+STATIONS = ("tabletop", "bimanual", "kitchen")
+DECISION_S = 5.0  # simulated seconds between decisions: about one episode step's motion
+TIME_STEPS = (0.004, 0.006)
 
 
-def run(name: str, *, cameras: bool, objects: bool, duration: float):
-    scenario = default_scenario(name)
-    # With cameras: sampled at 4 fps, as a recording or a periodic perception loop would.
-    updates = {"cameras": [c.model_copy(update={"fps": 4.0}) for c in scenario.camera_configs()]
-               if cameras else []}
-    if not objects:
-        updates["objects"] = []
-    station = build_station(scenario.model_copy(update=updates))
-    diagram = idle_diagram(station)
-    simulate(station, diagram, 0.05)  # warm-up (first contact, first render)
+class _Decisions(LeafSystem):
+    """Reads ``observation`` at t = 0 and every ``DECISION_S`` s, as the planner does."""
+
+    def __init__(self):
+        super().__init__()
+        self._port = self.DeclareAbstractInputPort("observation", AbstractValue.Make(Observation(())))
+        self.DeclarePeriodicPublishEvent(DECISION_S, 0.0, self._decide)
+
+    def _decide(self, context) -> None:
+        self._port.Eval(context)
+
+
+def run(name: str, *, perception: bool, duration: float, time_step: float | None = None,
+        read: bool = True) -> SimResult:
+    """One timed run; ``read`` False keeps the cameras but never reads them."""
+    updates = {"observation": "perception"} if perception else {"cameras": []}
+    if time_step is not None:
+        updates["drake"] = {"plant_config": {"time_step": time_step}}
+    config = default_scenario(name).model_copy(update=updates)
+    station = build_station(config)
+    builder = DiagramBuilder()
+    idle = builder.AddSystem(idle_diagram(station))
+    if perception and read:
+        decisions = builder.AddSystem(_Decisions())
+        builder.Connect(idle.GetOutputPort("observation"), decisions.get_input_port())
+    diagram = builder.Build()
+    simulate(station, diagram, 0.05)  # warm-up: first contact, first render
     return simulate(station, diagram, duration)[1]
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     args = parser.parse_args()
-    out, cpu = {}, {}
+    out, steps = {}, {}
     for name in STATIONS:
-        for suffix, cameras, objects in (("", False, True), ("_cam", True, True),
-                                         ("_empty", False, False)):
-            r = run(name, cameras=cameras, objects=objects, duration=args.duration)
-            out[name + suffix], cpu[name + suffix] = r.realtime_factor, r.cpu_realtime_factor
-            if not suffix:
-                out[f"{name}_cpu"] = r.cpu_realtime_factor
-    contact = statistics.median(cpu[f"{n}_empty"] / cpu[n] for n in STATIONS)
-    camera = statistics.median(cpu[n] / cpu[f"{n}_cam"] for n in STATIONS)
-    fields = " ".join(f"{k}={v:.2f}" for k, v in out.items())
-    print(f"sim_rtf: {fields} contact_cost={contact:.2f}x camera_cost={camera:.2f}x")
+        plain = run(name, perception=False, duration=args.duration)
+        seen = run(name, perception=True, duration=args.duration)
+        for key, r in ((name, plain), (f"{name}_perception", seen)):
+            out[key] = f"{r.realtime_factor:.2f}"
+            out[f"{key}_cpu"] = f"{r.cpu_realtime_factor:.2f}"
+            out[f"{key}_wall_over_cpu"] = f"{r.realtime_factor / r.cpu_realtime_factor:.2f}"
+        idle = run(name, perception=True, duration=args.duration, read=False)
+        out[f"{name}_perception_cost"] = f"{plain.cpu_realtime_factor / seen.cpu_realtime_factor:.2f}x"
+        out[f"{name}_idle_cameras_cost"] = f"{plain.cpu_realtime_factor / idle.cpu_realtime_factor:.2f}x"
+        steps[f"{name}_dt0.005_cpu"] = f"{plain.cpu_realtime_factor:.2f}"
+        for dt in TIME_STEPS:
+            r = run(name, perception=False, duration=args.duration, time_step=dt)
+            steps[f"{name}_dt{dt:g}_cpu"] = f"{r.cpu_realtime_factor:.2f}"
+    print("sim_rtf: " + " ".join(f"{k}={v}" for k, v in out.items()))
+    print("time_step_cost: " + " ".join(f"{k}={v}" for k, v in steps.items()))
 
 
 if __name__ == "__main__":

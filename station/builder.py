@@ -7,14 +7,15 @@ positions to track; turned into the driver's ``<arm>.desired_state``) and
 ``<arm>.state_estimated``; per suction tool ``<tool>.command`` (input, 1 = on) and
 ``<tool>.grasped`` -- the tool is ``suction`` on a one-arm station,
 ``suction_left``/``suction_right`` on the iiwa hands (``Station.grippers`` maps arm to
-tool); per camera ``<cam>.rgb_image`` and ``<cam>.depth_image`` (rendered when read);
+tool); per camera ``<cam>.rgb_image`` and ``<cam>.depth_image`` (rendered when read, in a
+twin station: :class:`station.cameras.CameraRenderer`);
 ``query_object``, ``body_poses`` and the plant's other outputs; ``observation`` (oracle or
 perception, as the config says), ``oracle.observation`` and, with cameras,
 ``perception.observation``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from manipulation.station import MakeHardwareStation
@@ -26,7 +27,7 @@ from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from calibration.errors import InputError
 from planners.motion.geometry import RobotMount
-from station.cameras import SKY_RGB, camera_views
+from station.cameras import SKY_RGB, CameraRenderer, camera_views
 from station.objects import object_sdf
 from station.observation import OracleObservation, PerceptionObservation
 from station.package import PACKAGE_XML
@@ -121,8 +122,8 @@ def _background_colors(plant, scene_graph, object_bodies) -> list:
 class _Extras:
     """The prebuild_callback: suction and observation systems beside the station's own."""
 
-    def __init__(self, config: StationConfig, scenario):
-        self.config, self.scenario = config, scenario
+    def __init__(self, config: StationConfig, cameras: list, twin: Diagram | None):
+        self.config, self.cameras, self.twin = config, cameras, twin
 
     def __call__(self, builder: DiagramBuilder) -> None:
         plant = builder.GetSubsystemByName("plant")
@@ -158,16 +159,17 @@ class _Extras:
         builder.Connect(plant.get_body_poses_output_port(), oracle.GetInputPort("body_poses"))
         builder.ExportOutput(oracle.GetOutputPort("observation"), "oracle.observation")
         chosen = oracle
-        views = camera_views(self.scenario.cameras.values())
+        views = camera_views(self.cameras)
         if views:
+            renderer = builder.AddNamedSystem("cameras", CameraRenderer(self.twin, self.cameras))
+            builder.Connect(plant.get_state_output_port(), renderer.get_input_port())
             perception = builder.AddNamedSystem("perception", PerceptionObservation(
                 views, [s for s, _ in specs], self.background, places))
             for view in views:
-                cam = builder.GetSubsystemByName(f"rgbd_sensor_{view.name}")
-                builder.Connect(cam.color_image_output_port(),
-                                perception.GetInputPort(f"{view.name}.rgb_image"))
-                builder.Connect(cam.depth_image_32F_output_port(),
-                                perception.GetInputPort(f"{view.name}.depth_image"))
+                for kind in ("rgb_image", "depth_image"):
+                    port = renderer.GetOutputPort(f"{view.name}.{kind}")
+                    builder.Connect(port, perception.GetInputPort(f"{view.name}.{kind}"))
+                    builder.ExportOutput(port, f"{view.name}.{kind}")
             builder.ExportOutput(perception.GetOutputPort("observation"), "perception.observation")
             if config.observation == "perception":
                 chosen = perception
@@ -184,7 +186,7 @@ def _frame_work_area(meshcat: Meshcat, area) -> None:
     meshcat.SetCameraPose(target + [1.3, -0.5, 0.8], target)
 
 
-def _make_hardware(scenario, meshcat, config: StationConfig, extras: _Extras) -> Diagram:
+def _make_hardware(scenario, meshcat, config: StationConfig, extras=None) -> Diagram:
     try:
         return MakeHardwareStation(scenario, meshcat, package_xmls=[PACKAGE_XML],
                                    parser_prefinalize_callback=_add_heavy_objects(config),
@@ -199,10 +201,13 @@ def build_station(scenario: StationConfig, *, meshcat: Meshcat | None = None) ->
     ``MakeHardwareStation`` Diagram, and per arm the position-to-desired-state
     interpolator, with the suction forces fed back to the plant."""
     drake = drake_scenario(scenario)
-    extras = _Extras(scenario, drake)
+    cameras = list(drake.cameras.values())
+    # The cameras render in a twin without drivers (see CameraRenderer); the station has none.
+    twin = _make_hardware(replace(drake, model_drivers={}), None, scenario) if cameras else None
+    extras = _Extras(scenario, cameras, twin)
     if meshcat is not None:
         _frame_work_area(meshcat, scenario.layout.object_area)
-    hardware = _make_hardware(drake, meshcat, scenario, extras)
+    hardware = _make_hardware(replace(drake, cameras={}), meshcat, scenario, extras)
     builder = DiagramBuilder()
     hw = builder.AddNamedSystem("hardware_station", hardware)
     plant = hardware.GetSubsystemByName("plant")

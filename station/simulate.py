@@ -16,7 +16,8 @@ from station.builder import Station
 
 
 def idle_diagram(station: Station) -> Diagram:
-    """``station.diagram`` with every arm commanded to its home pose and suction off."""
+    """``station.diagram`` with every arm commanded to its home pose and suction off; its
+    ``observation`` exported."""
     builder = DiagramBuilder()
     inner = builder.AddSystem(station.diagram)
     for r in station.robots:
@@ -25,6 +26,7 @@ def idle_diagram(station: Station) -> Diagram:
     for g in station.grippers.values():
         src = builder.AddSystem(ConstantVectorSource(np.zeros(1)))
         builder.Connect(src.get_output_port(), inner.GetInputPort(f"{g}.command"))
+    builder.ExportOutput(inner.GetOutputPort("observation"), "observation")
     return builder.Build()
 
 

@@ -62,16 +62,17 @@ def _edited(tmp_path, old: str, new: str) -> Path:
     return f
 
 
-@pytest.mark.parametrize("old, new, field, line", [
+@pytest.mark.parametrize("old, new, field, with_line", [
     ("package://knowno_drake/fixtures/tabletop/table.sdf",
-     "package://knowno_drake/fixtures/tabletop/tabel.sdf", "directives.0.add_model.file", None),
-    ("ur5: !InverseDynamicsDriver", "ur5: !InverseDynamicDriver", "model_drivers.ur5", 33),
-    ("ur5: !InverseDynamicsDriver", "ur6: !InverseDynamicsDriver", "model_drivers.ur6", None),
-    ("  time_step: 0.004", "  time_stepp: 0.004", "plant_config.time_stepp", 6),
+     "package://knowno_drake/fixtures/tabletop/tabel.sdf", "directives.0.add_model.file", False),
+    ("ur5: !InverseDynamicsDriver", "ur5: !InverseDynamicDriver", "model_drivers.ur5", True),
+    ("ur5: !InverseDynamicsDriver", "ur6: !InverseDynamicsDriver", "model_drivers.ur6", False),
+    ("  time_step: 0.005", "  time_stepp: 0.005", "plant_config.time_stepp", True),
 ])
-def test_bad_station_yaml_names_file_and_field(tmp_path, old, new, field, line):
+def test_bad_station_yaml_names_file_and_field(tmp_path, old, new, field, with_line):
     f = _edited(tmp_path, old, new)
     with pytest.raises(InputError) as e:
         load_station_scenario(f)
     assert (e.value.path, e.value.field) == (str(f), field), str(e.value)
-    assert e.value.line == line and "\n" not in str(e.value)
+    line = next(k for k, text in enumerate(f.read_text().splitlines(), 1) if new in text)
+    assert e.value.line == (line if with_line else None) and "\n" not in str(e.value)
