@@ -1,6 +1,8 @@
-"""The simulated hardware: Drake station Diagrams built from typed scenarios.
+"""The simulated hardware: Drake station Diagrams built by ``MakeHardwareStation``.
 
-``objects`` (the object table and its generated SDF), ``layout`` (station geometry),
-``scenario`` (YAML configs), ``builder`` (``build_station``), ``suction``, ``perception`` and
-``observation`` (what the planner sees), ``simulate`` (idle runs, Meshcat recordings).
+``objects`` (the object table and its SDF), ``layout`` (station geometry), ``package`` (the
+model package ``knowno_drake``, generated from both), ``scenarios/*.yaml`` (one Drake
+scenario per station) read by ``hardware``, ``scenario`` (station configs), ``builder``
+(``build_station``), ``suction``, ``cameras``, ``perception`` and ``observation`` (what the
+planner sees), ``simulate`` (idle runs, Meshcat recordings).
 """

@@ -1,9 +1,10 @@
-"""The one table of movable objects and the SDF generated from it at load time.
+"""The one table of movable objects and the SDF generated from it.
 
 Every object of the paper's settings is a row of :data:`OBJECTS`: a primitive shape with a
 realistic size and mass and a colour distinct from the others (perception segments by
 colour). :func:`object_sdf` turns a row into SDF text (visual + collision + inertia); flat
 bottoms carry small contact spheres at their corners so point contact rests without rocking.
+``python -m station.package`` writes each row's SDF into the model package.
 """
 from __future__ import annotations
 

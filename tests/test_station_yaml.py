@@ -76,3 +76,8 @@ def test_bad_station_yaml_names_file_and_field(tmp_path, old, new, field, with_l
     assert (e.value.path, e.value.field) == (str(f), field), str(e.value)
     line = next(k for k, text in enumerate(f.read_text().splitlines(), 1) if new in text)
     assert e.value.line == (line if with_line else None) and "\n" not in str(e.value)
+
+
+def test_readme_shows_the_tabletop_yaml_as_shipped():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert station_yaml("tabletop").read_text() in readme
