@@ -247,6 +247,8 @@ def _wire(b: DiagramBuilder, sd, planner, executive, human, instruction, station
     b.Connect(instruction.get_output_port(), planner.GetInputPort("instruction"))
     b.Connect(planner.GetOutputPort("help_query"), human.GetInputPort("help_query"))
     b.Connect(human.GetOutputPort("human_response"), planner.GetInputPort("human_response"))
+    if human.HasInputPort("observation"):  # a human who looks at the scene (MeshcatHuman)
+        b.Connect(sd.GetOutputPort("observation"), human.GetInputPort("observation"))
     b.Connect(planner.GetOutputPort("action"), executive.GetInputPort("action"))
     b.Connect(executive.GetOutputPort("execution_status"), planner.GetInputPort("execution_status"))
     for r in station.robots:

@@ -4,6 +4,7 @@
   it picks the highest-ranked acceptable option of the set, supplies the right action when
   "an option not listed here" is in the set and really is the case, and halts otherwise.
 - :class:`ConsoleHuman` asks whoever sits at the terminal.
+- :class:`knowno_drake.meshcat_human.MeshcatHuman` asks in the browser, beside the scene.
 - :class:`ScriptedHuman` replays fixed answers (tests).
 """
 from __future__ import annotations
@@ -64,11 +65,16 @@ class HumanSystem(LeafSystem):
     def answer(self, query: HelpQuery) -> HumanResponse:
         raise NotImplementedError
 
+    def respond(self, context, query: HelpQuery) -> HumanResponse:
+        """The answer to ``query``; humans that look at the scene override this to read
+        their other inputs from ``context``."""
+        return self.answer(query)
+
     def _update(self, context, state) -> EventStatus:
         query: HelpQuery | None = self._query.Eval(context)
         last: HumanResponse | None = context.get_abstract_state(self._state).get_value()
         if query is not None and (last is None or last.query_id != query.id):
-            resp = self.answer(query)
+            resp = self.respond(context, query)
             self.answers.append((query, resp))
             state.get_mutable_abstract_state(self._state).set_value(resp)
         return EventStatus.Succeeded()
