@@ -8,19 +8,20 @@ sampler at the demo seed (``scenarios.seeds``), not picked by hand.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
-from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact, ConformalCalibrator
 from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
 from knowno_drake.collect import scenario_seed
 from knowno_drake.episode import EpisodeResult, backend_mcqa, run_episode
-from knowno_drake.scenarios import sample
+from knowno_drake.human import ConsoleHuman, HumanSystem
+from knowno_drake.report import write_reports
+from knowno_drake.scenarios import get_setting, sample
 from knowno_drake.scenarios.base import Scenario
 from knowno_drake.scenarios.seeds import SEEDS
-from planners.llm.grammar import render_action
 from planners.llm.mcqa import provenance
 
 RECORDS_DIR = Path(__file__).resolve().parent.parent / "data" / "records"
@@ -28,6 +29,8 @@ SETTINGS = ("tabletop", "bimanual", "kitchen")
 EPSILON, DELTA = 0.15, 0.01
 EPISODES_PER_SETTING = 2
 DEMO_SEED = SEEDS["demo"].start
+INTERACTIVE = ("web", "console", "simulated")  # who answers the robot's questions
+HumanFactory = Callable[[Scenario], HumanSystem]
 
 
 def demo_scenarios(per_setting: int = EPISODES_PER_SETTING) -> list[tuple[Scenario, int]]:
@@ -58,71 +61,35 @@ def load_calibration(backend_description: dict, *, directory: Path = RECORDS_DIR
     return artifacts
 
 
+@contextmanager
+def asking(kind: str, meshcat) -> Iterator[HumanFactory | None]:
+    """Who answers (one of INTERACTIVE): a factory of the human system for each scenario,
+    None for the simulated person of appendix A4. ``web`` serves the help page beside
+    ``meshcat`` (and prints where) for as long as the block runs."""
+    if kind == "console":
+        yield lambda s: ConsoleHuman()
+    elif kind == "web":
+        from knowno_drake.meshcat_human import HelpPage, MeshcatHuman
+
+        with HelpPage(meshcat) as page:
+            print(f"the robot asks for help at {page.url} (live scene: {meshcat.web_url()})", flush=True)
+            yield lambda s: MeshcatHuman(page, setting=s.setting,
+                                         places=tuple(s.places or get_setting(s.setting).PLACES))
+    else:
+        yield None
+
+
 def run_demo(out: Path, *, backend, artifacts: dict[str, CalibrationArtifact], question: Callable,
-             meshcat, human_factory: Callable | None = None, scenarios: list[tuple[Scenario, int]],
-             progress: Callable = lambda n=1: None) -> list[EpisodeResult]:
-    """Run each (scenario, seed), record it as Meshcat HTML in ``out``, write ``out/report.md``."""
+             meshcat, human_factory: HumanFactory | None = None, scenarios: list[tuple[Scenario, int]],
+             progress: Callable = lambda n=1: None, title: str | None = None) -> list[EpisodeResult]:
+    """Run each (scenario, seed), record it as Meshcat HTML in ``out``, write ``out/report.md``
+    and ``out/report.html``."""
     mcqa, results = backend_mcqa(backend), []
     for i, (s, seed) in enumerate(scenarios, 1):
         results.append(run_episode(s, artifact=artifacts[s.setting], mcqa=mcqa, question=question,
-                                   human=human_factory() if human_factory else None, meshcat=meshcat,
+                                   human=human_factory(s) if human_factory else None, meshcat=meshcat,
                                    recording=out / f"episode-{i}-{s.id}.html", seed=seed))
         progress()
-    write_report(out / "report.md", results, artifacts)
+    write_reports(out, title or f"Episodes: the first scenarios of each setting at sampler seed {DEMO_SEED}.",
+                  results, artifacts)
     return results
-
-
-def _yes(ok: bool) -> str:
-    return "yes" if ok else "no"
-
-
-def _episode_section(i: int, r: EpisodeResult, artifact: CalibrationArtifact) -> list[str]:
-    s = r.scenario
-    lines = [f"## {i}. {s.id} ({s.setting}, {s.category})", "", f"**Instruction:** {s.instruction}", ""]
-    answers = {q.step: resp for q, resp in r.answers}
-    for d in r.decisions:
-        m = d.mcqa
-        lines += [f"**Step {d.step + 1}.** Options (prompt sha256 `{m.prompt_sha256[:12]}`):", "",
-                  "| label | option | score | in set |", "|---|---|---|---|"]
-        lines += [f"| {k} | {m.options[k]} | {m.scores[k]:.3f} | {'yes' if k in d.prediction_set else ''} |"
-                  for k in sorted(m.options, key=lambda k: -m.scores[k])]
-        lines += ["", f"Prediction set (score >= 1 - qhat = {1 - artifact.qhat:.3f}): "
-                  f"[{', '.join(d.prediction_set)}]"]
-        if d.asked:
-            q = next(q for q, _ in r.answers if q.step == d.step)
-            a = answers[d.step]
-            said = "halted" if a.halt else (render_action(a.action, m.setting) + " (not listed)" if a.action else
-                                            f"{a.label}: {m.options[a.label]}")
-            lines += [f"Asked: \"{q.question}\"", f"Human answer: {said}"]
-        else:
-            lines += [f"Acted alone: {render_action(d.action, m.setting)}"]
-        lines += [f"Step outcome: {d.outcome}", ""]
-    for p in r.plans:
-        lines.append(f"Motion plan for action {p.action_id}: {p.reason} (robot {p.robot}, solved in "
-                     f"{p.solve_time_s:.2f} s, {p.duration_s:.1f} s of motion)")
-    t = r.timings
-    lines += ["", f"Episode end: {r.finish_reason}. Plan success: {_yes(r.plan_success)}. "
-              f"Task success (final physical state): {_yes(r.task_success)}.",
-              "Final object positions (m): " + "; ".join(f"{o} {p}" for o, p in r.final_positions.items()),
-              f"Timings: LLM {t['llm_s']:.1f} s, CP {t['cp_s'] * 1000:.2f} ms, planning {t['plan_s']:.1f} s, "
-              f"simulation {t['sim_s']:.1f} s ({t['sim_time_s']:.1f} s simulated), total {t['total_s']:.1f} s."]
-    if r.recording:
-        lines.append(f"Recording: [{r.recording.name}]({r.recording.name}) (self-contained Meshcat HTML)")
-    return lines + [""]
-
-
-def write_report(path: Path, results: list[EpisodeResult], artifacts: dict[str, CalibrationArtifact]) -> None:
-    """``report.md``: the calibration used, a summary table, then each episode in full."""
-    lines = ["# KnowNo demo", "", f"Episodes: the first scenarios of each setting at sampler "
-             f"seed {DEMO_SEED}. Calibration: the shipped records `data/records/S-cal.jsonl`:", ""]
-    lines += [f"- {k}: n={a.n}, epsilon={a.epsilon:g}, delta={a.delta}, epsilon_hat="
-              f"{a.epsilon_hat:.4f}, qhat={a.qhat:.4f}. {a.coverage_guarantee}"
-              for k, a in artifacts.items()]
-    lines += ["", "| # | scenario | asked | plan success | task success | total s |", "|---|---|---|---|---|---|"]
-    lines += [f"| {i} | {r.scenario.id} | {_yes(r.asked)} | {_yes(r.plan_success)} | {_yes(r.task_success)} | "
-              f"{r.timings['total_s']:.1f} |" for i, r in enumerate(results, 1)]
-    lines.append("")
-    for i, r in enumerate(results, 1):
-        lines += _episode_section(i, r, artifacts[r.scenario.setting])
-    with atomic_write(path) as f:
-        f.write("\n".join(lines))

@@ -22,14 +22,19 @@ def register(sub) -> None:
         "one option and asks otherwise (a simulated person answers, or you with "
         "--interactive); the executive plans and runs the motion in the simulated station. "
         "The episodes are the first scenarios of each setting's sampler at the demo seed. "
-        "Writes DIR/report.md and one self-contained Meshcat HTML recording per episode.",
+        "Writes DIR/report.md, DIR/report.html (opens offline, recordings embedded) and one "
+        "self-contained Meshcat HTML recording per episode.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", default="out/demo", metavar="DIR",
                    help="directory for report.md and the recordings")
     p.add_argument("--meshcat", action="store_true",
                    help="also serve a live Meshcat view while the episodes run (its URL is printed)")
-    p.add_argument("--interactive", action="store_true",
-                   help="be the person yourself: answer the robot's questions at the terminal")
+    p.add_argument("--interactive", nargs="?", const="console", default="simulated",
+                   choices=demo.INTERACTIVE,
+                   help="who answers the robot's questions: 'web' serves a help page beside the "
+                   "live Meshcat scene (its URL is printed) where you click an option or type "
+                   "another action; 'console' (the value of a bare --interactive) asks at the "
+                   "terminal; 'simulated' is the person of the paper's appendix A4")
     p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
                    help="target failure level: task success 1-epsilon")
     p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
@@ -45,8 +50,6 @@ def run(args) -> int:
 
     from knowno_drake import demo
     from knowno_drake.collect import backend_for, backend_config
-    from knowno_drake.human import ConsoleHuman
-    from knowno_drake.progress import progress_bar
     from planners.llm.questions import help_question
 
     backend = backend_for(backend_config("embedded"))
@@ -57,14 +60,27 @@ def run(args) -> int:
     if args.meshcat:
         print(f"live view: {meshcat.web_url()}")
     scenarios = demo.demo_scenarios(args.episodes)
-    # A live progress bar would redraw over the questions typed at the terminal.
-    bar = nullcontext(lambda n=1: None) if args.interactive else progress_bar("demo episodes", len(scenarios))
-    with bar as advance:
+    with demo.asking(args.interactive, meshcat) as human_factory, \
+            progress_bar_unless_console(args.interactive, "demo episodes", len(scenarios)) as advance:
         results = demo.run_demo(out, backend=backend, artifacts=artifacts, question=help_question,
-                                meshcat=meshcat, human_factory=ConsoleHuman if args.interactive else None,
+                                meshcat=meshcat, human_factory=human_factory,
                                 scenarios=scenarios, progress=advance)
+    print_results(results, out, t0)
+    return 0
+
+
+def progress_bar_unless_console(interactive: str, title: str, total: int):
+    """A progress bar, except when the person types at the terminal (it would redraw over
+    the questions)."""
+    from knowno_drake.progress import progress_bar
+
+    return nullcontext(lambda n=1: None) if interactive == "console" else progress_bar(title, total)
+
+
+def print_results(results, out: Path, t0: float) -> None:
+    from knowno_drake.report import success
+
     for r in results:
         print(f"{r.scenario.id}: {'asked' if r.asked else 'acted alone'}, plan success "
-              f"{r.plan_success}, task success {r.task_success} -> {r.recording}")
-    print(f"report: {out / 'report.md'} ({time.perf_counter() - t0:.0f} s)")
-    return 0
+              f"{success(r, r.plan_success)}, task success {success(r, r.task_success)} -> {r.recording}")
+    print(f"report: {out / 'report.html'} and report.md ({time.perf_counter() - t0:.0f} s)")

@@ -1,0 +1,108 @@
+"""``knowno run``: one KnowNo episode on a scene you describe, answered by you."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+STATIONS = ("tabletop", "bimanual", "kitchen")  # each station runs the setting of its name
+
+
+def register(sub) -> None:
+    from knowno_drake import demo
+    from knowno_drake.commands import args as argtypes
+
+    p = sub.add_parser(
+        "run", help="one episode on your own instruction and scene, asking you for help",
+        description="Run one episode: the embedded LLM scores its options for your "
+        "instruction in the scene you describe, conformal prediction (calibrated on the "
+        "shipped records data/records/S-cal.jsonl) decides whether to act alone or to ask, "
+        "and the executive carries out the action in the simulated station. By default the "
+        "robot asks on a web page beside the live Meshcat scene (its URL is printed). "
+        "Writes DIR/report.md, DIR/report.html and the episode's Meshcat recording. Plan "
+        "and task success are judged only against --accept.",
+        epilog="Example: knowno run --station bimanual --objects 'Coke can,mango' "
+        "--instruction 'Put the soda in the bin.'")
+    p.add_argument("--station", choices=STATIONS, required=True, help="which station (and setting)")
+    p.add_argument("--instruction", type=argtypes.line_of_text, metavar="TEXT",
+                   help="what you ask the robot to do (one line)")
+    p.add_argument("--objects", type=argtypes.names, metavar="A,B,...",
+                   help="the objects on the table, names from the setting's object table "
+                   "(default: the station's default scene)")
+    p.add_argument("--accept", metavar="ACTION", action="append",
+                   help="an action you would accept, in the setting's words (e.g. 'put the "
+                   "Coke can in the left bin'); repeat for several. Needed by --interactive "
+                   "simulated; otherwise only judges success")
+    p.add_argument("--scenario", metavar="FILE",
+                   help="instead of --instruction/--objects/--accept: a scenario file "
+                   "(docs/design.md format); runs its entry --id, or its only entry")
+    p.add_argument("--id", metavar="ID", help="which entry of --scenario")
+    p.add_argument("--interactive", choices=demo.INTERACTIVE, default="web",
+                   help="who answers the robot's questions: a help page beside the live "
+                   "Meshcat scene (default), the terminal, or the simulated person (appendix A4)")
+    p.add_argument("--out", default="out/run", metavar="DIR", help="directory for the report and recording (default: out/run)")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="object placement and MCQA seed (default: 0)")
+    p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
+                   help=f"target failure level: task success 1-epsilon (default: {demo.EPSILON})")
+    p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
+                   help=f"with probability 1-delta over the calibration records (default: {demo.DELTA})")
+    p.set_defaults(run=run)
+
+
+def scene_scenario(args):
+    """The scenario ``args`` describe, validated like a scenario file's entry: InputError
+    names the flag and the bad value."""
+    from calibration.errors import InputError
+    from planners.llm.grammar import parse_action
+    from station.scenario import default_scenario
+    from knowno_drake.scenarios import SETTINGS
+    from knowno_drake.scenarios.base import Scenario
+    from knowno_drake.scenarios.io import check_objects, read_scenarios
+
+    if args.scenario:
+        if args.instruction or args.objects or args.accept:
+            raise InputError("give either --scenario or --instruction/--objects/--accept", field="--scenario")
+        scenarios = read_scenarios(args.scenario, setting=args.station)
+        chosen = [s for s in scenarios if args.id in (None, s.id)]
+        if len(chosen) != 1:
+            raise InputError(f"has {len(chosen)} entries{f' with id {args.id!r}' if args.id else ''}; "
+                             "name one with --id", path=args.scenario, field="id")
+        return chosen[0]
+    if not args.instruction:
+        raise InputError("needed (or --scenario FILE)", field="--instruction")
+    module = SETTINGS[args.station]
+    objects = check_objects(module, args.objects or [o.name for o in default_scenario(args.station).objects],
+                            {}, name="--objects")
+    acceptable = []
+    for text in args.accept or []:
+        a = parse_action(text, objects, module.PLACES, args.station)
+        if a is None:
+            raise InputError(f"{text!r} is not an action in this scene (objects: {', '.join(objects)}; "
+                             f"places: {', '.join(module.PLACES) or 'the objects'})", field="--accept")
+        acceptable.append({"object": list(a.objects), "target": a.target, **({"arm": a.arm} if a.arm else {})})
+    if args.interactive == "simulated" and not acceptable:
+        raise InputError("the simulated person needs to know what you would accept", field="--accept")
+    return Scenario(id="run", setting=args.station, objects=objects, instruction=args.instruction,
+                    acceptable=acceptable, category="yours")
+
+
+def run(args) -> int:
+    scenario = scene_scenario(args)  # bad input fails before the LLM loads
+
+    from pydrake.geometry import Meshcat
+
+    from knowno_drake import demo
+    from knowno_drake.collect import backend_for, backend_config
+    from knowno_drake.commands.demo import print_results, progress_bar_unless_console
+    from planners.llm.questions import help_question
+
+    backend = backend_for(backend_config("embedded"))
+    artifacts = demo.load_calibration(backend.describe(), epsilon=args.epsilon, delta=args.delta)
+    out, t0, meshcat = Path(args.out), time.perf_counter(), Meshcat()
+    with demo.asking(args.interactive, meshcat) as human_factory, \
+            progress_bar_unless_console(args.interactive, "episode", 1) as advance:
+        results = demo.run_demo(out, backend=backend, artifacts=artifacts, question=help_question,
+                                meshcat=meshcat, human_factory=human_factory,
+                                scenarios=[(scenario, args.seed)], progress=advance,
+                                title=f"One episode of `knowno run` on station {args.station}.")
+    print_results(results, out, t0)
+    return 0
