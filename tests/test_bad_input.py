@@ -470,6 +470,25 @@ CASES = [
      ["knowno sweep: error: unrecognized arguments: --bogus"]),
     ("sim-bad-choice", ["sim", "--station", "garage", "--html", "{OUT}"], 2,
      ["argument --station: invalid choice"]),
+    # knowno run: the scene a person describes, checked before the LLM loads
+    ("run-unknown-station", ["run", "--station", "garage", "--instruction", "x", "--out", "{OUTDIR}"], 2,
+     ["argument --station: invalid choice"]),
+    ("run-empty-instruction", ["run", "--station", "kitchen", "--instruction", " ", "--out", "{OUTDIR}"], 2,
+     ["argument --instruction: must be a non-empty string"]),
+    ("run-no-instruction", ["run", "--station", "kitchen", "--out", "{OUTDIR}"], 2,
+     ["field '--instruction': needed"]),
+    ("run-unknown-object", ["run", "--station", "bimanual", "--instruction", "x", "--objects",
+                            "Coke can,unicorn", "--out", "{OUTDIR}"], 2,
+     ["field '--objects': unknown object 'unicorn' for setting 'bimanual'"]),
+    ("run-accept-not-in-scene", ["run", "--station", "bimanual", "--instruction", "x", "--objects",
+                                 "Coke can", "--accept", "put the mango in the left bin",
+                                 "--out", "{OUTDIR}"], 2,
+     ["field '--accept': 'put the mango in the left bin' is not an action in this scene"]),
+    ("run-simulated-needs-accept", ["run", "--station", "kitchen", "--instruction", "x",
+                                    "--interactive", "simulated", "--out", "{OUTDIR}"], 2,
+     ["field '--accept': the simulated person needs"]),
+    ("run-scenario-other-station", ["run", "--station", "bimanual", "--scenario", "{S}",
+                                    "--out", "{OUTDIR}"], 2, ["but 'bimanual' was asked for"]),
 ]
 
 

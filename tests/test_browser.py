@@ -101,3 +101,31 @@ def test_bad_text_is_refused_and_none_of_these_halts(page_server):
     assert len(r.answers) == 1 and r.answers[0][1].halt  # the refused texts were no answers
     assert r.finish_reason.startswith("the human halted") and not r.plans and not r.task_success
     assert not pwned.exists()
+
+
+def test_report_html_opens_offline_with_every_recording(tmp_path):
+    from pydrake.geometry import Meshcat
+
+    from knowno_drake.human import ScriptedHuman
+    from knowno_drake.report import write_reports
+
+    mcqa, _ = fixed_mcqa(OPTIONS, SCORES)
+    results = [run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question,
+                           human=ScriptedHuman(script), meshcat=Meshcat(),
+                           recording=tmp_path / f"episode-{i}.html") for i, script in ((1, ["B"]), (2, [None]))]
+    write_reports(tmp_path, "Test episodes.", results, {"bimanual": artifact(0.7)})
+    errors = []
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        tab = browser.new_page()
+        tab.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        tab.on("pageerror", lambda e: errors.append(str(e)))
+        tab.route("http*://**", lambda route: route.abort())  # offline: nothing but the directory
+        tab.goto((tmp_path / "report.html").as_uri(), wait_until="load")
+        frames = [f for f in tab.frames if f != tab.main_frame]
+        loaded = [f.name or f.url for f in frames if f.locator("canvas").count() > 0]
+        text = tab.locator("body").inner_text()
+        browser.close()
+    assert errors == []
+    assert len(frames) == 2 and len(loaded) == 2  # each recording's Meshcat scene rendered
+    assert "put the Coke can in the left bin with the left arm" in text and "Human answer: halted" in text

@@ -78,3 +78,19 @@ def test_systems_answer_each_query_once():
     resp, _ = _answer_in_diagram(ConsoleHuman(read=lambda prompt: next(typed), write=said.append),
                                  [query(["A", "B"])])
     assert resp.label == "A" and any("not understood" in s for s in said)
+
+
+def test_typed_actions_are_read_by_the_grammar_of_the_scene():
+    from knowno_drake.meshcat_human import named_objects, read_typed_action
+
+    scene = {"setting": "bimanual", "objects": ("Coke can", "mango"), "places": ("left bin", "hand-over")}
+    q = query(["A", "C"])
+    listed, why = read_typed_action("Put the Coke can in the left bin with the left arm.", q, **scene)
+    assert listed.label == "E" and listed.action is None and why == ""  # it is option E
+    unlisted, _ = read_typed_action("put the mango in the hand-over with the right arm", q, **scene)
+    assert unlisted.label == "D" and unlisted.action == Action(("mango",), "hand-over", "right")
+    for bad in ["", "   ", "put the banana in the left bin", "put the Coke can in the right bin",
+                "__import__('os').system('ls')", "put the Coke can\nin the left bin", "x" * 300]:
+        resp, why = read_typed_action(bad, q, **scene)
+        assert resp is None and why, bad
+    assert named_objects(q, scene["objects"]) == ["Coke can", "mango"]
