@@ -230,7 +230,9 @@ def run_episode(scenario: Scenario, *, artifact: CalibrationArtifact, mcqa: Call
     llm = sum(d.llm_s for d in ps.decisions)
     cp = sum(d.cp_s for d in ps.decisions)
     plan = sum(p.solve_time_s for p in es.plans)
-    timings = {"llm_s": llm, "cp_s": cp, "plan_s": plan, "sim_s": max(sim_wall - llm - cp - plan, 0.0),
+    human_s = human.wait_s  # wall time the simulation waited for the person's answers
+    timings = {"llm_s": llm, "cp_s": cp, "plan_s": plan, "human_s": human_s,
+               "sim_s": max(sim_wall - llm - cp - plan - human_s, 0.0),
                "sim_time_s": context.get_time(), "total_s": time.perf_counter() - t_start}
     return EpisodeResult(
         scenario=scenario, decisions=ps.decisions, answers=list(human.answers), plans=es.plans,

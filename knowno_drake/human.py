@@ -9,6 +9,7 @@
 """
 from __future__ import annotations
 
+import time
 from typing import Callable, Iterable, Sequence
 
 from pydrake.common.value import AbstractValue
@@ -61,6 +62,7 @@ class HumanSystem(LeafSystem):
             prerequisites_of_calc={self.abstract_state_ticket(self._state)})
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.answers: list[tuple[HelpQuery, HumanResponse]] = []
+        self.wait_s = 0.0  # wall time spent answering (a person's thinking, not simulation)
 
     def answer(self, query: HelpQuery) -> HumanResponse:
         raise NotImplementedError
@@ -74,7 +76,9 @@ class HumanSystem(LeafSystem):
         query: HelpQuery | None = self._query.Eval(context)
         last: HumanResponse | None = context.get_abstract_state(self._state).get_value()
         if query is not None and (last is None or last.query_id != query.id):
+            t0 = time.perf_counter()
             resp = self.respond(context, query)
+            self.wait_s += time.perf_counter() - t0
             self.answers.append((query, resp))
             state.get_mutable_abstract_state(self._state).set_value(resp)
         return EventStatus.Succeeded()

@@ -74,7 +74,8 @@ def episode_facts(i: int, r: EpisodeResult, artifact: CalibrationArtifact) -> Ep
               f"Task success (final physical state): {success(r, r.task_success)}.",
               "Final object positions (m): " + "; ".join(f"{o} {p}" for o, p in r.final_positions.items()),
               f"Timings: LLM {t['llm_s']:.1f} s, CP {t['cp_s'] * 1000:.2f} ms, planning {t['plan_s']:.1f} s, "
-              f"simulation {t['sim_s']:.1f} s ({t['sim_time_s']:.1f} s simulated), total {t['total_s']:.1f} s."]
+              f"waiting for the person {t['human_s']:.1f} s, simulation {t['sim_s']:.1f} s "
+              f"({t['sim_time_s']:.1f} s simulated), total {t['total_s']:.1f} s."]
     return Episode(f"{i}. {s.id} ({s.setting}, {s.category})", s.instruction, steps, notes,
                    r.recording.name if r.recording else None)
 

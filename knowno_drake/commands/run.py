@@ -103,6 +103,6 @@ def run(args) -> int:
         results = demo.run_demo(out, backend=backend, artifacts=artifacts, question=help_question,
                                 meshcat=meshcat, human_factory=human_factory,
                                 scenarios=[(scenario, args.seed)], progress=advance,
-                                title=f"One episode of `knowno run` on station {args.station}.")
+                                title=f"One episode of knowno run on station {args.station}.")
     print_results(results, out, t0)
     return 0
