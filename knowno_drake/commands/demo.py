@@ -1,7 +1,6 @@
 """``knowno demo``: KnowNo episodes in the tabletop, bimanual and kitchen stations, with a report."""
 from __future__ import annotations
 
-import argparse
 import time
 from contextlib import nullcontext
 from pathlib import Path
@@ -23,10 +22,9 @@ def register(sub) -> None:
         "--interactive); the executive plans and runs the motion in the simulated station. "
         "The episodes are the first scenarios of each setting's sampler at the demo seed. "
         "Writes DIR/report.md, DIR/report.html (opens offline, recordings embedded) and one "
-        "self-contained Meshcat HTML recording per episode.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        "self-contained Meshcat HTML recording per episode.")
     p.add_argument("--out", default="out/demo", metavar="DIR",
-                   help="directory for report.md and the recordings")
+                   help="directory for the reports and the recordings (default: out/demo)")
     p.add_argument("--meshcat", action="store_true",
                    help="also serve a live Meshcat view while the episodes run (its URL is printed)")
     p.add_argument("--interactive", nargs="?", const="console", default="simulated",
@@ -34,18 +32,36 @@ def register(sub) -> None:
                    help="who answers the robot's questions: 'web' serves a help page beside the "
                    "live Meshcat scene (its URL is printed) where you click an option or type "
                    "another action; 'console' (the value of a bare --interactive) asks at the "
-                   "terminal; 'simulated' is the person of the paper's appendix A4")
-    p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
-                   help="target failure level: task success 1-epsilon")
-    p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
-                   help="with probability 1-delta over the calibration records")
+                   "terminal; 'simulated' (default) is the person of the paper's appendix A4")
+    add_calibration_options(p)
     p.add_argument("--episodes", type=argtypes.integer(1, EPISODES_MAX, "EPISODES_MAX"),
                    default=demo.EPISODES_PER_SETTING,
-                   help="episodes per setting (tabletop, bimanual, kitchen)")
+                   help=f"episodes per setting (tabletop, bimanual, kitchen; default: {demo.EPISODES_PER_SETTING})")
     p.set_defaults(run=run)
 
 
+def add_calibration_options(p) -> None:
+    """``--epsilon`` and ``--delta`` of the calibration on the shipped records (demo, run)."""
+    from knowno_drake import demo
+    from knowno_drake.commands import args as argtypes
+
+    p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
+                   help=f"target failure level: task success 1-epsilon (default: {demo.EPSILON})")
+    p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
+                   help=f"with probability 1-delta over the calibration records (default: {demo.DELTA})")
+
+
 def run(args) -> int:
+    from knowno_drake import demo
+
+    run_and_report(args, demo.demo_scenarios(args.episodes), "demo episodes")
+    return 0
+
+
+def run_and_report(args, scenarios, bar_title: str, title: str | None = None) -> None:
+    """Run ``scenarios`` on the embedded LLM calibrated at ``args.epsilon``/``args.delta``,
+    asking as ``args.interactive`` says; write the reports in ``args.out`` and print the
+    results (``knowno demo`` and ``knowno run``)."""
     from pydrake.geometry import Meshcat
 
     from knowno_drake import demo
@@ -54,21 +70,15 @@ def run(args) -> int:
 
     backend = backend_for(backend_config("embedded"))
     artifacts = demo.load_calibration(backend.describe(), epsilon=args.epsilon, delta=args.delta)
-    out = Path(args.out)
-    t0 = time.perf_counter()
-    meshcat = Meshcat()
-    if args.meshcat:
+    out, t0, meshcat = Path(args.out), time.perf_counter(), Meshcat()
+    if getattr(args, "meshcat", False):
         print(f"live view: {meshcat.web_url()}")
-    scenarios = demo.demo_scenarios(args.episodes)
     with demo.asking(args.interactive, meshcat) as human_factory, \
-            progress_bar_unless_console(args.interactive, "demo episodes", len(scenarios)) as advance:
+            progress_bar_unless_console(args.interactive, bar_title, len(scenarios)) as advance:
         results = demo.run_demo(out, backend=backend, artifacts=artifacts, question=help_question,
                                 meshcat=meshcat, human_factory=human_factory,
-                                scenarios=scenarios, progress=advance)
+                                scenarios=scenarios, progress=advance, title=title)
     print_results(results, out, t0)
-    return 0
-
-
 def progress_bar_unless_console(interactive: str, title: str, total: int):
     """A progress bar, except when the person types at the terminal (it would redraw over
     the questions)."""

@@ -1,15 +1,13 @@
 """``knowno run``: one KnowNo episode on a scene you describe, answered by you."""
 from __future__ import annotations
 
-import time
-from pathlib import Path
-
 STATIONS = ("tabletop", "bimanual", "kitchen")  # each station runs the setting of its name
 
 
 def register(sub) -> None:
     from knowno_drake import demo
     from knowno_drake.commands import args as argtypes
+    from knowno_drake.commands.demo import add_calibration_options
 
     p = sub.add_parser(
         "run", help="one episode on your own instruction and scene, asking you for help",
@@ -41,10 +39,7 @@ def register(sub) -> None:
                    "Meshcat scene (default), the terminal, or the simulated person (appendix A4)")
     p.add_argument("--out", default="out/run", metavar="DIR", help="directory for the report and recording (default: out/run)")
     p.add_argument("--seed", type=argtypes.seed, default=0, help="object placement and MCQA seed (default: 0)")
-    p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
-                   help=f"target failure level: task success 1-epsilon (default: {demo.EPSILON})")
-    p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
-                   help=f"with probability 1-delta over the calibration records (default: {demo.DELTA})")
+    add_calibration_options(p)
     p.set_defaults(run=run)
 
 
@@ -86,23 +81,9 @@ def scene_scenario(args):
 
 
 def run(args) -> int:
+    from knowno_drake.commands.demo import run_and_report
+
     scenario = scene_scenario(args)  # bad input fails before the LLM loads
-
-    from pydrake.geometry import Meshcat
-
-    from knowno_drake import demo
-    from knowno_drake.collect import backend_for, backend_config
-    from knowno_drake.commands.demo import print_results, progress_bar_unless_console
-    from planners.llm.questions import help_question
-
-    backend = backend_for(backend_config("embedded"))
-    artifacts = demo.load_calibration(backend.describe(), epsilon=args.epsilon, delta=args.delta)
-    out, t0, meshcat = Path(args.out), time.perf_counter(), Meshcat()
-    with demo.asking(args.interactive, meshcat) as human_factory, \
-            progress_bar_unless_console(args.interactive, "episode", 1) as advance:
-        results = demo.run_demo(out, backend=backend, artifacts=artifacts, question=help_question,
-                                meshcat=meshcat, human_factory=human_factory,
-                                scenarios=[(scenario, args.seed)], progress=advance,
-                                title=f"One episode of knowno run on station {args.station}.")
-    print_results(results, out, t0)
+    run_and_report(args, [(scenario, args.seed)], "episode",
+                   title=f"One episode of knowno run on station {args.station}.")
     return 0
