@@ -16,6 +16,7 @@ from __future__ import annotations
 import html
 import json
 import queue
+import secrets
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
@@ -83,7 +84,7 @@ document.getElementById("typed").addEventListener("submit", async (ev) => {{
   ev.preventDefault();
   const text = document.getElementById("action").value;
   await fetch("/answer", {{method: "POST", headers: {{"Content-Type": "application/json"}},
-                          body: JSON.stringify({{query: open, text}})}});
+                          body: JSON.stringify({{query: open, text, token: "{token}"}})}});
   document.getElementById("message").textContent = "checking...";
 }});
 poll();
@@ -92,7 +93,8 @@ poll();
 
 
 class HelpPage:
-    """The page a person answers on (localhost only); ``url`` is where to open it.
+    """The page a person answers on (localhost only; typed answers must carry the page's
+token); ``url`` is where to open it.
 
     ``show`` sets what the page displays; typed answers arrive in ``typed`` as
     ``(query_id, text)``. One page serves every episode of a run.
@@ -100,26 +102,27 @@ class HelpPage:
 
     def __init__(self, meshcat: Meshcat, host: str = "localhost", port: int = 0):
         self.meshcat = meshcat
-        self.typed: queue.Queue[tuple[int, str]] = queue.Queue()
-        self._lock = threading.Lock()
-        self._state = {"query": None, "question": "", "options": [], "message": ""}
+        self._board = _Board()
+        self.typed = self._board.typed
+        # Only this page may answer: another site open in the browser cannot read the token.
+        token = secrets.token_urlsafe(16)
         page = _PAGE.format(meshcat=html.escape(meshcat.web_url()), none=html.escape(NONE_OF_THESE),
-                            typed_max=TYPED_MAX).encode()
-        self._server = ThreadingHTTPServer((host, port), _handler(self, page))
+                            typed_max=TYPED_MAX, token=token).encode()
+        # The server knows the board, not the page: no reference cycle keeps the Meshcat
+        # alive until a garbage collection on some other thread (Drake forbids that).
+        self._server = ThreadingHTTPServer((host, port), _handler(self._board, page, token))
         self._thread = threading.Thread(target=self._server.serve_forever, daemon=True)
         self._thread.start()
         self.url = f"http://{host}:{self._server.server_address[1]}/"
 
     def show(self, query: HelpQuery | None = None, options: list[tuple[str, str]] = (),
              message: str = "") -> None:
-        with self._lock:
-            self._state = {"query": None if query is None else query.id,
-                           "question": "" if query is None else query.question,
-                           "options": [list(o) for o in options], "message": message}
+        self._board.set({"query": None if query is None else query.id,
+                         "question": "" if query is None else query.question,
+                         "options": [list(o) for o in options], "message": message})
 
     def state(self) -> dict:
-        with self._lock:
-            return dict(self._state)
+        return self._board.get()
 
     def close(self) -> None:
         self._server.shutdown()
@@ -132,18 +135,36 @@ class HelpPage:
         self.close()
 
 
-def _handler(page: HelpPage, body: bytes):
+class _Board:
+    """What the page shows and the typed answers it got, shared with the server's threads."""
+
+    def __init__(self):
+        self.typed: queue.Queue[tuple[int, str]] = queue.Queue()
+        self._lock = threading.Lock()
+        self._state = {"query": None, "question": "", "options": [], "message": ""}
+
+    def set(self, state: dict) -> None:
+        with self._lock:
+            self._state = state
+
+    def get(self) -> dict:
+        with self._lock:
+            return dict(self._state)
+
+
+def _handler(board: _Board, body: bytes, token: str):
     class Handler(BaseHTTPRequestHandler):
         def do_GET(self):
             if self.path == "/":
                 self._reply(200, "text/html; charset=utf-8", body)
             elif self.path == "/state":
-                self._reply(200, "application/json", json.dumps(page.state()).encode())
+                self._reply(200, "application/json", json.dumps(board.get()).encode())
             else:
                 self._reply(404, "text/plain", b"not found")
 
         def do_POST(self):
-            n = int(self.headers.get("Content-Length") or 0)
+            n = self.headers.get("Content-Length", "")
+            n = int(n) if n.isdigit() else 0
             if self.path != "/answer" or not 0 < n <= BODY_MAX:
                 return self._reply(400, "text/plain", b"bad request")
             try:
@@ -151,7 +172,9 @@ def _handler(page: HelpPage, body: bytes):
                 qid, text = int(sent["query"]), str(sent["text"])
             except (ValueError, KeyError, TypeError):
                 return self._reply(400, "text/plain", b"bad request")
-            page.typed.put((qid, text))
+            if not secrets.compare_digest(str(sent.get("token")), token):
+                return self._reply(403, "text/plain", b"forbidden")
+            board.typed.put((qid, text))
             self._reply(202, "text/plain", b"")
 
         def _reply(self, status: int, kind: str, data: bytes):

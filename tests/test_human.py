@@ -94,3 +94,31 @@ def test_typed_actions_are_read_by_the_grammar_of_the_scene():
         resp, why = read_typed_action(bad, q, **scene)
         assert resp is None and why, bad
     assert named_objects(q, scene["objects"]) == ["Coke can", "mango"]
+
+
+def test_help_page_takes_typed_answers_only_from_itself():
+    import json
+    import urllib.error
+    import urllib.request
+
+    from pydrake.geometry import Meshcat
+
+    from knowno_drake.meshcat_human import HelpPage
+
+    def post(url, body):
+        req = urllib.request.Request(url + "answer", data=json.dumps(body).encode(),
+                                     headers={"Content-Type": "application/json"})
+        try:
+            return urllib.request.urlopen(req, timeout=10).status
+        except urllib.error.HTTPError as e:
+            return e.code
+
+    with HelpPage(Meshcat()) as page:
+        html = urllib.request.urlopen(page.url, timeout=10).read().decode()
+        token = html.split('token: "')[1].split('"')[0]
+        assert post(page.url, {"query": 7, "text": "x"}) == 403  # another site cannot answer
+        assert post(page.url, {"query": 7, "text": "x", "token": "guess"}) == 403
+        assert post(page.url, {"query": "seven", "text": "x", "token": token}) == 400
+        assert page.typed.empty()
+        assert post(page.url, {"query": 7, "text": "put the mango in the left bin", "token": token}) == 202
+        assert page.typed.get_nowait() == (7, "put the mango in the left bin")
