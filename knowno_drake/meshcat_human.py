@@ -204,8 +204,9 @@ def read_typed_action(text: str, query: HelpQuery, *, setting: str, objects: tup
         return None, f"Refused: type one line of at most {TYPED_MAX} characters."
     action = parse_action(text, objects, places, setting)
     if action is None:
+        where = f"one place ({', '.join(places)})" if places else "where it goes by another object"
         return None, (f"Refused: {text[:60]!r} is not an action in this scene. Name one of the "
-                      f"objects ({', '.join(objects)}) and one place ({', '.join(places)}).")
+                      f"objects ({', '.join(objects)}) and {where}.")
     label = next((k for k, a in query.actions if a == action), None)
     if label is not None:
         return HumanResponse(query.id, label=label), ""
