@@ -78,3 +78,47 @@ def test_systems_answer_each_query_once():
     resp, _ = _answer_in_diagram(ConsoleHuman(read=lambda prompt: next(typed), write=said.append),
                                  [query(["A", "B"])])
     assert resp.label == "A" and any("not understood" in s for s in said)
+
+
+def test_typed_actions_are_read_by_the_grammar_of_the_scene():
+    from knowno_drake.meshcat_human import named_objects, read_typed_action
+
+    scene = {"setting": "bimanual", "objects": ("Coke can", "mango"), "places": ("left bin", "hand-over")}
+    q = query(["A", "C"])
+    listed, why = read_typed_action("Put the Coke can in the left bin with the left arm.", q, **scene)
+    assert listed.label == "E" and listed.action is None and why == ""  # it is option E
+    unlisted, _ = read_typed_action("put the mango in the hand-over with the right arm", q, **scene)
+    assert unlisted.label == "D" and unlisted.action == Action(("mango",), "hand-over", "right")
+    for bad in ["", "   ", "put the banana in the left bin", "put the Coke can in the right bin",
+                "__import__('os').system('ls')", "put the Coke can\nin the left bin", "x" * 300]:
+        resp, why = read_typed_action(bad, q, **scene)
+        assert resp is None and why, bad
+    assert named_objects(q, scene["objects"]) == ["Coke can", "mango"]
+
+
+def test_help_page_takes_typed_answers_only_from_itself():
+    import json
+    import urllib.error
+    import urllib.request
+
+    from pydrake.geometry import Meshcat
+
+    from knowno_drake.meshcat_human import HelpPage
+
+    def post(url, body):
+        req = urllib.request.Request(url + "answer", data=json.dumps(body).encode(),
+                                     headers={"Content-Type": "application/json"})
+        try:
+            return urllib.request.urlopen(req, timeout=10).status
+        except urllib.error.HTTPError as e:
+            return e.code
+
+    with HelpPage(Meshcat()) as page:
+        html = urllib.request.urlopen(page.url, timeout=10).read().decode()
+        token = html.split('token: "')[1].split('"')[0]
+        assert post(page.url, {"query": 7, "text": "x"}) == 403  # another site cannot answer
+        assert post(page.url, {"query": 7, "text": "x", "token": "guess"}) == 403
+        assert post(page.url, {"query": "seven", "text": "x", "token": token}) == 400
+        assert page.typed.empty()
+        assert post(page.url, {"query": 7, "text": "put the mango in the left bin", "token": token}) == 202
+        assert page.typed.get_nowait() == (7, "put the mango in the left bin")
