@@ -13,12 +13,12 @@ from pathlib import Path
 from typing import Annotated, Iterable, Mapping, Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError
 from calibration.provenance import Provenance, common_provenance
-from calibration.records import Record, dataset_sha256, describe_error
+from calibration.records import TRUTHS, Record, dataset_sha256, describe_error
 
 # Scores equal to the threshold belong to the set; this absorbs 1 - (1 - s) != s rounding.
 INCLUSION_TOLERANCE = 1e-12
@@ -99,9 +99,14 @@ def prediction_sets_array(probs: np.ndarray, qhat: float) -> np.ndarray:
     return np.asarray(probs) >= 1.0 - qhat - INCLUSION_TOLERANCE
 
 
-def needs_help(pred_set: Sequence[str], not_listed: str | None = None) -> bool:
-    """Ask unless the set is one actionable option (a lone "not listed" cannot be acted on)."""
-    return len(pred_set) != 1 or (not_listed is not None and pred_set[0] == not_listed)
+def check_execution(records: Sequence[Record]) -> None:
+    """The records' ``executes`` fields were all made by the same code (meta.execution)."""
+    first = records[0].execution if records else None
+    for r in records:
+        if r.execution != first:
+            raise InputError(f"record {r.id!r} was executed by {r.execution!r}, but "
+                             f"{records[0].id!r} by {first!r}: one calibration set may not mix "
+                             "execution provenances", field="meta.execution")
 
 
 def _package_version() -> str:
@@ -125,6 +130,8 @@ class CalibrationArtifact(BaseModel):
     epsilon_hat: Annotated[float, Field(ge=0, allow_inf_nan=False)]
     n: Annotated[int, Field(ge=1)]
     method: str = "knowno"
+    score_field: str = "scores"  # the step field it was fitted on; decide() applies it to no other
+    truth: str = "plan"  # "execution": fitted on acceptable options that also executed
     coverage_guarantee: str
     dataset_sha256: str
     created_by: str
@@ -145,9 +152,22 @@ class CalibrationArtifact(BaseModel):
             raise ValueError(f"unknown conformal method {v!r}; choose from {sorted(SCORE_FIELDS)}")
         return v
 
-    @property
-    def score_field(self) -> str:
-        return SCORE_FIELDS[self.method]
+    @model_validator(mode="before")
+    @classmethod
+    def _field_of_method(cls, data):
+        """Artifacts written before ``score_field`` existed were fitted on their method's."""
+        if isinstance(data, dict) and "score_field" not in data and data.get("method") in SCORE_FIELDS:
+            data = {**data, "score_field": SCORE_FIELDS[data["method"]]}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.score_field != SCORE_FIELDS[self.method]:
+            raise ValueError(f"score_field {self.score_field!r} is not the field of method "
+                             f"{self.method!r} ({SCORE_FIELDS[self.method]!r})")
+        if self.truth not in TRUTHS:
+            raise ValueError(f"truth must be one of {', '.join(TRUTHS)}, got {self.truth!r}")
+        return self
 
     def prediction_set(self, scores: Mapping[str, float]) -> list[str]:
         return prediction_set(scores, self.qhat)
@@ -169,21 +189,29 @@ class CalibrationArtifact(BaseModel):
 class ConformalCalibrator:
     """MAPIE-style calibrator: ``ConformalCalibrator(eps, delta).fit(records)`` -> artifact."""
 
-    def __init__(self, epsilon: float, delta: float | None = None, method: str = "knowno"):
+    def __init__(self, epsilon: float, delta: float | None = None, method: str = "knowno",
+                 truth: str = "plan"):
         self.epsilon = _check_level("epsilon", epsilon)
         self.delta = None if delta is None else _check_level("delta", delta)
         if method not in SCORE_FIELDS:
             raise InputError(f"unknown conformal method {method!r}; choose from {sorted(SCORE_FIELDS)}")
-        self.method = method
+        if truth not in TRUTHS:
+            raise InputError(f"unknown truth {truth!r}; choose from {', '.join(TRUTHS)}", field="truth")
+        self.method, self.truth = method, truth
 
     def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
         field = SCORE_FIELDS[self.method]
-        missing = [r.id for r in records if any(getattr(s, field) is None for s in r.steps)]
-        if missing:
-            raise InputError(f"method {self.method!r} needs '{field}' in every step; "
-                             f"record {missing[0]!r} has none ({len(missing)} records lack it)")
+        need = [field] + (["executes"] if self.truth == "execution" else [])
+        for name in need:
+            missing = [r.id for r in records if any(getattr(s, name) is None for s in r.steps)]
+            if missing:
+                raise InputError(f"method {self.method!r} (truth {self.truth!r}) needs '{name}' in "
+                                 f"every step; record {missing[0]!r} has none ({len(missing)} "
+                                 "records lack it)")
         provenance = common_provenance(records)
-        kappa = np.fromiter((r.nonconformity(field) for r in records), float, len(records))
+        if self.truth == "execution":
+            check_execution(records)
+        kappa = np.fromiter((r.nonconformity(field, self.truth) for r in records), float, len(records))
         return self.fit_nonconformity(kappa, dataset_sha256(records), provenance)
 
     def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str,
@@ -194,16 +222,19 @@ class ConformalCalibrator:
         qhat = conformal_quantile(kappa, eps_hat)
         return CalibrationArtifact(
             qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
-            method=self.method, coverage_guarantee=self._guarantee(n, eps_hat),
+            method=self.method, score_field=SCORE_FIELDS[self.method], truth=self.truth,
+            coverage_guarantee=self._guarantee(n, eps_hat),
             dataset_sha256=sha256, created_by=_package_version(), provenance=provenance)
 
     def _guarantee(self, n: int, eps_hat: float) -> str:
         success = f"{1 - self.epsilon:.4g}"
+        option = ("an acceptable option" if self.truth == "plan" else
+                  "an acceptable option that executes physically")
         if self.delta is None:
             return (f"Marginal: over new scenarios and calibration sets of {n} drawn from the same "
-                    f"distribution, the prediction set contains an acceptable option with "
+                    f"distribution, the prediction set contains {option} with "
                     f"probability at least {success}.")
         return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over the "
-                f"{n} calibration scenarios, the prediction set contains an acceptable option for "
+                f"{n} calibration scenarios, the prediction set contains {option} for "
                 f"at least {success} of new scenarios from the same distribution "
                 f"(calibrated at eps_hat={eps_hat:.4g}).")

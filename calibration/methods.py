@@ -1,15 +1,18 @@
 """The paper's set rules on calibration records: KnowNo and the baselines (section 4).
 
 Each rule turns one step into a :class:`StepDecision` (the set shown to the human, or
-None where the method gives none, whether it asks, and what it acts on otherwise);
+None where the method gives none, whether it asks, what it acts on otherwise, and why);
 :func:`judge` applies a rule along a record and says whether the plan succeeded.
+:func:`decide` is the conformal decision, the one the station's planner makes online
+(knowno_drake.planner_system); :func:`act_or_ask` is the rule every method's set goes
+through: act on a set of one option that is an action, ask otherwise.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Any, Mapping, Protocol, Sequence
 
-from calibration.conformal import CalibrationArtifact, ConformalCalibrator, SCORE_FIELDS, needs_help
+from calibration.conformal import CalibrationArtifact, ConformalCalibrator, SCORE_FIELDS, prediction_set
 from calibration.errors import InputError
 from calibration.records import Record, Step
 
@@ -26,6 +29,56 @@ class StepDecision:
     set: tuple[str, ...] | None
     help: bool
     chosen: str | None = None  # the label acted on when not asking
+    why: str = ""
+
+
+@dataclass(frozen=True)
+class Scores:
+    """A distribution over option labels and the step field it is (``scores``, ``ensemble``,
+    ``rawprob``, ``perplexity``): an artifact applies only to the field it was fitted on."""
+
+    field: str
+    values: Mapping[str, float]
+
+
+def scores_of(step, field: str) -> Scores:
+    """``step``'s ``field`` (a record Step or an MCQAResult); InputError when it has none."""
+    values = getattr(step, field, None)
+    if values is None:
+        raise InputError(f"the step has no '{field}' scores", field=field)
+    return Scores(field, values)
+
+
+def step_options(step: Step) -> dict[str, Any]:
+    """Each label's action (None: cannot be acted on). Records without ``actions`` count
+    every option but "not listed" as an action."""
+    if step.actions is not None:
+        return dict(step.actions)
+    return {y: None if y == step.not_listed else y for y in step.scores}
+
+
+def act_or_ask(pred: Sequence[str] | None, options: Mapping[str, Any], *,
+               act: str | None = None, why: str | None = None) -> StepDecision:
+    """The one act-or-ask rule. With a set ``pred``: act on its option when it is one option
+    that is an action (``options[label]`` not None), ask otherwise. Without a set (Binary):
+    act on ``act`` unless it is None (ask)."""
+    if pred is None:
+        return StepDecision(None, act is None, act, why or ("asks" if act is None else "acts"))
+    pred = tuple(pred)
+    if len(pred) == 1 and options.get(pred[0]) is not None:
+        return StepDecision(pred, False, pred[0], why or "one option, an action")
+    reason = ("empty set" if not pred else f"{len(pred)} options" if len(pred) > 1
+              else "one option, which is not an action")
+    return StepDecision(pred, True, None, reason)
+
+
+def decide(scores: Scores, artifact: CalibrationArtifact, options: Mapping[str, Any]) -> StepDecision:
+    """The conformal decision: the set ``{y : f(y) >= 1 - qhat}`` of the scores the artifact
+    was fitted on, then :func:`act_or_ask`. Scores of another field are an InputError."""
+    if scores.field != artifact.score_field:
+        raise InputError(f"the artifact ({artifact.method}) was fitted on '{artifact.score_field}'"
+                         f" scores, not '{scores.field}'", field="score_field")
+    return act_or_ask(prediction_set(scores.values, artifact.qhat), options)
 
 
 @dataclass(frozen=True)
@@ -58,11 +111,6 @@ def _required(step: Step, field: str, method: str):
     return value
 
 
-def _from_set(pred: Sequence[str], not_listed: str | None) -> StepDecision:
-    ask = needs_help(pred, not_listed)
-    return StepDecision(tuple(pred), ask, None if ask else pred[0])
-
-
 @dataclass(frozen=True)
 class ConformalRule:
     """KnowNo (and CP with RawProb / Perplexity): the calibrated threshold set."""
@@ -74,8 +122,8 @@ class ConformalRule:
         return self.artifact.method
 
     def decide(self, step: Step) -> StepDecision:
-        scores = _required(step, self.artifact.score_field, self.name)
-        return _from_set(self.artifact.prediction_set(scores), step.not_listed)
+        _required(step, self.artifact.score_field, self.name)
+        return decide(scores_of(step, self.artifact.score_field), self.artifact, step_options(step))
 
 
 @dataclass(frozen=True)
@@ -94,7 +142,7 @@ class CumulativeRule:
                 break
             chosen.append(label)
             mass += scores[label]
-        return _from_set(chosen, step.not_listed)
+        return act_or_ask(chosen, step_options(step))
 
 
 @dataclass(frozen=True)
@@ -104,7 +152,7 @@ class PromptSetRule:
     name: str = "prompt"
 
     def decide(self, step: Step) -> StepDecision:
-        return _from_set(_required(step, "prompt_set", self.name), step.not_listed)
+        return act_or_ask(_required(step, "prompt_set", self.name), step_options(step))
 
 
 @dataclass(frozen=True)
@@ -116,20 +164,20 @@ class BinaryRule:
     def decide(self, step: Step) -> StepDecision:
         answer = _required(step, "binary", self.name)
         if answer.uncertain:
-            return StepDecision(None, True)
+            return act_or_ask(None, {}, why="the LLM said it is uncertain")
         # A confident answer matching no option (label None) is acted on and fails.
-        return StepDecision(None, False, answer.label)
+        return StepDecision(None, False, answer.label, "the LLM said it is certain")
 
 
 @dataclass(frozen=True)
 class NoHelpRule:
-    """No Help: always act on the highest-scored option."""
+    """No Help: always act on the highest-scored option (no set: it never shows one)."""
 
     name: str = "nohelp"
 
     def decide(self, step: Step) -> StepDecision:
         best = max(step.scores, key=step.scores.__getitem__)
-        return StepDecision((best,), False, best)
+        return StepDecision(None, False, best, "never asks")
 
 
 def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
@@ -143,10 +191,12 @@ def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
 
 
 def make_rule(method: str, *, epsilon: float, delta: float | None = None,
-              calibration: Sequence[Record] = ()) -> SetRule:
-    """The rule for ``method``; conformal methods are fitted on ``calibration``."""
+              calibration: Sequence[Record] = (), truth: str = "plan") -> SetRule:
+    """The rule for ``method``; conformal methods are fitted on ``calibration`` (with the
+    true sets of ``truth``: acceptable, or acceptable and executing)."""
     if method in SCORE_FIELDS:
-        return ConformalRule(ConformalCalibrator(epsilon, delta, method=method).fit(calibration))
+        return ConformalRule(ConformalCalibrator(epsilon, delta, method=method, truth=truth)
+                             .fit(calibration))
     if method == "simple":
         return CumulativeRule("simple", epsilon, "scores")
     if method == "ensemble":
@@ -160,17 +210,32 @@ def make_rule(method: str, *, epsilon: float, delta: float | None = None,
     raise InputError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
 
 
+def human_pick(step: Step, d: StepDecision) -> str | None:
+    """The simulated human's answer to ``d`` (appendix A4): the highest-ranked acceptable
+    label of the set; None (halt) when there is none. Without a set the human states the
+    right action, returned as the step's best-scored true label."""
+    if d.set is None:
+        return max(step.true, key=step.scores.__getitem__)
+    return next((y for y in d.set if y in step.true), None)
+
+
+def executed_label(step: Step, d: StepDecision) -> str | None:
+    """The label whose action the robot carries out: the chosen one, or the human's pick."""
+    return d.chosen if not d.help else human_pick(step, d)
+
+
 def _step_success(step: Step, d: StepDecision) -> bool:
     if not d.help:
         return d.chosen in step.true and d.chosen != step.not_listed
-    # Asked: the human picks an acceptable option from the set (or, with no set, says it).
-    return d.set is None or any(y in step.true for y in d.set)
+    return human_pick(step, d) is not None
 
 
 def judge(record: Record, rule: SetRule) -> RecordOutcome:
-    """Apply ``rule`` causally along the record's steps and judge plan success."""
+    """Apply ``rule`` causally along the record's steps and judge plan success. The
+    outcome's steps are those reached: a trial ends at its first failed step."""
     decisions = tuple(rule.decide(step) for step in record.steps)
-    success = all(_step_success(s, d) for s, d in zip(record.steps, decisions))
+    ok = [_step_success(s, d) for s, d in zip(record.steps, decisions)]
+    reached = decisions[:ok.index(False) + 1] if False in ok else decisions
     has_sets = all(d.set is not None for d in decisions)
     covered = all(any(y in s.true for y in d.set) for s, d in zip(record.steps, decisions)) if has_sets else None
-    return RecordOutcome(record.id, decisions, success, covered)
+    return RecordOutcome(record.id, reached, all(ok), covered)

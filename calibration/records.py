@@ -59,14 +59,32 @@ class BinaryAnswer(BaseModel):
     label: str | None = None
 
 
+class StepAction(BaseModel):
+    """What an option means physically (planners.actions.Action as data)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    objects: list[str]
+    target: str
+    arm: str | None = None
+
+
+TRUTHS = ("plan", "execution")  # what makes a label true: acceptable, or acceptable and executes
+
+
 class Step(BaseModel):
-    """One planning step: the LLM's scores per option label and the acceptable labels."""
+    """One planning step: the LLM's scores per option label and the acceptable labels.
+
+    ``actions`` gives each label's parsed action (None where the option is "not listed"
+    or does not parse: it cannot be acted on); ``executes`` the labels of ``true`` whose
+    action succeeded physically (``knowno collect --update --execute``)."""
 
     model_config = ConfigDict(extra="forbid")
     scores: dict[str, Score]
     true: list[str] | None = None  # absent on unlabeled records (prediction only)
     options: dict[str, str] | None = None
     not_listed: str | None = None
+    actions: dict[str, StepAction | None] | None = None
+    executes: list[str] | None = None
     # Baselines' fields, filled by the LLM planner when it runs them.
     ensemble: dict[str, Score] | None = None
     rawprob: dict[str, Score] | None = None
@@ -101,6 +119,14 @@ class Step(BaseModel):
                 raise ValueError(f"'{name}' labels {sorted(other)} differ from 'scores' labels {sorted(labels)}")
         if self.prompt_set is not None:
             _require_known(self.prompt_set, labels, "prompt_set")
+        if self.actions is not None:
+            if set(self.actions) != set(labels):
+                raise ValueError(f"'actions' labels {sorted(self.actions)} differ from 'scores' "
+                                 f"labels {sorted(labels)}")
+            if self.not_listed is not None and self.actions[self.not_listed] is not None:
+                raise ValueError(f"'actions.{self.not_listed}' is the 'not listed' option: it has no action")
+        if self.executes is not None:
+            _require_known(self.executes, self.true or [], "executes")
         if self.binary is not None and self.binary.label is not None:
             _require_known([self.binary.label], labels, "binary.label")
         return self
@@ -109,10 +135,21 @@ class Step(BaseModel):
     def labels(self) -> list[str]:
         return list(self.scores)
 
-    def true_score(self, field: str = "scores") -> float:
-        """Score of the best-scored true label (the multi-label operator beta, appendix A3)."""
+    def true_labels(self, truth: str = "plan") -> list[str]:
+        """The true labels: acceptable (``plan``), or acceptable and executing physically
+        (``execution``; may be empty: then no option succeeds)."""
+        if truth == "plan":
+            return self.true
+        if self.executes is None:
+            raise InputError("this step has no 'executes' field (run knowno collect --update "
+                             "--execute)", field="executes")
+        return self.executes
+
+    def true_score(self, field: str = "scores", truth: str = "plan") -> float:
+        """Score of the best-scored true label (the multi-label operator beta, appendix A3);
+        0 when no label is true."""
         scores = getattr(self, field)
-        return max(scores[y] for y in self.true)
+        return max((scores[y] for y in self.true_labels(truth)), default=0.0)
 
 
 def _require_known(names: Iterable[str], labels, field: str) -> None:
@@ -167,9 +204,14 @@ class Record(BaseModel):
     def labeled(self) -> bool:
         return all(step.true is not None for step in self.steps)
 
-    def nonconformity(self, field: str = "scores") -> float:
+    def nonconformity(self, field: str = "scores", truth: str = "plan") -> float:
         """``1 - min_t max_{y in true_t} f_t(y)`` (appendix A2-A4)."""
-        return 1.0 - min(step.true_score(field) for step in self.steps)
+        return 1.0 - min(step.true_score(field, truth) for step in self.steps)
+
+    @property
+    def execution(self) -> dict | None:
+        """How the ``executes`` fields were made (code version, judge), or None."""
+        return self.meta.get("execution")
 
     def to_json_line(self) -> str:
         return self.model_dump_json(exclude_none=True)

@@ -28,6 +28,7 @@ from calibration.errors import InputError
 from calibration.provenance import check_same, common_provenance
 from calibration.records import Record, parse_record
 from knowno_drake.human import acceptable_labels
+from knowno_drake.planner_system import record_step
 from knowno_drake.provenance import code_version
 from knowno_drake.scenarios import SETTINGS
 from knowno_drake.scenarios.base import Scenario
@@ -180,7 +181,7 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
                       places=list(s.places or module.PLACES),
                       history=[render_action(a, s.setting) for a in done], seed=task.seed + t)
         true = acceptable_labels(result.actions, result.not_listed, acceptable)
-        steps.append(result.to_step(true))
+        steps.append(record_step(result, true))
         prompts.append(result.prompt_sha256)
         provenance = provenance or {**result.provenance, "code": task.code}
         if true == [result.not_listed]:
@@ -227,3 +228,102 @@ def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: s
             journal.append(line)
             progress(1)
     return len(todo)
+
+
+def _step_actions(step, scenario: Scenario) -> dict:
+    """The step's options parsed in ``scenario`` (label -> Action or None)."""
+    from planners.llm.grammar import parse_action
+
+    module = SETTINGS[scenario.setting]
+    places = list(scenario.places or module.PLACES)
+    return {k: None if k == step.not_listed else parse_action(v, list(scenario.objects), places,
+                                                                scenario.setting)
+            for k, v in step.options.items()}
+
+
+def _branch(record: Record, scenario: Scenario) -> list[tuple[dict, tuple]]:
+    """Per step, its parsed actions and the actions done before it (the A4 branch the
+    record follows: the best-scored true label of each earlier step). InputError when the
+    record's labels are not what its scenario makes them."""
+    module, done, out = SETTINGS[scenario.setting], (), []
+    for t, step in enumerate(record.steps):
+        if step.options is None:
+            raise InputError(f"record {record.id!r} step {t} has no options to replay", field="options")
+        actions = _step_actions(step, scenario)
+        true = acceptable_labels(actions, step.not_listed, module.acceptable_at(scenario, done))
+        if sorted(true) != sorted(step.true):
+            raise InputError(f"record {record.id!r} step {t}: its true labels {step.true} are not "
+                             f"those of its scenario ({true}); wrong scenarios file?", field="true")
+        out.append((actions, done))
+        best = max(step.true, key=lambda y: step.scores[y])
+        done = done + ((actions[best] or _human_action(scenario, done)),)
+    return out
+
+
+def _human_action(scenario: Scenario, done: tuple):
+    """What the simulated human states when "not listed" is the truth (appendix A4)."""
+    from knowno_drake.human import entry_action
+
+    return entry_action(SETTINGS[scenario.setting].acceptable_at(scenario, done)[0])
+
+
+def label_action(step, actions: dict, label: str, scenario: Scenario, done: tuple):
+    """The action carried out for ``label``: its option's, or the human's for "not listed"."""
+    if label == step.not_listed:
+        return _human_action(scenario, done)
+    return actions[label]
+
+
+def station_seed(record: Record) -> int:
+    """The seed of the record's station (object placement): the record's own LLM seed."""
+    seed = record.meta.get("seed")
+    if not isinstance(seed, int):
+        raise InputError(f"record {record.id!r} has no meta.seed to replay its scenario with",
+                         field="meta.seed")
+    return seed
+
+
+def update_records(records: list[Record], scenarios: dict[str, Scenario], *, execute=None,
+                   progress: Callable[[int], None] = lambda n=1: None) -> list[Record]:
+    """The records with each step's ``actions`` parsed from its options in its scenario
+    (no LLM); with ``execute`` (an ExecutionCache and an executor), also ``executes``: the
+    true labels whose action, after the branch's earlier actions, reaches the goal in
+    physics, with ``meta.execution`` saying which code simulated and judged them."""
+    from knowno_drake.episode import goal_reached
+    from knowno_drake.execute import ExecTask
+    from knowno_drake.planner_system import step_actions
+
+    missing = [r.id for r in records if r.id not in scenarios]
+    if missing:
+        raise InputError(f"record {missing[0]!r} has no scenario in the scenarios file", field="scenarios")
+    plans = {r.id: _branch(r, scenarios[r.id]) for r in records}
+    tasks = {}
+    if execute is not None:
+        cache, executor = execute
+        for r in records:
+            s = scenarios[r.id]
+            for step, (actions, done) in zip(r.steps, plans[r.id]):
+                for y in step.true:
+                    tasks[r.id, id(step), y] = ExecTask(s, done + (label_action(step, actions, y, s, done),),
+                                                        station_seed(r))
+        cache.run(list(tasks.values()), executor, progress)
+        codes = {json.dumps(cache.rows[t.key]["code"], sort_keys=True) for t in tasks.values()}
+        if len(codes) > 1:
+            raise InputError(f"the execution cache {cache.path} holds states simulated by "
+                             f"{len(codes)} code versions; one set may not mix them", field="cache")
+        execution = {"simulated_by": json.loads(codes.pop()) if codes else None,
+                     "judged_by": code_version(), "station_seed": "meta.seed"}
+    out = []
+    for r in records:
+        steps = []
+        for step, (actions, _) in zip(r.steps, plans[r.id]):
+            new = {"actions": step_actions(actions)}
+            if execute is not None:
+                new["executes"] = [y for y in step.true if goal_reached(
+                    scenarios[r.id], tasks[r.id, id(step), y].actions, cache.state(tasks[r.id, id(step), y]))]
+            steps.append({**step.model_dump(exclude_none=True), **new})
+        meta = dict(r.meta)
+        if execute is not None:
+            meta["execution"] = execution
+        out.append(Record.model_validate({"id": r.id, "steps": steps, "meta": meta}))
+    return out

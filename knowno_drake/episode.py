@@ -28,9 +28,11 @@ from planners.actions import Action
 from planners.motion.planner import RELATIONS, planner_for
 from station.builder import Station, build_station
 from station.layout import planning_scene
+from station.layout import station as station_layout
 from station.objects import get_object
 from station.scenario import RandomPlacement, parse_scenario
 from knowno_drake.executive import Executive, PlanLog, Robot, object_sizes
+from knowno_drake.execute import FinalState, ObjectState, snapshot
 from knowno_drake.human import HumanSystem, SimulatedHuman, acceptable_labels, is_acceptable
 from knowno_drake.planner_system import (Decision, HelpQuery, HumanResponse, KnowNoPlanner,
                                          PlannerConfig, decisions_to_record)
@@ -109,60 +111,147 @@ def station_scenario(scenario: Scenario, *, seed: int = 0):
                            "random_placement": {"seed": seed}}, path=f"scenario {scenario.id}")
 
 
-def _near_place(place, p: np.ndarray) -> bool:
-    """``p`` (an object's centre) rests in ``place``: inside a bin's or drawer's footprint,
-    near a plate's or area's centre, between its floor and a little above its release height."""
-    d = p[:2] - np.asarray(place.position[:2])
-    in_xy = np.max(np.abs(d)) < 0.14 if place.name.endswith(("bin", "drawer")) else np.hypot(*d) < 0.1
-    return bool(in_xy and place.position[2] - 0.05 <= p[2] <= place.position[2] + place.release_height + 0.2)
+# Tolerances of the success judge (m): what a person glancing at the scene would accept.
+REST_TOL = 0.015  # an object's bottom this close to a surface rests on it
+UPRIGHT_COS = 0.94  # about 20 degrees of tilt: more is knocked over
+SURFACE_RADIUS = 0.1  # "on" a flat place (plate, cooktop, tray): centre within this of it
 
 
-def _held_for(station: Station, context, obj: str, place, arm: str | None) -> bool:
-    """``obj`` is held out at a hold place (pick-up, hand-over) by an arm that may serve it."""
-    return any(station.held_object(context, r.name) == obj and place.side in (None, r.side)
-               and arm in (None, r.side) for r in station.robots)
+def _half_height(name: str, o: ObjectState) -> float:
+    """Half the world-z extent of ``name`` in its final orientation."""
+    return 0.5 * float(np.abs(np.asarray(o.z_row)) @ np.asarray(get_object(name).extent))
 
 
-def entry_satisfied(station: Station, context, entry: dict) -> bool:
-    """Whether the physical state in ``context`` satisfies one acceptable entry."""
-    target = entry["target"]
-    places = [q for q in station.scenario.layout.places if q.name == target]
-    for obj in entry_objects(entry):
-        p = station.object_pose(context, obj).translation()
-        if places:
-            ok = any(_held_for(station, context, obj, q, entry.get("arm")) if q.hold else _near_place(q, p)
-                     for q in places)
-        else:
-            ok = _relation_satisfied(station, context, target, p)
-        if not ok:
+def _bottom(name: str, o: ObjectState) -> float:
+    return o.position[2] - _half_height(name, o)
+
+
+def _top(name: str, o: ObjectState) -> float:
+    return o.position[2] + _half_height(name, o)
+
+
+def knocked_over(name: str, o: ObjectState) -> bool:
+    """Lying on its side: a sphere or cube cannot be; a rod (axis along body x) is when its
+    axis tilts up; anything else when its body z axis tilts more than ~20 degrees."""
+    spec = get_object(name)
+    if spec.shape == "sphere" or (spec.shape == "box" and len(set(spec.extent)) == 1):
+        return False
+    if spec.shape == "rod":
+        return abs(o.z_row[0]) > math.sqrt(1 - UPRIGHT_COS ** 2)
+    return o.z_row[2] < UPRIGHT_COS
+
+
+def _in_container(layout, place, name: str, o: ObjectState) -> bool:
+    """Inside a bin's or drawer's walls and resting on its floor (held above it, or dropped
+    beside it, is not in it)."""
+    floor = next(b for b in layout.fixtures if b.name == f"{place.name}/floor")
+    inner = np.asarray(floor.size[:2]) / 2 - 0.01  # the walls are 1 cm thick
+    inside = np.all(np.abs(np.asarray(o.position[:2]) - floor.center[:2]) < inner)
+    floor_top = floor.center[2] + floor.size[2] / 2
+    return bool(inside and o.held_by is None and _bottom(name, o) <= floor_top + REST_TOL)
+
+
+def _on_surface(place, name: str, o: ObjectState) -> bool:
+    """Upright on a flat place (a plate, the cooktop, the microwave's tray), near its centre."""
+    near = math.dist(o.position[:2], place.position[:2]) < SURFACE_RADIUS
+    return bool(near and o.held_by is None and not knocked_over(name, o)
+                and abs(_bottom(name, o) - place.position[2]) <= REST_TOL)
+
+
+def _held_for(o: ObjectState, place, arm: str | None) -> bool:
+    """Held out at a hold place (pick-up, hand-over) by an arm that may serve it."""
+    return o.held_by is not None and place.side in (None, o.held_by or None) \
+        and arm in (None, o.held_by or None)
+
+
+def _on_table(name: str, o: ObjectState) -> bool:
+    """Upright on the table itself (z = 0), so not on top of anything else."""
+    return o.held_by is None and not knocked_over(name, o) and _bottom(name, o) <= REST_TOL
+
+
+def _by_relation(rel: str, ref: ObjectState, name: str, o: ObjectState) -> bool:
+    """``rel`` ("behind", "left of", ...) of the reference, and on the table."""
+    dx, dy = RELATIONS[rel]
+    d = np.asarray(o.position[:2]) - ref.position[:2]
+    if rel == "next to":
+        placed = 0.04 < np.hypot(*d) < 0.3
+    else:
+        along, across = d @ (dx, dy), abs(d @ (-dy, dx))
+        placed = 0.04 < along < 0.3 and across < 0.1
+    return bool(placed and _on_table(name, o))
+
+
+def _rests_on(name: str, o: ObjectState, below: str, b: ObjectState) -> bool:
+    """Upright on top of ``below`` (inside it, for a bowl), over its footprint."""
+    radius = max(get_object(below).footprint_radius, 0.03)
+    over = math.dist(o.position[:2], b.position[:2]) < radius
+    bottom = _bottom(name, o)
+    if get_object(below).shape == "bowl":
+        level = _bottom(below, b) - REST_TOL <= bottom <= _top(below, b) + REST_TOL
+    else:
+        level = abs(bottom - _top(below, b)) <= REST_TOL
+    return bool(over and level and o.held_by is None and not knocked_over(name, o))
+
+
+def _on_object(ref: str, objs: tuple[str, ...], state: FinalState) -> bool:
+    """Every one of ``objs`` rests on ``ref``, or on one of them that does (a stack is
+    what "put the blocks on X" asks for)."""
+    supported, left = {ref}, list(objs)
+    while left:
+        nxt = next((n for n in left if any(_rests_on(n, state.objects[n], s, state.objects[s])
+                                           for s in supported)), None)
+        if nxt is None:
             return False
-    return True
+        supported.add(nxt)
+        left.remove(nxt)
+    return not knocked_over(ref, state.objects[ref])
 
 
-def _relation_satisfied(station: Station, context, target: str, p: np.ndarray) -> bool:
-    for rel, (dx, dy) in RELATIONS.items():
-        if target.startswith(rel + " "):
-            d = p[:2] - station.object_pose(context, target[len(rel) + 1:]).translation()[:2]
-            if rel == "next to":
-                return bool(0.04 < np.hypot(*d) < 0.3)
-            along, across = d @ (dx, dy), abs(d @ (-dy, dx))
-            return bool(0.04 < along < 0.3 and across < 0.1)
+def state_satisfies(state: FinalState, entry: dict) -> bool:
+    """Whether the final physical ``state`` satisfies one acceptable entry, as a person
+    would judge it: in a bin or drawer = inside its walls on its floor; on a plate = upright
+    on it; a hold place = held by an arm that serves it; "<relation> X" = there, upright
+    on the table (not stacked on anything); an object X ("on X", "in X") = resting on X,
+    or on one of the moved objects that does."""
+    layout = station_layout(state.station)
+    target, objs = entry["target"], entry_objects(entry)
+    places = [q for q in layout.places if q.name == target]
+    if places:
+        def ok(q, n):
+            o = state.objects[n]
+            if q.hold:
+                return _held_for(o, q, entry.get("arm"))
+            if any(b.name == f"{q.name}/floor" for b in layout.fixtures):
+                return _in_container(layout, q, n, o)
+            return _on_surface(q, n, o)
+        return all(any(ok(q, n) for q in places) for n in objs)
+    for rel in RELATIONS:
+        if target.startswith(rel + " ") and target[len(rel) + 1:] in state.objects:
+            ref = state.objects[target[len(rel) + 1:]]
+            return all(_by_relation(rel, ref, n, state.objects[n]) for n in objs)
     ref = target[3:] if target.startswith(("on ", "in ")) else target
-    r = station.object_pose(context, ref).translation()
-    return bool(np.hypot(*(p[:2] - r[:2])) < 0.07 and p[2] > r[2] - 0.01)
+    return _on_object(ref, objs, state)
+
+
+def goal_reached(scenario: Scenario, actions: tuple[Action, ...], state: FinalState) -> bool:
+    """Task success of carrying out ``actions``: all were done, and the final state meets
+    the goal of each of their steps."""
+    setting = get_setting(scenario.setting)
+    return state.completed and all(
+        any(state_satisfies(state, e) for e in setting.acceptable_at(scenario, actions[:t]))
+        for t in range(len(actions)))
 
 
 def _judge(scenario: Scenario, decisions: tuple[Decision, ...], history: tuple[Action, ...],
            finished: str, station: Station, context) -> tuple[bool, bool]:
     """Plan success: every step chose an acceptable action (carried out or not). Task
-    success: the episode completed and the final state satisfies each step's goal."""
+    success: the episode completed every step and the final state satisfies each goal."""
     setting = get_setting(scenario.setting)
     steps = max(setting.STEPS, 1)
     chosen = tuple(d.action for d in decisions)
     plan_ok = len(chosen) == steps and all(
         is_acceptable(a, setting.acceptable_at(scenario, chosen[:t])) for t, a in enumerate(chosen))
-    task_ok = all(any(entry_satisfied(station, context, e) for e in setting.acceptable_at(scenario, history[:t]))
-                  for t in range(steps)) and finished == "all steps done"
+    task_ok = len(history) == steps and goal_reached(scenario, history, snapshot(station, context, finished))
     return plan_ok, task_ok
 
 

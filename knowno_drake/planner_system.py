@@ -22,7 +22,9 @@ from typing import Any, Callable
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from calibration.conformal import CalibrationArtifact, needs_help
+from calibration.conformal import CalibrationArtifact
+from calibration.methods import decide as decide_step
+from calibration.methods import scores_of
 from calibration.records import Record
 from planners.actions import Action, Observation
 from planners.llm.grammar import render_action
@@ -87,6 +89,7 @@ class Decision:
     mcqa: Any  # the MCQAResult
     prediction_set: tuple[str, ...]
     asked: bool
+    why: str
     llm_s: float
     cp_s: float
     answer: HumanResponse | None = None
@@ -122,18 +125,18 @@ class PlannerConfig:
 
 def decide(cfg: PlannerConfig, observation: Observation, instruction: str,
            history: tuple[Action, ...], step: int) -> Decision:
-    """Score the options with MCQA and build the conformal set; ask unless it is actionable."""
+    """Score the options with MCQA, then the one conformal decision (calibration.methods.decide)
+    on the scores the artifact was fitted on."""
     t0 = time.perf_counter()
     result = cfg.mcqa(setting=cfg.setting, objects=list(observation.object_names),
                       instruction=instruction, places=list(cfg.places or observation.places) or None,
                       history=tuple(history), seed=cfg.seed + step)
     t1 = time.perf_counter()
-    pred = cfg.artifact.prediction_set(result.scores)
-    asked = needs_help(pred, result.not_listed) or result.actions.get(pred[0]) is None
+    d = decide_step(scores_of(result, cfg.artifact.score_field), cfg.artifact, result.actions)
     t2 = time.perf_counter()
-    return Decision(step=step, mcqa=result, prediction_set=tuple(pred), asked=asked,
+    return Decision(step=step, mcqa=result, prediction_set=d.set, asked=d.help, why=d.why,
                     llm_s=t1 - t0, cp_s=t2 - t1,
-                    action=None if asked else result.actions[pred[0]])
+                    action=None if d.help else result.actions[d.chosen])
 
 
 class KnowNoPlanner(LeafSystem):
@@ -223,6 +226,18 @@ def _answer_text(resp: HumanResponse | None, setting: str) -> str | None:
     return resp.label if resp.action is None else f"unlisted: {render_action(resp.action, setting)}"
 
 
+def step_actions(actions: dict[str, Action | None]) -> dict[str, dict | None]:
+    """Each label's action as record data (calibration.records.StepAction), None where none."""
+    return {k: None if a is None else {"objects": list(a.objects), "target": a.target, "arm": a.arm}
+            for k, a in actions.items()}
+
+
+def record_step(result, true: list[str]) -> dict:
+    """An MCQAResult as a record step, with the parsed action of each label (what decide()
+    reads offline to tell an option it cannot act on)."""
+    return {**result.to_step(true), "actions": step_actions(result.actions)}
+
+
 def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
                         true_labels: Callable[[Decision], list[str]], meta: dict | None = None) -> Record:
     """The episode's decisions as one calibration record (docs/design.md), ready to re-calibrate.
@@ -230,9 +245,9 @@ def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
     ``true_labels(decision)`` gives the acceptable labels of that step (e.g. from the
     scenario); the prompt hash, set and outcome of each step go to ``meta["decisions"]``.
     """
-    steps = [d.mcqa.to_step(true_labels(d)) for d in decisions]
+    steps = [record_step(d.mcqa, true_labels(d)) for d in decisions]
     log = [{"step": d.step, "prompt_sha256": d.mcqa.prompt_sha256, "set": list(d.prediction_set),
-            "asked": d.asked, "answer": _answer_text(d.answer, d.mcqa.setting),
+            "asked": d.asked, "why": d.why, "answer": _answer_text(d.answer, d.mcqa.setting),
             "action": None if d.action is None else render_action(d.action, d.mcqa.setting), "outcome": d.outcome}
            for d in decisions]
     return Record(id=id, steps=steps, meta={**(meta or {}), "decisions": log})

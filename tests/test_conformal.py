@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from scipy.stats import beta
 
 from calibration.conformal import (ConformalCalibrator, conditional_epsilon, conformal_quantile,
-                                   min_calibration_size, needs_help, prediction_set, quantile_rank)
+                                   min_calibration_size, prediction_set, quantile_rank)
 from calibration.errors import InputError
 from calibration.records import Record, Step
 from calibration.synthetic import synthetic_records, synthetic_scores
@@ -74,13 +74,6 @@ def test_bad_levels_are_rejected(bad):
         ConformalCalibrator(bad)
     with pytest.raises(InputError, match="delta"):
         ConformalCalibrator(0.1, bad)
-
-
-def test_help_rule():
-    assert not needs_help(["A"], "E")
-    assert needs_help(["E"], "E")  # the lone "not listed" option cannot be acted on
-    assert needs_help(["A", "B"], "E") and needs_help([], "E")
-    assert not needs_help(["E"], None)
 
 
 def test_multilabel_operator_takes_the_best_true_label():

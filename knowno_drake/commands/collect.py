@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 from contextlib import ExitStack, contextmanager
+from pathlib import Path
 
 from calibration.atomic import check_output, reading
+from calibration.errors import InputError
 from knowno_drake.collect import backend_config, collect
 from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.mcqa import add_formulation_arg
@@ -111,8 +113,21 @@ def register(sub) -> None:
         "acceptable) and append one calibration record per scenario, with the baselines' fields. "
         "Rerunning with the same --out appends only the scenarios still missing.")
     add_scenario_options(p)
-    p.add_argument("--out", required=True, metavar="RECORDS.jsonl",
-                   help="calibration records file (appended to; created if missing)")
+    p.add_argument("--out", metavar="RECORDS.jsonl",
+                   help="calibration records file (appended to; created if missing); with "
+                   "--update, where the updated records go (default: rewrite the --update file)")
+    p.add_argument("--update", metavar="RECORDS.jsonl",
+                   help="instead of running the LLM, update these records of the --scenarios (or "
+                   "the sampled --n/--seed ones): each step's parsed option actions and, with "
+                   "--execute, which acceptable options succeed in physics. Written once all "
+                   "work is done (an interruption leaves the file as it was)")
+    p.add_argument("--execute", action="store_true",
+                   help="with --update: run each acceptable option of each step through motion "
+                   "planning and physics in the station, and record in the step's 'executes' "
+                   "the ones that reach the goal (the true sets of execution-aware calibration)")
+    p.add_argument("--cache", metavar="FILE",
+                   help="with --execute: the journal of simulated final states (resumable; "
+                   "default: the records file with .executions.jsonl for .jsonl)")
     p.add_argument("--save-scenarios", metavar="FILE",
                    help="also write the scenarios (JSONL or .yaml), e.g. to run their physics "
                    "episodes later with 'knowno evaluate --records ... --scenarios FILE'")
@@ -120,6 +135,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    if args.update:
+        return run_update(args)
+    if args.execute:
+        raise InputError("--execute needs --update RECORDS (the records whose options run)",
+                         field="execute")
+    if not args.out:
+        raise InputError("say where the records go: --out RECORDS.jsonl", field="out")
     out = check_output(args.out, inputs={"scenarios": args.scenarios,
                                          "backend config": backend_file(args)}, append=True)
     if args.save_scenarios:
@@ -138,4 +160,39 @@ def run(args) -> int:
     if args.save_scenarios:
         write_scenarios(args.save_scenarios, scenarios)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
+    return 0
+
+
+def cache_path(records: str) -> Path:
+    """The default execution cache of a records file."""
+    p = Path(records)
+    return p.with_name(p.name.removesuffix(".jsonl") + ".executions.jsonl")
+
+
+def run_update(args) -> int:
+    from calibration.atomic import atomic_write
+    from calibration.records import load_records
+    from knowno_drake.collect import update_records
+    from knowno_drake.execute import ExecutionCache
+
+    cache = Path(args.cache) if args.cache else cache_path(args.update)
+    out = Path(args.out or args.update)
+    if args.out:
+        check_output(args.out, inputs={"records (--update)": args.update, "scenarios": args.scenarios})
+    records = load_records(args.update)
+    scenarios = {s.id: s for s in load_scenarios(args)}
+    execute = None
+    if args.execute:
+        check_output(cache, option="--cache", append=True,
+                     inputs={"records (--update)": args.update, "scenarios": args.scenarios})
+        execute = (ExecutionCache(cache), make_executor(args.executor or "process", args.workers,
+                                                        args.ray_address))
+    runs = sum(len(s.true) for r in records for s in r.steps)  # at most: repeats run once
+    with lazy_progress(f"execute {args.setting}", runs) as advance:
+        updated = update_records(records, scenarios, execute=execute, progress=advance)
+    with atomic_write(out) as f:
+        f.write("".join(r.to_json_line() + "\n" for r in updated))
+    executed = sum(len(s.executes) for r in updated for s in r.steps if s.executes is not None)
+    print(f"{len(updated)} records updated -> {out}" +
+          (f"; {executed} acceptable options execute (states in {cache})" if execute else ""))
     return 0

@@ -1,0 +1,221 @@
+"""Physics of given actions, without the LLM: scenario + actions -> the final physical state.
+
+:func:`execute` builds the scenario's station, feeds the actions one after another to the
+executive (motion planning, trajectory streaming, suction) and simulates until the last
+one is done or one fails. It returns a :class:`FinalState` snapshot (object poses and held
+objects), which :func:`knowno_drake.episode.state_satisfies` judges without the plant, so
+a stored snapshot can be re-judged. :class:`ExecutionCache` runs each distinct
+(scenario, actions, seed) once, journalled on disk (resumable), on any executor.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Sequence
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+
+from calibration.errors import InputError
+from planners.actions import Action
+from knowno_drake.collect import Journal
+from knowno_drake.planner_system import ExecutionStatus, PlannedAction
+from knowno_drake.provenance import code_version
+from knowno_drake.scenarios.base import Scenario
+
+SIM_S_PER_ACTION = 30.0  # an action that has not ended after this long is cut off
+CHUNK_S = 0.25
+
+
+@dataclass(frozen=True)
+class ObjectState:
+    """An object at the end: its centre (world, m), the world-z row of its rotation (how
+    far each body axis points up) and which arm holds it ("left"/"right", "" for a one-arm
+    station, None when it is not held)."""
+
+    position: tuple[float, float, float]
+    z_row: tuple[float, float, float]
+    held_by: str | None = None
+
+
+@dataclass(frozen=True)
+class FinalState:
+    station: str
+    objects: dict[str, ObjectState]
+    finish: str  # "all steps done" or why it stopped
+
+    @property
+    def completed(self) -> bool:
+        return self.finish == "all steps done"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FinalState":
+        return cls(d["station"], {k: ObjectState(tuple(v["position"]), tuple(v["z_row"]), v["held_by"])
+                                  for k, v in d["objects"].items()}, d["finish"])
+
+
+def snapshot(station, context, finish: str) -> FinalState:
+    """The final state of ``station`` in the root ``context``."""
+    held = {}
+    for r in station.robots:
+        obj = station.held_object(context, r.name)
+        if obj is not None:
+            held[obj] = r.side or ""
+    objects = {}
+    for name in station.object_bodies:
+        X = station.object_pose(context, name)
+        objects[name] = ObjectState(tuple(round(float(v), 5) for v in X.translation()),
+                                    tuple(round(float(v), 5) for v in X.rotation().matrix()[2]),
+                                    held.get(name))
+    return FinalState(station.scenario.station, objects, finish)
+
+
+@dataclass(frozen=True)
+class _ReplayState:
+    index: int = 0  # the action being carried out
+    finish: str | None = None
+
+
+class ActionReplay(LeafSystem):
+    """Sends ``actions`` to the executive in order, each after the last is done; stops at
+    the first failure. Ports: input ``execution_status``, output ``action``."""
+
+    def __init__(self, actions: Sequence[Action], period_s: float = 0.05):
+        super().__init__()
+        self._actions = tuple(actions)
+        self._status = self.DeclareAbstractInputPort("execution_status", AbstractValue.Make(None))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(_ReplayState()))
+        self.DeclareAbstractOutputPort("action", lambda: AbstractValue.Make(None), self._action,
+                                       prerequisites_of_calc={self.abstract_state_ticket(self._state)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+
+    def replay_state(self, context) -> _ReplayState:
+        return context.get_abstract_state(self._state).get_value()
+
+    def _action(self, context, out) -> None:
+        s = self.replay_state(context)
+        out.set_value(None if s.finish else
+                      PlannedAction(s.index + 1, s.index, self._actions[s.index], None, asked=False))
+
+    def _update(self, context, state) -> EventStatus:
+        s = self.replay_state(context)
+        st: ExecutionStatus | None = self._status.Eval(context)
+        if s.finish or st is None or st.action_id != s.index + 1 or st.state == "running":
+            return EventStatus.Succeeded()
+        if st.state == "done":
+            nxt = _ReplayState(s.index + 1, "all steps done" if s.index + 1 == len(self._actions) else None)
+        else:
+            nxt = replace(s, finish=f"execution failed: {st.reason}")
+        state.get_mutable_abstract_state(self._state).set_value(nxt)
+        return EventStatus.Succeeded()
+
+
+def execute(scenario: Scenario, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
+    """Carry out ``actions`` in ``scenario``'s station (objects placed with ``seed``): the
+    final state and the timings."""
+    from planners.motion.planner import planner_for
+    from station.builder import build_station
+    from station.layout import planning_scene
+    from knowno_drake.episode import station_scenario
+    from knowno_drake.executive import Executive, Robot, object_sizes
+
+    if not actions:
+        raise InputError("nothing to execute: no actions", field="actions")
+    t0 = time.perf_counter()
+    station = build_station(station_scenario(scenario, seed=seed))
+    name = station.scenario.station
+    b = DiagramBuilder()
+    sd = b.AddSystem(station.diagram)
+    replay = b.AddSystem(ActionReplay(actions))
+    executive = b.AddSystem(Executive(planner_for(name, planning_scene(name)),
+                                      [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
+                                      object_sizes(scenario.objects)))
+    b.Connect(sd.GetOutputPort("observation"), executive.GetInputPort("observation"))
+    b.Connect(replay.GetOutputPort("action"), executive.GetInputPort("action"))
+    b.Connect(executive.GetOutputPort("execution_status"), replay.GetInputPort("execution_status"))
+    for r in station.robots:
+        g = station.grippers[r.name]
+        b.Connect(sd.GetOutputPort(f"{r.name}.state_estimated"), executive.GetInputPort(f"{r.name}.state_estimated"))
+        b.Connect(executive.GetOutputPort(f"{r.name}.position"), sd.GetInputPort(f"{r.name}.position"))
+        b.Connect(executive.GetOutputPort(f"{g}.command"), sd.GetInputPort(f"{g}.command"))
+        b.Connect(sd.GetOutputPort(f"{g}.grasped"), executive.GetInputPort(f"{g}.grasped"))
+    simulator = Simulator(b.Build())
+    context = simulator.get_mutable_context()
+    rc = replay.GetMyContextFromRoot(context)
+    limit = SIM_S_PER_ACTION * len(actions)
+    while replay.replay_state(rc).finish is None and context.get_time() < limit:
+        simulator.AdvanceTo(context.get_time() + CHUNK_S)
+    finish = replay.replay_state(rc).finish or f"cut off after {limit:g} s of simulated time"
+    plans = executive.exec_state(executive.GetMyContextFromRoot(context)).plans
+    timings = {"plan_s": sum(p.solve_time_s for p in plans), "sim_time_s": context.get_time(),
+               "total_s": time.perf_counter() - t0}
+    return snapshot(station, context, finish), timings
+
+
+def action_key(action: Action) -> dict:
+    return {"objects": list(action.objects), "target": action.target, "arm": action.arm}
+
+
+@dataclass(frozen=True)
+class ExecTask:
+    """One distinct execution: picklable for executors."""
+
+    scenario: Scenario
+    actions: tuple[Action, ...]
+    seed: int
+
+    @property
+    def key(self) -> str:
+        text = json.dumps({"scenario": self.scenario.to_dict(), "seed": self.seed,
+                           "actions": [action_key(a) for a in self.actions]}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def run_task(task: ExecTask) -> dict:
+    """A journal line's content for ``task`` (top level: runs in worker processes)."""
+    state, timings = execute(task.scenario, task.actions, task.seed)
+    return {"key": task.key, "id": task.scenario.id, "seed": task.seed,
+            "actions": [action_key(a) for a in task.actions], "state": state.to_dict(),
+            "timings": timings, "code": code_version()}
+
+
+class ExecutionCache:
+    """Final states by :attr:`ExecTask.key`, journalled in ``path`` (JSONL)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+        def parse(line: str, n: int):
+            try:
+                row = json.loads(line)
+                return row["key"], row
+            except (json.JSONDecodeError, KeyError, TypeError):
+                raise InputError("not an execution line (the file is not an execution cache)",
+                                 path=str(self.path), line=n) from None
+        self._journal = Journal(self.path, parse)
+        self.rows = dict(self._journal.entries)
+
+    def run(self, tasks: Sequence[ExecTask], executor, progress=lambda n=1: None) -> None:
+        """Run the tasks not yet cached (each distinct one once), journalling each at once."""
+        todo = list({t.key: t for t in tasks if t.key not in self.rows}.values())
+        progress(len({t.key for t in tasks}) - len(todo))
+        with self._journal:
+            for _, row in executor.run(run_task, todo):
+                self._journal.append(json.dumps(row))
+                self.rows[row["key"]] = row
+                progress(1)
+
+    def state(self, task: ExecTask) -> FinalState:
+        return FinalState.from_dict(self.rows[task.key]["state"])
+
+    def code_versions(self) -> list[dict]:
+        """The distinct code versions that produced the cached states."""
+        seen = {json.dumps(r["code"], sort_keys=True) for r in self.rows.values()}
+        return [json.loads(c) for c in sorted(seen)]
