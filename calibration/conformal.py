@@ -220,6 +220,11 @@ class ConformalCalibrator:
         n = kappa.size
         eps_hat = self.epsilon if self.delta is None else conditional_epsilon(n, self.epsilon, self.delta)
         qhat = conformal_quantile(kappa, eps_hat)
+        if not math.isfinite(qhat):
+            empty = int(np.sum(~np.isfinite(kappa)))
+            raise InputError(f"{empty} of {n} calibration scenarios have no true option (truth "
+                             f"{self.truth!r}), more than epsilon_hat={eps_hat:.4g} allows: no "
+                             f"prediction set reaches {1 - self.epsilon:.4g}", field="epsilon")
         return CalibrationArtifact(
             qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
             method=self.method, score_field=SCORE_FIELDS[self.method], truth=self.truth,

@@ -147,9 +147,9 @@ class Step(BaseModel):
 
     def true_score(self, field: str = "scores", truth: str = "plan") -> float:
         """Score of the best-scored true label (the multi-label operator beta, appendix A3);
-        0 when no label is true."""
+        -inf when no label is true (no set can hold one)."""
         scores = getattr(self, field)
-        return max((scores[y] for y in self.true_labels(truth)), default=0.0)
+        return max((scores[y] for y in self.true_labels(truth)), default=-math.inf)
 
 
 def _require_known(names: Iterable[str], labels, field: str) -> None:
@@ -205,7 +205,8 @@ class Record(BaseModel):
         return all(step.true is not None for step in self.steps)
 
     def nonconformity(self, field: str = "scores", truth: str = "plan") -> float:
-        """``1 - min_t max_{y in true_t} f_t(y)`` (appendix A2-A4)."""
+        """``1 - min_t max_{y in true_t} f_t(y)`` (appendix A2-A4); inf when a step has no
+        true label (with ``truth="execution"``: no acceptable option executes)."""
         return 1.0 - min(step.true_score(field, truth) for step in self.steps)
 
     @property

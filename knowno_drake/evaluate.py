@@ -2,9 +2,12 @@
 
 The work is split into :class:`JudgeTask` chunks (a fitted rule and some test records)
 that any executor runs; each judged record is journalled at once (``outcomes.jsonl``),
-so a rerun with the same inputs resumes. At plan level success is judged from the chosen
-action; with physics, each test scenario of KnowNo also runs as an episode in the
-station (:func:`episode_success`), whose final physical state decides task success.
+so a rerun with the same inputs resumes. Plan success is judged from the chosen action.
+With physics, every method's executed actions (what it acted on, or the simulated human's
+pick from its set), replayed from the record's own options with the record's seed (no LLM
+call), run in the station (knowno_drake.execute): each distinct (scenario, actions) once,
+in a resumable on-disk cache, on the executor. The final physical state decides task
+success (knowno_drake.episode.goal_reached); a failed plan fails the task unsimulated.
 """
 from __future__ import annotations
 
@@ -18,7 +21,8 @@ from pathlib import Path
 from calibration.atomic import atomic_write
 from calibration.errors import InputError
 from calibration.conformal import SCORE_FIELDS
-from calibration.methods import RecordOutcome, StepDecision, check_fields, judge, make_rule
+from calibration.methods import (RecordOutcome, StepDecision, check_fields, executed_label, judge,
+                                 make_rule)
 from calibration.metrics import summarize
 from calibration.records import Record, dataset_sha256
 from calibration.sweep import split, sweep
@@ -29,54 +33,61 @@ from knowno_drake.scenarios.base import Scenario
 SWEEP_EPSILONS = tuple(round(0.02 * i, 2) for i in range(1, 31))  # 0.02 .. 0.60, as figure 3
 
 
-PHYSICS_METHODS = ("knowno",)  # the station's planner runs the KnowNo set
-
-
 @dataclass(frozen=True)
 class JudgeTask:
-    """Judge ``records`` with ``rule``; with ``scenarios``, run each plan in the station."""
+    """Judge ``records`` with ``rule`` at plan level."""
 
     method: str
     rule: object
     records: tuple[Record, ...]
-    scenarios: tuple[Scenario, ...] | None = None
-    backend: str | None = None  # BackendConfig JSON for the episodes' LLM
-    seed: int = 0
-
-
-def episode_success(task: JudgeTask, scenario: Scenario) -> bool:
-    """Task success of one episode: the KnowNo planner, live MCQA, the simulated human.
-
-    The episode re-runs MCQA with the record's seeds, so its decisions are the record's
-    when the LLM is deterministic; the physical end state decides.
-    """
-    from knowno_drake.collect import backend_for, scenario_seed
-    from knowno_drake.episode import backend_mcqa, run_episode
-    from planners.llm.questions import help_question
-
-    result = run_episode(scenario, artifact=task.rule.artifact,
-                         mcqa=backend_mcqa(backend_for(task.backend)), question=help_question,
-                         seed=scenario_seed(task.seed, scenario.id))
-    return bool(result.task_success)
 
 
 def judge_chunk(task: JudgeTask) -> list[dict]:
     """Outcomes of one chunk, as journal-ready dicts (top-level: picklable for executors)."""
-    rows = []
-    for i, record in enumerate(task.records):
-        outcome = judge(record, task.rule)
-        if task.scenarios is not None:  # a failed plan fails the task: no need to simulate
-            ok = outcome.plan_success and episode_success(task, task.scenarios[i])
-            outcome = RecordOutcome(outcome.id, outcome.steps, outcome.plan_success,
-                                    outcome.covered, ok)
-        rows.append({"method": task.method, **asdict(outcome)})
-    return rows
+    return [{"method": task.method, **asdict(judge(record, task.rule))} for record in task.records]
 
 
 def outcome_from_dict(d: dict) -> RecordOutcome:
     steps = tuple(StepDecision(None if s["set"] is None else tuple(s["set"]), s["help"],
-                               s["chosen"]) for s in d["steps"])
+                               s["chosen"], s.get("why", "")) for s in d["steps"])
     return RecordOutcome(d["id"], steps, d["plan_success"], d["covered"], d["task_success"])
+
+
+def executed_actions(record: Record, outcome: RecordOutcome, scenario: Scenario) -> tuple:
+    """The actions a plan-successful outcome carries out, step by step: the option acted on
+    or the human's pick (the human's own action for "not listed")."""
+    from knowno_drake.collect import _step_actions, label_action
+
+    done = ()
+    for step, d in zip(record.steps, outcome.steps):
+        done = done + (label_action(step, _step_actions(step, scenario), executed_label(step, d),
+                                    scenario, done),)
+    return done
+
+
+def physical_outcomes(test: Sequence[Record], outcomes: dict, methods: Sequence[str],
+                      scenarios: dict[str, Scenario], cache, executor,
+                      progress: Callable[[int], None] = lambda n=1: None) -> dict:
+    """``outcomes`` by (method, id) with task success from physics: each plan-successful
+    outcome's actions run in the station (cached: each distinct run once)."""
+    from knowno_drake.collect import station_seed
+    from knowno_drake.episode import goal_reached
+    from knowno_drake.execute import ExecTask
+
+    tasks = {}
+    for m in methods:
+        for r in test:
+            o = outcomes[m, r.id]
+            if o.plan_success:
+                s = scenarios[r.id]
+                tasks[m, r.id] = ExecTask(s, executed_actions(r, o, s), station_seed(r))
+    cache.run(list(tasks.values()), executor, progress)
+    out = {}
+    for (m, rid), o in outcomes.items():
+        t = tasks.get((m, rid))
+        ok = t is not None and goal_reached(t.scenario, t.actions, cache.state(t))
+        out[m, rid] = RecordOutcome(o.id, o.steps, o.plan_success, o.covered, ok)
+    return out
 
 
 def _chunks(items: Sequence, size: int) -> list[tuple]:
@@ -112,53 +123,63 @@ def calibration_and_test(records: Sequence[Record], calibrate_on: int, seed: int
 
 def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
-             test_records: Sequence[Record] | None = None,
-             scenarios: dict[str, Scenario] | None = None, backend: str | None = None,
-             chunk: int | None = None, plots: bool = True,
-             progress: Callable[[int], None] = lambda n=1: None) -> dict:
+             physics_executor=None, test_records: Sequence[Record] | None = None,
+             scenarios: dict[str, Scenario] | None = None, cache: str | Path | None = None,
+             truth: str = "plan", chunk: int | None = None, plots: bool = True,
+             progress: Callable[[int], None] = lambda n=1: None,
+             physics_progress: Callable[[int], None] = lambda n=1: None) -> dict:
     """Judge every method on the test records; write and return the summary keyed by method.
 
     The test records are the rest of the seeded split of ``records``, or ``test_records``.
+    Conformal methods calibrate with the true sets of ``truth`` ("plan": acceptable;
+    "execution": acceptable and executing, from the records' ``executes`` fields).
 
     Writes ``summary.json`` and ``report.md`` to ``out``, and the plots unless ``plots``
     is false (the epsilon sweep behind them is the costly part on large test sets).
 
-    ``scenarios`` (by record id) with ``backend`` (BackendConfig JSON) turn on physics
-    episodes for the test records of the methods in PHYSICS_METHODS; the others stay at
-    plan level (their task success is their plan success).
+    ``scenarios`` (by record id) turn on physics for every method: task success is then
+    physical, from final states simulated into ``cache`` (default ``out/executions.jsonl``)
+    on ``physics_executor`` (default ``executor``, which judges plans).
     """
+    from knowno_drake.execute import ExecutionCache
+
     out = Path(out)
     cal, test = calibration_and_test(records, calibrate_on, seed, test_records)
     check_fields(cal, [m for m in methods if m in SCORE_FIELDS])
     check_fields(test, methods)
-    rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal) for m in methods}
+    rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal, truth=truth)
+             for m in methods}
     if scenarios is not None:
         missing = [r.id for r in test if r.id not in scenarios]
         if missing:
             raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
                              "none (pass its --scenarios file, or use --no-physics)")
     key = run_key([*records, *(test_records or ())], calibrate_on=calibrate_on,
-                  epsilon=epsilon, delta=delta, seed=seed, physics=scenarios is not None)
+                  epsilon=epsilon, delta=delta, seed=seed, truth=truth)
     journal = _journal(out / "outcomes.jsonl", key)
     done = dict(kv for kv in journal.entries if kv is not None)
     tasks = []
     for m in methods:
-        physics = scenarios is not None and m in PHYSICS_METHODS
         todo = [r for r in test if (m, r.id) not in done]
-        for part in _chunks(todo, chunk or (1 if physics else max(1, math.ceil(len(test) / 8)))):
-            tasks.append(JudgeTask(m, rules[m], part, backend=backend, seed=seed,
-                                   scenarios=tuple(scenarios[r.id] for r in part) if physics
-                                   else None))
+        for part in _chunks(todo, chunk or max(1, math.ceil(len(test) / 8))):
+            tasks.append(JudgeTask(m, rules[m], part))
     progress(len(methods) * len(test) - sum(len(t.records) for t in tasks))
     with journal:
         for _, rows in executor.run(judge_chunk, tasks):
             journal.append(*(json.dumps({"key": key, **row}) for row in rows))
             done.update(_keyed(row) for row in rows)
             progress(len(rows))
-    summary = {m: _summary([done[(m, r.id)] for r in test], rules[m], epsilon) for m in methods}
     config = {"calibrate_on": len(cal), "epsilon": epsilon, "delta": delta, "seed": seed,
-              "n_test": len(test), "physics": [m for m in methods if m in PHYSICS_METHODS]
-              if scenarios is not None else []}
+              "n_test": len(test), "truth": truth, "physics": scenarios is not None}
+    if scenarios is not None:
+        cache = ExecutionCache(cache or out / "executions.jsonl")
+        done = physical_outcomes(test, {(m, r.id): done[m, r.id] for m in methods for r in test},
+                                 methods, scenarios, cache, physics_executor or executor,
+                                 physics_progress)
+        config["simulated_by"] = cache.code_versions()
+    summary = {m: {**_summary([done[(m, r.id)] for r in test], rules[m], epsilon),
+                   "task_success_from": "physics" if scenarios is not None else "plan"}
+               for m in methods}
     write_outputs(out, summary, cal if plots else None, test, methods, epsilon=epsilon,
                   delta=delta, config=config)
     return summary
@@ -186,7 +207,7 @@ def _summary(outcomes: list[RecordOutcome], rule, epsilon: float) -> dict:
     s = summarize(outcomes, epsilon)
     artifact = getattr(rule, "artifact", None)
     if artifact is not None:
-        s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat)
+        s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat, truth=artifact.truth)
     return s
 
 

@@ -18,7 +18,7 @@ from knowno_drake.plots import LABELS
 
 # What evaluate writes in its --out directory (records.jsonl only when it collects them).
 WRITES = ("outcomes.jsonl", "summary.json", "report.md", "success_vs_set_size.png",
-          "success_vs_help.png", "deviation.png")
+          "success_vs_help.png", "deviation.png", "executions.jsonl")
 
 
 def register(sub) -> None:
@@ -28,8 +28,11 @@ def register(sub) -> None:
         "--calibrate-on of them and judge every method on the rest. Writes DIR/summary.json "
         "(keyed by method: task_success, plan_success, set_size, help_rate, help_rate_trial, "
         "deviation, with 95% Wilson intervals), DIR/report.md and the paper's plots. Scenarios "
-        "without --records are first labelled with MCQA into DIR/records.jsonl. Resumable: a "
-        "rerun with the same inputs continues where it stopped.")
+        "without --records are first labelled with MCQA into DIR/records.jsonl. Without "
+        "--no-physics, every method's executed actions run in the station (replaying the "
+        "records' options and seeds, no LLM call; cached in DIR/executions.jsonl or --cache) "
+        "and task success is physical. Resumable: a rerun with the same inputs continues "
+        "where it stopped.")
     add_scenario_options(p)
     p.add_argument("--records", metavar="RECORDS.jsonl",
                    help="calibration records from 'knowno collect' (skips the LLM); with "
@@ -48,9 +51,18 @@ def register(sub) -> None:
                    help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, "
                    "rawprob, perplexity (default knowno,simple,nohelp)")
     p.add_argument("--no-physics", action="store_true",
-                   help="judge success from the chosen action (plan level), without simulating; "
-                   "otherwise KnowNo's test scenarios run as episodes in the station (the other "
-                   "methods stay at plan level)")
+                   help="judge task success from the chosen action (plan level), without "
+                   "simulating; otherwise every method's chosen action (or the simulated human's "
+                   "pick from its set) is carried out in the station and the final physical "
+                   "state decides")
+    p.add_argument("--truth", choices=("plan", "execution"), default="plan",
+                   help="the true sets conformal methods calibrate on: 'plan' (acceptable "
+                   "options, the paper's) or 'execution' (acceptable options that also executed "
+                   "in physics: the records' 'executes' fields from 'knowno collect --update "
+                   "--execute'); default plan")
+    p.add_argument("--cache", metavar="FILE",
+                   help="the journal of simulated final states to reuse and extend "
+                   "(default DIR/executions.jsonl)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(run=run)
 
@@ -82,12 +94,8 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
     if args.no_physics:
         return records, None
     if scenarios is None:
-        raise InputError("physics episodes need the scenarios: add --scenarios FILE, "
-                         "or use --no-physics", field="no-physics")
-    if any(r.meta.get("options_mode", "grounded") != "grounded" for r in records):
-        raise InputError("physics episodes run the station's planner, which grounds its "
-                         "options; these records were collected with generated options "
-                         "(use --no-physics)", field="no-physics")
+        raise InputError("physics episodes need the scenarios: add --scenarios FILE (those of "
+                         "the test records), or use --no-physics", field="no-physics")
     return records, {s.id: s for s in scenarios}
 
 
@@ -103,8 +111,8 @@ def run(args) -> int:
     if args.calibrate_on is None and not args.test_records:
         raise InputError("say how many scenarios calibrate: --calibrate-on N", field="calibrate-on")
     baselines = baselines_arg(args)
-    if args.scenarios or not args.records:
-        backend_arg(args)  # validated before any work: the LLM or the episodes use it
+    if not args.records:
+        backend_arg(args)  # validated before any work: the LLM labels the scenarios
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     records, scenarios = _inputs(args, out, executor, baselines)
     provenance = common_provenance(records, args.records or str(out / "records.jsonl"))
@@ -114,19 +122,24 @@ def run(args) -> int:
         check_same(provenance, common_provenance(test_records, args.test_records),
                    expected_from=args.records, got_from=args.test_records)
     calibrate_on = len(records) if args.calibrate_on is None else args.calibrate_on
-    if args.executor is None and scenarios is None:
-        executor = make_executor("serial")  # plan level: cheaper than starting workers
-    backend = None if scenarios is None else backend_arg(args)
+    if args.cache:
+        check_output(args.cache, option="--cache", append=True,
+                     inputs={"records": args.records, "test records": args.test_records,
+                             "scenarios": args.scenarios})
     n_test = len(test_records) if test_records else len(records) - calibrate_on
     with lazy_progress(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance, \
+            lazy_progress(f"physics {args.setting}", len(methods) * max(n_test, 0)) as physics, \
             located(args.records or out / "records.jsonl"):
         summary = evaluate(records, methods, calibrate_on=calibrate_on, epsilon=args.epsilon,
-                           delta=args.delta, seed=args.seed, out=out, executor=executor,
-                           test_records=test_records, scenarios=scenarios, backend=backend,
-                           progress=advance)
+                           delta=args.delta, seed=args.seed, out=out,
+                           executor=make_executor("serial") if args.executor is None else executor,
+                           physics_executor=executor, test_records=test_records,
+                           scenarios=scenarios, cache=args.cache, truth=args.truth,
+                           progress=advance, physics_progress=physics)
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
-        print(f"{LABELS.get(m, m):>16}: task success {s['task_success']['value']:.3f}, "
+        print(f"{LABELS.get(m, m):>16}: task success ({s['task_success_from']}) "
+              f"{s['task_success']['value']:.3f}, plan success {s['plan_success']['value']:.3f}, "
               f"set size {size}, help {s['help_rate']['value']:.3f}")
     print(f"{calibrate_on} calibration / {n_test} test -> {out / 'summary.json'}, "
           f"{out / 'report.md'}")

@@ -1,0 +1,52 @@
+"""Physics of given actions in the real station, judged from the final state; the execution
+cache runs each distinct (scenario, actions, seed) once and resumes."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from planners.actions import Action
+from knowno_drake.episode import goal_reached, state_satisfies
+from knowno_drake.execute import ExecTask, ExecutionCache
+from knowno_drake.executors import make_executor
+from test_episode import SCENARIO  # Coke can at the left, asked for the left bin
+
+TO_BIN = Action(("Coke can",), "left bin", "left")
+HAND_OVER = Action(("Coke can",), "hand-over", "left")
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    path = tmp_path_factory.mktemp("exec") / "executions.jsonl"
+    c = ExecutionCache(path)
+    calls = []
+    tasks = [ExecTask(SCENARIO, (TO_BIN,), 0), ExecTask(SCENARIO, (HAND_OVER,), 0),
+             ExecTask(SCENARIO, (TO_BIN,), 0)]
+    c.run(tasks, make_executor("serial"), calls.append)
+    assert calls == [0, 1, 1]  # the repeated task ran once
+    return c, tasks
+
+
+def test_an_object_put_in_the_bin_is_in_the_bin(cache):
+    c, (to_bin, _, _) = cache
+    state = c.state(to_bin)
+    assert state.completed and goal_reached(SCENARIO, to_bin.actions, state)
+    assert not state_satisfies(state, {"object": "Coke can", "target": "right bin"})
+
+
+def test_an_object_held_out_is_not_in_the_bin(cache):
+    c, (_, held, _) = cache
+    state = c.state(held)
+    assert state.completed and state.objects["Coke can"].held_by == "left"
+    assert state_satisfies(state, {"object": "Coke can", "target": "hand-over"})
+    assert not goal_reached(SCENARIO, held.actions, state)  # the scenario asks for the bin
+
+
+def test_the_cache_resumes_without_simulating(cache):
+    c, tasks = cache
+    again, calls = ExecutionCache(c.path), []
+    again.run(tasks, make_executor("serial"), calls.append)
+    assert calls == [2] and len(c.path.read_text().splitlines()) == 2
+    row = json.loads(c.path.read_text().splitlines()[0])
+    assert set(row["code"]) == {"version", "commit", "dirty"} and row["seed"] == 0
