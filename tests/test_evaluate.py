@@ -8,7 +8,7 @@ import pytest
 
 from calibration.errors import InputError
 from calibration.methods import METHODS
-from calibration.records import Record, Step
+from calibration.records import Record, Step, load_records
 from calibration.synthetic import synthetic_records
 from knowno_drake.cli import main
 from knowno_drake.evaluate import evaluate
@@ -141,3 +141,30 @@ def test_separate_test_records_need_only_their_methods_fields(records, tmp_path,
     assert "record 'cal-" in capsys.readouterr().err
     assert main([*base[:5], "--test-records", str(cal_path), *base[7:]]) == 2
     assert "in both the calibration and the test records" in capsys.readouterr().err
+
+
+def test_physics_for_every_method_from_the_records_own_options(tmp_path):
+    """Every method's executed action runs in the real station (replayed from the record,
+    no LLM); each distinct run once, reused by a rerun; physical success <= plan success."""
+    from pathlib import Path
+
+    from knowno_drake.scenarios.io import read_scenarios
+
+    data = Path(__file__).resolve().parent.parent / "data" / "records"
+    cal = load_records(data / "bimanual-cal.jsonl")
+    test = load_records(data / "bimanual-test.jsonl")[:3]
+    scenarios = {s.id: s for s in read_scenarios(data / "bimanual-test-scenarios.jsonl")}
+    methods = ["knowno", "simple", "nohelp", "binary", "prompt"]
+    run = lambda out: evaluate(cal, methods, calibrate_on=len(cal), epsilon=0.15, delta=None,
+                               seed=0, out=out, executor=make_executor("serial"), plots=False,
+                               test_records=test, scenarios={r.id: scenarios[r.id] for r in test},
+                               cache=tmp_path / "executions.jsonl")
+    summary = run(tmp_path / "a")
+    runs = (tmp_path / "executions.jsonl").read_text().splitlines()
+    assert 1 <= len(runs) <= sum(summary[m]["plan_success"]["value"] * 3 for m in methods) + 1e-9
+    for m in methods:
+        s = summary[m]
+        assert s["task_success_from"] == "physics" and s["n"] == 3
+        assert s["task_success"]["value"] <= s["plan_success"]["value"]
+    assert run(tmp_path / "b") == summary
+    assert (tmp_path / "executions.jsonl").read_text().splitlines() == runs
