@@ -1,9 +1,12 @@
-"""Benchmark ``knowno evaluate``: test scenarios judged per second, serial vs. processes.
+"""Benchmark ``knowno evaluate``: test scenarios judged per second, serial vs. processes,
+and physics episodes per second, serial vs. processes vs. a local Ray.
 
 Plan level (``--no-physics``) on synthetic multi-step records, without the plots' epsilon
-sweep; and physics: KnowNo's test scenarios of the collected bimanual records run as
-episodes in the station (live MCQA with the embedded LLM, SQP planning, simulation, the
-simulated human). Prints one line ``evaluate: ...`` (ratios against serial).
+sweep. Physics: the same PHYSICS_EPISODES executions (each acceptable option of the first
+bimanual calibration records, replayed in the station: planning, simulation, the final
+state) through the execution cache into a fresh directory on each executor; the verifier
+is that every executor's final states reach the goal in the same runs. Prints one line
+``evaluate: ...`` and one ``physics: ...`` (ratios against serial).
 """
 from __future__ import annotations
 
@@ -17,7 +20,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from calibration.records import load_records  # noqa: E402
 from calibration.synthetic import synthetic_records  # noqa: E402
-from knowno_drake.collect import backend_config  # noqa: E402
 from knowno_drake.evaluate import evaluate  # noqa: E402
 from knowno_drake.executors import make_executor  # noqa: E402
 from knowno_drake.scenarios.io import read_scenarios  # noqa: E402
@@ -25,30 +27,52 @@ from knowno_drake.scenarios.io import read_scenarios  # noqa: E402
 METHODS = ("knowno", "simple", "nohelp")
 N, CALIBRATE_ON, REPEATS = 3000, 500, 3
 RECORDS = Path(__file__).resolve().parents[1] / "data" / "records"
-PHYSICS_TEST = 6  # bimanual episodes per physics run
+PHYSICS_EPISODES = 8  # bimanual executions per physics run
 
 
 def rate(records, kind: str, workers: int, calibrate_on: int, methods=METHODS,
-         repeats: int = REPEATS, **physics) -> float:
+         repeats: int = REPEATS) -> float:
     """Median judged (method, scenario) pairs per second over ``repeats`` fresh runs."""
     times = []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
             evaluate(records, methods, calibrate_on=calibrate_on, epsilon=0.15, delta=None,
-                     seed=0, out=out, executor=make_executor(kind, workers), plots=False,
-                     chunk=1 if physics else None, **physics)
+                     seed=0, out=out, executor=make_executor(kind, workers), plots=False)
             times.append(time.perf_counter() - t0)
     return len(methods) * (len(records) - calibrate_on) / sorted(times)[len(times) // 2]
 
 
-def physics_inputs():
-    """Collected bimanual records that have a scenario file entry, and those scenarios."""
+def physics_tasks():
+    """Each acceptable option of the first bimanual calibration records, as executions."""
+    from knowno_drake.collect import label_action, record_branch, station_seed
+    from knowno_drake.execute import ExecTask
+
     scenarios = {s.id: s for s in read_scenarios(RECORDS / "bimanual-scenarios.jsonl",
                                                  setting="bimanual")}
-    records = [r for r in load_records(RECORDS / "bimanual-cal.jsonl")
-               if r.id in scenarios]
-    return records, dict(scenarios=scenarios, backend=backend_config("embedded"))
+    tasks = []
+    for r in load_records(RECORDS / "bimanual-cal.jsonl"):
+        s = scenarios[r.id]
+        (actions, done), = record_branch(r, s)
+        tasks += [ExecTask(s, (label_action(r.steps[0], actions, y, s, done),), station_seed(r))
+                  for y in r.steps[0].true]
+        if len(tasks) >= PHYSICS_EPISODES:
+            return tasks[:PHYSICS_EPISODES]
+    return tasks
+
+
+def physics_rate(tasks, kind: str, workers: int) -> tuple[float, list[bool]]:
+    """Episodes per second of one fresh run, and which runs reach the goal (the verifier)."""
+    from knowno_drake.episode import goal_reached
+    from knowno_drake.execute import ExecutionCache
+
+    with tempfile.TemporaryDirectory() as out:
+        cache = ExecutionCache(Path(out) / "executions.jsonl")
+        executor = make_executor(kind, workers)
+        t0 = time.perf_counter()
+        cache.run(tasks, executor)
+        elapsed = time.perf_counter() - t0
+        return len(tasks) / elapsed, [goal_reached(t.scenario, t.actions, cache.state(t)) for t in tasks]
 
 
 def main() -> None:
@@ -56,15 +80,27 @@ def main() -> None:
     workers = os.cpu_count() or 1
     serial = rate(records, "serial", 1, CALIBRATE_ON)
     parallel = rate(records, "process", workers, CALIBRATE_ON)
-    real, physics = physics_inputs()
-    cal = len(real) - PHYSICS_TEST
-    phys_serial = rate(real, "serial", 1, cal, ("knowno",), 1, **physics)
-    phys_parallel = rate(real, "process", workers, cal, ("knowno",), 1, **physics)
     print(f"evaluate: no_physics_serial={serial:.0f}/s no_physics_process{workers}="
           f"{parallel:.0f}/s parallel_vs_serial={parallel / serial:.2f}x "
-          f"physics_serial={phys_serial:.3f}/s physics_process{workers}={phys_parallel:.3f}/s "
-          f"physics_parallel_vs_serial={phys_parallel / phys_serial:.2f}x "
-          f"n_test={N - CALIBRATE_ON} physics_n_test={PHYSICS_TEST} methods={len(METHODS)}")
+          f"n_test={N - CALIBRATE_ON} methods={len(METHODS)}")
+    tasks = physics_tasks()
+    contenders = [("serial", 1), ("process", workers)]
+    try:
+        import ray  # noqa: F401
+        contenders.append(("ray", workers))
+    except ImportError:
+        pass
+    rates, verdicts = {}, set()
+    for kind, n in contenders:
+        rates[kind], ok = physics_rate(tasks, kind, n)
+        verdicts.add(tuple(ok))
+    if len(verdicts) != 1:
+        raise SystemExit(f"physics: executors disagree on the outcomes: {verdicts}")
+    ray_part = (f" ray{workers}={rates['ray']:.3f}/s ray_vs_serial="
+                f"{rates['ray'] / rates['serial']:.2f}x" if "ray" in rates else " ray=absent")
+    print(f"physics: physics_episodes_per_s serial={rates['serial']:.3f}/s process{workers}="
+          f"{rates['process']:.3f}/s process_vs_serial={rates['process'] / rates['serial']:.2f}x"
+          f"{ray_part} episodes={len(tasks)} reached_goal={sum(verdicts.pop())}")
 
 
 if __name__ == "__main__":

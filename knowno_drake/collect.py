@@ -230,7 +230,7 @@ def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: s
     return len(todo)
 
 
-def _step_actions(step, scenario: Scenario) -> dict:
+def parse_step_actions(step, scenario: Scenario) -> dict:
     """The step's options parsed in ``scenario`` (label -> Action or None)."""
     from planners.llm.grammar import parse_action
 
@@ -241,7 +241,7 @@ def _step_actions(step, scenario: Scenario) -> dict:
             for k, v in step.options.items()}
 
 
-def _branch(record: Record, scenario: Scenario) -> list[tuple[dict, tuple]]:
+def record_branch(record: Record, scenario: Scenario) -> list[tuple[dict, tuple]]:
     """Per step, its parsed actions and the actions done before it (the A4 branch the
     record follows: the best-scored true label of each earlier step). InputError when the
     record's labels are not what its scenario makes them."""
@@ -249,7 +249,7 @@ def _branch(record: Record, scenario: Scenario) -> list[tuple[dict, tuple]]:
     for t, step in enumerate(record.steps):
         if step.options is None:
             raise InputError(f"record {record.id!r} step {t} has no options to replay", field="options")
-        actions = _step_actions(step, scenario)
+        actions = parse_step_actions(step, scenario)
         true = acceptable_labels(actions, step.not_listed, module.acceptable_at(scenario, done))
         if sorted(true) != sorted(step.true):
             raise InputError(f"record {record.id!r} step {t}: its true labels {step.true} are not "
@@ -296,7 +296,7 @@ def update_records(records: list[Record], scenarios: dict[str, Scenario], *, exe
     missing = [r.id for r in records if r.id not in scenarios]
     if missing:
         raise InputError(f"record {missing[0]!r} has no scenario in the scenarios file", field="scenarios")
-    plans = {r.id: _branch(r, scenarios[r.id]) for r in records}
+    plans = {r.id: record_branch(r, scenarios[r.id]) for r in records}
     tasks = {}
     if execute is not None:
         cache, executor = execute

@@ -56,12 +56,12 @@ def outcome_from_dict(d: dict) -> RecordOutcome:
 def executed_actions(record: Record, outcome: RecordOutcome, scenario: Scenario) -> tuple:
     """The actions a plan-successful outcome carries out, step by step: the option acted on
     or the human's pick (the human's own action for "not listed")."""
-    from knowno_drake.collect import _step_actions, label_action
+    from knowno_drake.collect import label_action, parse_step_actions
 
     done = ()
     for step, d in zip(record.steps, outcome.steps):
-        done = done + (label_action(step, _step_actions(step, scenario), executed_label(step, d),
-                                    scenario, done),)
+        actions = parse_step_actions(step, scenario)
+        done = done + (label_action(step, actions, executed_label(step, d), scenario, done),)
     return done
 
 

@@ -16,7 +16,7 @@ def test_calibrate_predict_roundtrip(tmp_path, capsys):
     cal = tmp_path / "cal.json"
     assert main(["calibrate", str(EXAMPLE), "--epsilon", "0.15", "--delta", "0.01", "--out", str(cal)]) == 0
     art = json.loads(cal.read_text())
-    assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method",
+    assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method", "score_field", "truth",
                         "coverage_guarantee", "dataset_sha256", "created_by", "provenance"}
     assert art["n"] == 300 and art["provenance"] is None  # synthetic records have none and art["epsilon_hat"] < 0.15
     assert "eps_hat=" in capsys.readouterr().out

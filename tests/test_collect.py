@@ -152,3 +152,34 @@ def test_collect_errors(tmp_path, capsys):
     assert "unknown baseline(s) ['sentence']" in capsys.readouterr().err
     assert not (tmp_path / "new.jsonl").exists()
     assert main(["collect", "--setting", "kitchen", "--n", "0", "--out", str(journal)]) == 2
+
+
+def test_update_adds_actions_and_executions_without_the_llm(tmp_path, capsys):
+    """--update re-derives each option's action from its scenario; --execute runs each
+    acceptable option in physics and records the ones that reach the goal, with the
+    provenance of the run. Wrong scenarios are an error that leaves the file as it was."""
+    shipped = [json.loads(line) for line in (ROOT / "data/records/bimanual-test.jsonl").read_text().splitlines()[:2]]
+    for r in shipped:
+        for s in r["steps"]:
+            s.pop("actions", None)
+            s.pop("executes", None)
+    path = tmp_path / "rec.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in shipped))
+    base = ["collect", "--setting", "bimanual", "--scenarios",
+            str(ROOT / "data/records/bimanual-test-scenarios.jsonl"), "--update", str(path),
+            "--executor", "serial"]
+    assert main(base) == 0
+    updated = load_records(path)
+    assert all(s.actions is not None and s.executes is None for r in updated for s in r.steps)
+    assert main(base + ["--execute"]) == 0
+    executed = load_records(path)
+    for r in executed:
+        assert set(r.steps[0].executes) <= set(r.steps[0].true)
+        assert r.execution["simulated_by"]["commit"] and r.execution["station_seed"] == "meta.seed"
+    assert len((tmp_path / "rec.executions.jsonl").read_text().splitlines()) == sum(
+        len(r.steps[0].true) for r in executed)
+    before = path.read_bytes()
+    wrong = base[:3] + ["--scenarios", str(ROOT / "data/records/bimanual-scenarios.jsonl")] + base[5:]
+    capsys.readouterr()
+    assert main(wrong) == 2 and path.read_bytes() == before
+    assert "has no scenario in the scenarios file" in capsys.readouterr().err

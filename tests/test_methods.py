@@ -64,3 +64,36 @@ def test_summary_counts_steps_and_trials():
     s = summarize([judge(multi, rule), judge(rec(["A"]), rule)], epsilon=0.6)
     assert s["task_success"]["value"] == 0.5 and s["help_rate"]["value"] == 0.0
     assert s["set_size"] == 1.0 and s["deviation"]["value"] == pytest.approx(0.5 - 0.4)
+
+
+def test_help_per_step_stops_at_the_first_failed_step():
+    """Deployment never reaches the steps after a failure: they are not counted."""
+    first_fails = Record(id="f", steps=[Step(true=["B"], **STEP), Step(true=["A"], **STEP),
+                                        Step(true=["A"], **STEP)])
+    o = judge(first_fails, NoHelpRule())
+    assert not o.plan_success and len(o.steps) == 1
+    asks_then = judge(first_fails, CumulativeRule("simple", 0.2, "scores"))  # {A, B}: asks each step
+    assert asks_then.plan_success and len(asks_then.steps) == 3
+    s = summarize([o, judge(rec(["A"]), NoHelpRule())])
+    assert s["help_rate"]["n"] == 2 and s["set_size"] is None  # No Help shows no set
+
+
+def test_execution_truth_calibrates_on_options_that_execute():
+    from calibration.conformal import ConformalCalibrator
+    from calibration.errors import InputError
+
+    def r(i, executes):
+        return Record(id=f"r{i}", steps=[Step(true=["A", "B"], executes=executes, **STEP)],
+                      meta={"execution": {"judged_by": "x"}})
+    plan = ConformalCalibrator(0.2, method="knowno").fit([r(i, ["B"]) for i in range(9)])
+    execution = ConformalCalibrator(0.2, truth="execution").fit([r(i, ["B"]) for i in range(9)])
+    assert plan.qhat == pytest.approx(0.5) and execution.qhat == pytest.approx(0.7)
+    assert execution.truth == "execution" and "executes physically" in execution.coverage_guarantee
+    with pytest.raises(InputError, match="3 of 9 calibration scenarios have no true option"):
+        ConformalCalibrator(0.2, truth="execution").fit([r(i, [] if i < 3 else ["A"]) for i in range(9)])
+    with pytest.raises(InputError, match="needs 'executes'"):
+        ConformalCalibrator(0.2, truth="execution").fit([rec(["A"])] * 9)
+    mixed = [r(i, ["A"]) for i in range(8)] + [Record(id="o", steps=r(0, ["A"]).steps,
+                                                     meta={"execution": {"judged_by": "y"}})]
+    with pytest.raises(InputError, match="may not mix execution provenances"):
+        ConformalCalibrator(0.2, truth="execution").fit(mixed)

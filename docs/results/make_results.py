@@ -3,7 +3,12 @@
 Runs the evaluate command for each setting at 1-eps = 0.85 and 0.75 (delta = 0.01, plan
 level), then writes the tables, the KnowNo-vs-Simple-Set help reduction at matched plan
 success and the deviation plot into ``docs/results/`` and between the README's result
-markers. ``python docs/results/make_results.py`` (``make results``) reruns it all.
+markers. Then physics (tabletop, bimanual at 1-eps = 0.85): every method's executed
+actions on the test scenarios in the station, plan-level KnowNo against execution-aware
+KnowNo (calibrated on the options that executed, ``knowno collect --update --execute``);
+the simulated final states come from the committed caches ``data/records/S-test.executions.jsonl``
+(what is missing is simulated and added). ``python docs/results/make_results.py``
+(``make results``) reruns it all.
 """
 from __future__ import annotations
 
@@ -198,9 +203,71 @@ def table(setting: str, results: dict[float, dict]) -> str:
     return "\n".join(lines)
 
 
+PHYSICS_SETTINGS, PHYSICS_EPS = ("tabletop", "bimanual"), 0.15
+
+
+def run_physics(setting: str, truth: str) -> tuple[dict | None, str]:
+    """``knowno evaluate`` with physics; (summary, "") or (None, the error) when the
+    execution-aware calibration is impossible at this level."""
+    cal_name, test_name, methods, *_ = inputs(setting)
+    out = OUT / f"{setting}-physics-{truth}"
+    cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
+           "--records", str(RECORDS / cal_name), "--test-records", str(RECORDS / test_name),
+           "--scenarios", str(RECORDS / f"{setting}-test-scenarios.jsonl"),
+           "--cache", str(RECORDS / f"{setting}-test.executions.jsonl"),
+           "--epsilon", str(PHYSICS_EPS), "--delta", str(DELTA), "--truth", truth,
+           "--methods", methods if truth == "plan" else "knowno", "--executor", "serial",
+           "--seed", str(SEED), "--out", str(out)]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode == 2:
+        return None, done.stderr.strip().splitlines()[-1]
+    done.check_returncode()
+    summary = json.loads((out / "summary.json").read_text())
+    (DOCS / f"physics-{setting}-{truth}.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary, ""
+
+
+def executable_share(records) -> str:
+    """Calibration scenarios with an acceptable option that executes (the ceiling)."""
+    hits = sum(all(s.executes for s in r.steps) for r in records)
+    return f"{hits / len(records):.2f} ({hits} of {len(records)})"
+
+
+def physics_table(setting: str) -> str:
+    cal_name, test_name, *_, cal, test, n_cal = inputs(setting)
+    plan, _ = run_physics(setting, "plan")
+    aware, error = run_physics(setting, "execution")
+    lines = [f"#### {setting}", "",
+             f"Calibration `{cal_name}` (N = {n_cal}, each acceptable option executed), test "
+             f"`{test_name}` ({len(test)} scenarios, physics); 1-ε = {1 - PHYSICS_EPS:.2f}, "
+             f"δ = {DELTA}. Calibration scenarios with an acceptable option that executes: "
+             f"{executable_share(cal)}.", "",
+             "| method | calibrated on | plan success | physical success | set size | help | "
+             "physical target met |", "|---|---|---|---|---|---|---|"]
+    rows = [(m, "acceptable", s) for m, s in plan.items()]
+    if aware is not None:
+        rows.insert(1, ("knowno", "acceptable and executes", aware["knowno"]))
+    for m, truth, s in rows:
+        size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
+        met = "yes" if s["task_success"]["high"] >= 1 - PHYSICS_EPS else "no"
+        lines.append(f"| {LABELS[m]} | {truth} | {_rate(s['plan_success'])} | "
+                     f"{_rate(s['task_success'])} | {size} | {s['help_rate']['value']:.2f} | {met} |")
+    k = plan["knowno"]
+    lines += ["", f"Plan-level KnowNo's execution failure rate (plan success minus physical "
+              f"success): {k['plan_success']['value'] - k['task_success']['value']:.2f}."]
+    if aware is None:
+        lines += ["", f"Execution-aware KnowNo cannot be calibrated at this level: {error}"]
+    return "\n".join(lines + [""])
+
+
 def main() -> None:
     results = {s: {e: run_evaluate(s, e) for e in EPSILONS} for s in SETTINGS}
     text = "\n".join(table(s, r) for s, r in results.items())
+    text += ("\n### Physical task success\n\nEvery method's executed action (the option it acts "
+             "on, or the simulated human's pick from its set) carried out in the station, "
+             "replaying the test record's options and seed; the final physical state judged "
+             "(knowno_drake/episode.py). Rates with 95% Wilson intervals.\n\n"
+             + "\n".join(physics_table(s) for s in PHYSICS_SETTINGS))
     text += "\n### Aims at 1-ε = 0.85\n\n" + aims(results) + "\n"
     text += "\n### The planner's scores\n\n" + planner_summary() + "\n"
     (DOCS / "results.md").write_text(f"# Results with the embedded model\n\n{text}")
