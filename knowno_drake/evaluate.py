@@ -81,7 +81,9 @@ def physical_outcomes(test: Sequence[Record], outcomes: dict, methods: Sequence[
             if o.plan_success:
                 s = scenarios[r.id]
                 tasks[m, r.id] = ExecTask(s, executed_actions(r, o, s), station_seed(r))
+    progress(len(outcomes) - len(tasks))  # failed plans: not simulated
     cache.run(list(tasks.values()), executor, progress)
+    progress(len(tasks) - len({t.key for t in tasks.values()}))  # repeats: run once
     out = {}
     for (m, rid), o in outcomes.items():
         t = tasks.get((m, rid))
