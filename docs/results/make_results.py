@@ -203,27 +203,30 @@ def table(setting: str, results: dict[float, dict]) -> str:
     return "\n".join(lines)
 
 
-PHYSICS_SETTINGS, PHYSICS_EPS = ("tabletop", "bimanual"), 0.15
+PHYSICS_SETTINGS = ("tabletop", "bimanual")
+# 1-eps = 0.85 with every method; 0.75 with KnowNo alone, a level execution-aware
+# calibration may reach where 0.85 is beyond the station's physics.
+PHYSICS_EPSILONS = (0.15, 0.25)
 
 
-def run_physics(setting: str, truth: str) -> tuple[dict | None, str]:
+def run_physics(setting: str, truth: str, eps: float) -> tuple[dict | None, str]:
     """``knowno evaluate`` with physics; (summary, "") or (None, the error) when the
     execution-aware calibration is impossible at this level."""
     cal_name, test_name, methods, *_ = inputs(setting)
-    out = OUT / f"{setting}-physics-{truth}"
+    methods = methods if truth == "plan" and eps == PHYSICS_EPSILONS[0] else "knowno"
+    out = OUT / f"{setting}-physics-{truth}-{eps}"
     cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
            "--records", str(RECORDS / cal_name), "--test-records", str(RECORDS / test_name),
            "--scenarios", str(RECORDS / f"{setting}-test-scenarios.jsonl"),
            "--cache", str(RECORDS / f"{setting}-test.executions.jsonl"),
-           "--epsilon", str(PHYSICS_EPS), "--delta", str(DELTA), "--truth", truth,
-           "--methods", methods if truth == "plan" else "knowno", "--executor", "serial",
-           "--seed", str(SEED), "--out", str(out)]
+           "--epsilon", str(eps), "--delta", str(DELTA), "--truth", truth,
+           "--methods", methods, "--executor", "serial", "--seed", str(SEED), "--out", str(out)]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if done.returncode == 2:
         return None, done.stderr.strip().splitlines()[-1]
     done.check_returncode()
     summary = json.loads((out / "summary.json").read_text())
-    (DOCS / f"physics-{setting}-{truth}.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (DOCS / f"physics-{setting}-{truth}-{eps}.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary, ""
 
 
@@ -235,29 +238,30 @@ def executable_share(records) -> str:
 
 def physics_table(setting: str) -> str:
     cal_name, test_name, *_, cal, test, n_cal = inputs(setting)
-    plan, _ = run_physics(setting, "plan")
-    aware, error = run_physics(setting, "execution")
     lines = [f"#### {setting}", "",
              f"Calibration `{cal_name}` (N = {n_cal}, each acceptable option executed), test "
-             f"`{test_name}` ({len(test)} scenarios, physics); 1-ε = {1 - PHYSICS_EPS:.2f}, "
-             f"δ = {DELTA}. Calibration scenarios with an acceptable option that executes: "
-             f"{executable_share(cal)}.", "",
-             "| method | calibrated on | plan success | physical success | set size | help | "
-             "physical target met |", "|---|---|---|---|---|---|---|"]
-    rows = [(m, "acceptable", s) for m, s in plan.items()]
-    if aware is not None:
-        rows.insert(1, ("knowno", "acceptable and executes", aware["knowno"]))
-    for m, truth, s in rows:
-        size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
-        met = "yes" if s["task_success"]["high"] >= 1 - PHYSICS_EPS else "no"
-        lines.append(f"| {LABELS[m]} | {truth} | {_rate(s['plan_success'])} | "
-                     f"{_rate(s['task_success'])} | {size} | {s['help_rate']['value']:.2f} | {met} |")
-    k = plan["knowno"]
-    lines += ["", f"Plan-level KnowNo's execution failure rate (plan success minus physical "
-              f"success): {k['plan_success']['value'] - k['task_success']['value']:.2f}."]
-    if aware is None:
-        lines += ["", f"Execution-aware KnowNo cannot be calibrated at this level: {error}"]
-    return "\n".join(lines + [""])
+             f"`{test_name}` ({len(test)} scenarios, physics); δ = {DELTA}. Calibration "
+             f"scenarios with an acceptable option that executes: {executable_share(cal)}.", "",
+             "| 1-ε | method | calibrated on | plan success | physical success | set size | "
+             "help | physical target met |", "|---|---|---|---|---|---|---|---|"]
+    notes = []
+    for eps in PHYSICS_EPSILONS:
+        plan, _ = run_physics(setting, "plan", eps)
+        aware, error = run_physics(setting, "execution", eps)
+        rows = [(m, "acceptable", s) for m, s in plan.items()]
+        if aware is not None:
+            rows.insert(1, ("knowno", "acceptable and executes", aware["knowno"]))
+        for m, truth, s in rows:
+            size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
+            met = "yes" if s["task_success"]["high"] >= 1 - eps else "no"
+            lines.append(f"| {1 - eps:.2f} | {LABELS[m]} | {truth} | {_rate(s['plan_success'])} | "
+                         f"{_rate(s['task_success'])} | {size} | {s['help_rate']['value']:.2f} | {met} |")
+        k = plan["knowno"]
+        notes.append(f"At 1-ε = {1 - eps:.2f}: plan-level KnowNo's execution failure rate (plan "
+                     f"minus physical success) {k['plan_success']['value'] - k['task_success']['value']:.2f}"
+                     + ("." if aware is not None else
+                        f"; execution-aware KnowNo cannot be calibrated: {error}"))
+    return "\n".join(lines) + "\n\n" + "\n\n".join(notes) + "\n"
 
 
 def main() -> None:
