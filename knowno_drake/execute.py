@@ -62,7 +62,8 @@ class FinalState:
 
 
 def snapshot(station, context, finish: str) -> FinalState:
-    """The final state of ``station`` in the root ``context``."""
+    """The final state of ``station`` in the root ``context`` (poses may be NaN after a
+    diverged simulation; ``finish`` then says so and nothing is judged a success)."""
     held = {}
     for r in station.robots:
         obj = station.held_object(context, r.name)
@@ -150,9 +151,14 @@ def execute(scenario: Scenario, actions: Sequence[Action], seed: int) -> tuple[F
     context = simulator.get_mutable_context()
     rc = replay.GetMyContextFromRoot(context)
     limit = SIM_S_PER_ACTION * len(actions)
+    failure = None
     while replay.replay_state(rc).finish is None and context.get_time() < limit:
-        simulator.AdvanceTo(context.get_time() + CHUNK_S)
-    finish = replay.replay_state(rc).finish or f"cut off after {limit:g} s of simulated time"
+        try:
+            simulator.AdvanceTo(context.get_time() + CHUNK_S)
+        except RuntimeError as e:  # the physics diverged (a non-finite pose): a failed run
+            failure = f"simulation failed: {str(e).splitlines()[0]}"
+            break
+    finish = failure or replay.replay_state(rc).finish or f"cut off after {limit:g} s of simulated time"
     plans = executive.exec_state(executive.GetMyContextFromRoot(context)).plans
     timings = {"plan_s": sum(p.solve_time_s for p in plans), "sim_time_s": context.get_time(),
                "total_s": time.perf_counter() - t0}

@@ -127,7 +127,10 @@ def register(sub) -> None:
                    "the ones that reach the goal (the true sets of execution-aware calibration)")
     p.add_argument("--cache", metavar="FILE",
                    help="with --execute: the journal of simulated final states (resumable; "
-                   "default: the records file with .executions.jsonl for .jsonl)")
+                   "default: the records file with .executions.jsonl for .jsonl). Cached states "
+                   "are reused with the code version that simulated them, which the records' "
+                   "meta.execution names; states of two code versions are an error. Delete the "
+                   "file to simulate again with new code")
     p.add_argument("--save-scenarios", metavar="FILE",
                    help="also write the scenarios (JSONL or .yaml), e.g. to run their physics "
                    "episodes later with 'knowno evaluate --records ... --scenarios FILE'")

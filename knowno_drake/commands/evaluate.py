@@ -62,7 +62,8 @@ def register(sub) -> None:
                    "--execute'); default plan")
     p.add_argument("--cache", metavar="FILE",
                    help="the journal of simulated final states to reuse and extend "
-                   "(default DIR/executions.jsonl)")
+                   "(default DIR/executions.jsonl); report.md names the code versions that "
+                   "simulated them")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(run=run)
 
