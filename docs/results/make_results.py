@@ -222,8 +222,8 @@ def run_physics(setting: str, truth: str, eps: float) -> tuple[dict | None, str]
            "--epsilon", str(eps), "--delta", str(DELTA), "--truth", truth,
            "--methods", methods, "--executor", "serial", "--seed", str(SEED), "--out", str(out)]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    if done.returncode == 2:
-        return None, done.stderr.strip().splitlines()[-1]
+    if done.returncode == 2:  # "knowno evaluate: error: FILE, field 'epsilon': why"
+        return None, done.stderr.strip().splitlines()[-1].split("field 'epsilon': ", 1)[-1]
     done.check_returncode()
     summary = json.loads((out / "summary.json").read_text())
     (DOCS / f"physics-{setting}-{truth}-{eps}.json").write_text(json.dumps(summary, indent=2) + "\n")
