@@ -1,29 +1,36 @@
 """The planner interface: ``plan(action, state) -> PlanResult`` for the bimanual iiwas and the
 UR5 with suction. A plan is a list of phases (approach, descend, lift, transfer, place,
-retreat), each a joint trajectory of one robot plus the gripper flag during that phase."""
+retreat), each a joint trajectory of one robot plus the gripper flag during that phase.
+
+Every object of the state is an obstacle at its pose (a box of its full extent); the
+object being moved is left out only from the descent on, and is attached to the tool
+while carried. Every phase is retimed time-optimally (:mod:`planners.motion.timing`)."""
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.trajectories import BsplineTrajectory
 
 from calibration.errors import InputError
 from planners.actions import Action
-from planners.motion.geometry import Place
+from planners.motion.geometry import Box, Place
 from planners.motion.ik import EETarget, solve_ik
 from planners.motion.scene import HeldObject, PlanningScene
 from planners.motion.segments import straight_segment
-from planners.motion.trajopt import TrajOptOptions, optimize_motion
+from planners.motion.timing import NEAR_TABLE_EE_SPEED, retime
+from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import verify
 
-REASONS = ("ok", "unreachable", "ik_infeasible", "not_converged", "verification_failed")
+REASONS = ("ok", "unreachable", "ik_infeasible", "not_converged", "verification_failed", "blocked")
 PREGRASP = 0.12  # m above the grasp point
 LIFT = 0.12  # m lifted straight up after grasping
 RELATION_OFFSET = 0.12  # m from the reference object for "left of X" etc.
 RELATIONS = {"left of": (0, 1), "right of": (0, -1), "front of": (-1, 0), "behind": (1, 0), "next to": (0, 1)}
+SPOT_GAP = 0.02  # m kept between a placed object's footprint and any other object's
+SPOT_STEP = 0.04  # m between the candidate spots tried around a place
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,30 @@ class MotionState:
         if name not in self.object_sizes:
             raise InputError(f"no size for object {name!r} in the state", field="object_sizes")
         return np.asarray(self.object_sizes[name], dtype=float).reshape(3)
+
+    def validate(self) -> None:
+        """InputError for a non-finite pose or a size that is not three positive numbers."""
+        for name in self.object_poses:
+            if not np.all(np.isfinite(self.position(name))):
+                raise InputError(f"object {name!r} has a non-finite pose", field="object_poses")
+            size = self.size(name)
+            if not np.all(np.isfinite(size)) or np.any(size <= 0):
+                raise InputError(f"object {name!r} has size {size.tolist()}; expected three positive extents",
+                                 field="object_sizes")
+
+    def yaw(self, name: str) -> float:
+        pose = self.object_poses[name]
+        return float(RollPitchYaw(pose.rotation()).yaw_angle()) if isinstance(pose, RigidTransform) else 0.0
+
+    def boxes(self, exclude: tuple[str, ...] = ()) -> tuple[Box, ...]:
+        """Every object but ``exclude`` as an obstacle box of its full extent at its pose."""
+        return tuple(Box(f"object {n}", tuple(self.size(n)), tuple(self.position(n)), self.yaw(n))
+                     for n in sorted(self.object_poses) if n not in exclude)
+
+    def moved(self, name: str, center) -> "MotionState":
+        """The state with object ``name``'s centre at ``center`` (after a place)."""
+        return MotionState(self.q, {**self.object_poses, name: tuple(np.asarray(center, dtype=float))},
+                           self.object_sizes)
 
 
 @dataclass
@@ -76,6 +107,11 @@ class PlanResult:
     @property
     def ee_path_length(self) -> float:
         return sum(p.ee_path_length for p in self.trajectories)
+
+
+def _ring(k: int) -> list[tuple[int, int]]:
+    """The grid offsets at Chebyshev distance ``k`` from the origin."""
+    return [(i, j) for i in range(-k, k + 1) for j in range(-k, k + 1) if max(abs(i), abs(j)) == k]
 
 
 class _Failure(Exception):
@@ -114,25 +150,47 @@ class MotionPlanner:
         return [p for p in self.scene.places if p.name == name]
 
     def resolve_target(self, target: str, state: MotionState, moved: str, side: str | None) -> Place:
-        """The place (object bottom position) that ``target`` means for ``side``'s robot."""
+        """The place (object bottom position) that ``target`` means for ``side``'s robot; a
+        place on a surface or next to an object is the free spot nearest to its nominal
+        point (so two objects sent to the same place are put side by side, not stacked)."""
         places = self._places(target)
         if places:
             match = [p for p in places if p.side in (None, side)]
             if not match:
                 raise _Failure("unreachable", f"{target!r} is not on the {side} arm's side")
-            return match[0]
+            place = match[0]
+            if place.hold or place.release_height > 0:
+                return place
+            return self._free_spot(place, state, moved, spots=[(0, 0)] + _ring(1) + _ring(2))
         for rel, (dx, dy) in RELATIONS.items():
             if target.startswith(rel + " "):
                 ref = target[len(rel) + 1:]
                 c, sz = state.position(ref), state.size(ref)
                 off = RELATION_OFFSET + 0.5 * max(sz[0], sz[1])
-                return Place(target, (c[0] + dx * off, c[1] + dy * off, c[2] - sz[2] / 2))
+                nominal = Place(target, (c[0] + dx * off, c[1] + dy * off, c[2] - sz[2] / 2))
+                # Farther out along the relation first, then across it.
+                spots = [(dx * a - dy * b, dy * a + dx * b) for a in range(4) for b in (0, 1, -1, 2, -2)]
+                return self._free_spot(nominal, state, moved, spots=spots)
         ref = target[3:] if target.startswith("on ") or target.startswith("in ") else target
         if ref in state.object_poses and ref != moved:
             c, sz = state.position(ref), state.size(ref)
             return Place(target, (c[0], c[1], c[2] + sz[2] / 2), release_height=0.03)
         known = sorted({p.name for p in self.scene.places} | set(state.object_poses))
         raise InputError(f"unknown target {target!r}; known places and objects: {known}", field="target")
+
+    @staticmethod
+    def _free_spot(place: Place, state: MotionState, moved: str, *, spots) -> Place:
+        """``place`` moved by the first of ``spots`` (multiples of SPOT_STEP) where ``moved``'s
+        footprint keeps SPOT_GAP from every other object's; the nominal spot when none is free."""
+        radius = 0.5 * np.hypot(*state.size(moved)[:2])
+        others = [(state.position(n)[:2], 0.5 * np.hypot(*state.size(n)[:2]))
+                  for n in state.object_poses if n != moved]
+        for i, j in spots:
+            p = np.asarray(place.position[:2]) + SPOT_STEP * np.array([i, j])
+            if all(np.linalg.norm(p - c) >= radius + r + SPOT_GAP for c, r in others):
+                return Place(place.name, (float(p[0]), float(p[1]), place.position[2]), place.release_height,
+                             place.side, place.hold)
+        return place
 
     # -- reachability ---------------------------------------------------------------------
     def _seeds(self, robot: str, q: np.ndarray, p) -> list[np.ndarray]:
@@ -151,7 +209,7 @@ class MotionPlanner:
 
     def reachable(self, robot: str, q: np.ndarray, points) -> bool:
         """True when ``robot`` reaches every point tool-down with 0.1 rad inside its joint limits
-        and 5 mm clear of obstacles (a grasp puts the fingertips 1 cm above the table)."""
+        and 5 mm clear of the fixtures (a grasp puts the fingertips 1 cm above the table)."""
         return all(solve_ik(self.scene, robot, EETarget(tuple(p)), self._seeds(robot, q, p),
                             min_distance=0.005, limit_margin=0.1) is not None for p in points)
 
@@ -163,14 +221,16 @@ class MotionPlanner:
         """Plan ``action`` from ``state``; a failure is a result with its reason."""
         t0 = time.perf_counter()
         q = self.scene.full_q(state.q)
+        state.validate()
         stats: dict = {"phases": []}
         phases: list[Phase] = []
         robot = None
         try:
             for obj in action.objects:
-                robot, new = self._plan_object(action, state, obj, q, stats)
+                robot, new, placed = self._plan_object(action, state, obj, q, stats)
                 phases += new
                 q = self._end_q(q, robot, new)
+                state = state.moved(obj, placed)
         except _Failure as f:
             stats["detail"] = str(f)
             return PlanResult(False, f.reason, [], time.perf_counter() - t0, stats, robot)
@@ -183,6 +243,7 @@ class MotionPlanner:
         return out
 
     def _plan_object(self, action, state, obj, q, stats):
+        """The robot, phases and the object's centre afterwards of moving ``obj``."""
         c, size = state.position(obj), self.scene_size(state, obj)
         bottom = c[2] - size[2] / 2
         grasp = np.array([c[0], c[1], bottom + self.grasp_height(size)])
@@ -198,17 +259,31 @@ class MotionPlanner:
             if not self.reachable(robot, q, [grasp, grasp + [0, 0, PREGRASP], goal]):
                 errors.append(f"{robot} cannot reach {obj!r} and {action.target!r}")
                 continue
-            return robot, self._pick_and_place(robot, q, grasp, goal, place, size, stats)
+            scenes = self._scenes(state, obj, robot, size, q)
+            placed = np.array(place.position) + [0, 0, size[2] / 2]
+            return robot, self._pick_and_place(robot, q, grasp, goal, place, scenes, stats), placed
         raise _Failure("unreachable", "; ".join(errors) or "no robot")
+
+    def _scenes(self, state: MotionState, obj: str, robot: str, size, q) -> dict[str, PlanningScene]:
+        """The scenes of one pick and place: ``approach`` (every object an obstacle),
+        ``free`` (all but ``obj``: descend, retreat) and ``held`` (``obj`` on the tool).
+        An object the robots touch at the start (one held from an earlier action) is no obstacle."""
+        touching = {b for pair in self.scene.with_obstacles(state.boxes()).colliding_pairs(q) for b in pair
+                    if b.startswith("object ")}
+        others = tuple(b for b in state.boxes(exclude=(obj,)) if b.name not in touching)
+        free = self.scene.with_obstacles(others)
+        target = tuple(b for b in state.boxes() if b.name == f"object {obj}" and b.name not in touching)
+        return {"approach": free.with_obstacles(target), "free": free,
+                "held": free.with_held(self.held(robot, size))}
 
     def scene_size(self, state: MotionState, obj: str) -> np.ndarray:
         return state.size(obj)
 
-    def _pick_and_place(self, robot, q, grasp, goal, place, size, stats) -> list[Phase]:
-        free, held = self.scene, self.scene.with_held(self.held(robot, size))
+    def _pick_and_place(self, robot, q, grasp, goal, place, scenes, stats) -> list[Phase]:
+        free, held = scenes["free"], scenes["held"]
         pre = grasp + [0, 0, PREGRASP]
         phases: list[Phase] = []
-        q = self._move(phases, "approach", free, robot, q, pre, False, stats)
+        q = self._move(phases, "approach", scenes["approach"], robot, q, pre, False, stats)
         q = self._straight(phases, "descend", free, robot, q, grasp, False)
         q = self._straight(phases, "lift", held, robot, q, grasp + [0, 0, LIFT], True)
         if place.hold:
@@ -225,33 +300,32 @@ class MotionPlanner:
     def _move(self, phases, name, scene, robot, q, p, gripper, stats) -> np.ndarray:
         q_goal = self.ik(robot, q, p, scene, margin=self.opts.margin)
         if q_goal is None:
-            raise _Failure("ik_infeasible", f"{name}: no collision-free IK for {robot} at {np.round(p, 3)}")
+            blocked = scene.obstacles != self.scene.obstacles and self.ik(
+                robot, q, p, self.scene.with_held(scene.held), margin=self.opts.margin) is not None
+            raise _Failure("blocked" if blocked else "ik_infeasible",
+                           f"{name}: no collision-free IK for {robot} at {np.round(p, 3)}"
+                           + (" (objects in the way)" if blocked else ""))
         res = optimize_motion(scene, robot, q, EETarget(tuple(p)), q_goal_guess=q_goal,
-                              via=lambda: self._vias(scene, robot, q, q_goal), opts=self.opts)
+                              via=lambda: default_vias(scene, robot, q, q_goal), opts=self.opts)
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
             raise _Failure(res.reason, f"{name}: {res.stats}")
-        return self._add(phases, name, scene, robot, res.trajectory, gripper, res.verification)
-
-    def _vias(self, scene, robot, q, q_goal) -> list[list[np.ndarray]]:
-        """Alternative initialisations: through the home posture, and through a raised midpoint."""
-        sl = scene.slice(robot)
-        home = q.copy()
-        home[sl] = scene.robot(robot).home
-        mid = 0.5 * (scene.ee_pose(robot, q).translation() + scene.ee_pose(robot, q_goal).translation())
-        q_mid = solve_ik(scene, robot, EETarget(tuple(mid + [0, 0, 0.2]), pos_tol=0.05), [home], min_distance=0.02)
-        return [[home]] + ([[q_mid]] if q_mid is not None else [])
+        return self._add(phases, name, scene, robot, res.trajectory, gripper)
 
     def _straight(self, phases, name, scene, robot, q, p, gripper) -> np.ndarray:
-        traj = straight_segment(scene, robot, q, p)
-        if traj is None:
+        path = straight_segment(scene, robot, q, p)
+        if path is None:
             raise _Failure("ik_infeasible", f"{name}: straight segment of {robot} to {np.round(p, 3)} has no IK")
+        return self._add(phases, name, scene, robot, path, gripper, ee_speed=NEAR_TABLE_EE_SPEED)
+
+    def _add(self, phases, name, scene, robot, path, gripper, ee_speed=None) -> np.ndarray:
+        """Retime ``path``, verify the timed trajectory densely and append it as a phase."""
+        traj = retime(scene, path, robot=robot, ee_speed=ee_speed)
+        if traj is None:
+            raise _Failure("not_converged", f"{name}: time-optimal retiming failed")
         check = verify(scene, robot, traj)
         if not check.ok:
             raise _Failure("verification_failed", f"{name}: {check.reason}")
-        return self._add(phases, name, scene, robot, traj, gripper, check)
-
-    def _add(self, phases, name, scene, robot, traj, gripper, check) -> np.ndarray:
         phases.append(Phase(name, robot, _robot_rows(traj, self.scene.slice(robot)), gripper, scene.held,
                             check.ee_path_length))
         return traj.value(traj.end_time()).ravel()

@@ -190,3 +190,9 @@ class PlanningScene:
         if held not in self._held_cache:
             self._held_cache[held] = PlanningScene(self.robots, self.obstacles, self.places, held)
         return self._held_cache[held]
+
+    def with_obstacles(self, extra: tuple[Box, ...]) -> "PlanningScene":
+        """This scene (same held object) with the boxes ``extra`` added as obstacles."""
+        if not extra:
+            return self
+        return PlanningScene(self.robots, self.obstacles + tuple(extra), self.places, self.held)

@@ -10,7 +10,7 @@ from pydrake.planning import KinematicTrajectoryOptimization
 from pydrake.solvers import SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
-from planners.motion.ik import EETarget, add_ee_constraints, robot_bounds
+from planners.motion.ik import EETarget, add_ee_constraints, robot_bounds, solve_ik
 from planners.motion.scene import PlanningScene
 from planners.motion.verify import Verification, verify
 
@@ -145,3 +145,13 @@ def result_guess(kto, result) -> BsplineTrajectory:
     """The solved path in normalized time (a warm start for the next problem)."""
     ctrl = result.GetSolution(kto.control_points())
     return BsplineTrajectory(kto.basis(), [ctrl[:, [i]] for i in range(ctrl.shape[1])])
+
+
+def default_vias(scene: PlanningScene, robot: str, q0: np.ndarray, q_goal: np.ndarray) -> list[list[np.ndarray]]:
+    """Alternative initialisations: through the home posture, and through a raised midpoint."""
+    sl = scene.slice(robot)
+    home = q0.copy()
+    home[sl] = scene.robot(robot).home
+    mid = 0.5 * (scene.ee_pose(robot, q0).translation() + scene.ee_pose(robot, q_goal).translation())
+    q_mid = solve_ik(scene, robot, EETarget(tuple(mid + [0, 0, 0.2]), pos_tol=0.05), [home], min_distance=0.02)
+    return [[home]] + ([[q_mid]] if q_mid is not None else [])

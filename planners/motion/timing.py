@@ -1,0 +1,43 @@
+"""Time-optimal retiming of joint paths with Drake's Toppra, under the joints' velocity and
+acceleration limits and optionally an end-effector speed limit (used near the table)."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
+from pydrake.trajectories import PathParameterizedTrajectory, PiecewisePolynomial
+
+from planners.motion.scene import PlanningScene
+
+KNOT_DT = 0.02  # s between the knots of the resampled trajectory
+LIMIT_FRACTION = 0.97  # of each limit: room for the resampling between knots
+NEAR_TABLE_EE_SPEED = 0.25  # m/s: the Cartesian speed limit of straight moves near the table
+
+
+def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: float | None = None):
+    """The time-optimal, rest-to-rest trajectory along ``path`` (full positions, any time
+    parameterization) as a cubic-Hermite PiecewisePolynomial from t=0; with ``ee_speed``,
+    ``robot``'s end effector moves no faster than that (m/s). None when Toppra fails."""
+    q0, q1 = path.value(path.start_time()).ravel(), path.value(path.end_time()).ravel()
+    if path.end_time() <= path.start_time() or np.allclose(q0, q1, atol=1e-9) and _is_constant(path):
+        return PiecewisePolynomial.ZeroOrderHold([0.0, KNOT_DT], np.column_stack([q0, q0]))
+    grid = Toppra.CalcGridPoints(path, CalcGridPointsOptions())
+    toppra = Toppra(path, scene.plant, grid)
+    v, a = LIMIT_FRACTION * scene.velocity_limit, LIMIT_FRACTION * scene.acceleration_limit
+    toppra.AddJointVelocityLimit(-v, v)
+    toppra.AddJointAccelerationLimit(-a, a)
+    if ee_speed is not None:
+        toppra.AddFrameTranslationalSpeedLimit(scene.ee_frame(robot), ee_speed)
+    s = toppra.SolvePathParameterization()
+    if s is None:
+        return None
+    timed = PathParameterizedTrajectory(path, s)
+    t = np.linspace(0.0, timed.end_time(), max(3, int(np.ceil(timed.end_time() / KNOT_DT)) + 1))
+    Q = np.column_stack([timed.value(ti).ravel() for ti in t])
+    V = np.column_stack([timed.EvalDerivative(ti, 1).ravel() for ti in t])
+    V[:, 0] = V[:, -1] = 0.0
+    return PiecewisePolynomial.CubicHermite(t, Q, V)
+
+
+def _is_constant(path) -> bool:
+    qs = [path.value(s).ravel() for s in np.linspace(path.start_time(), path.end_time(), 5)]
+    return all(np.allclose(q, qs[0], atol=1e-9) for q in qs)
