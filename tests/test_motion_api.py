@@ -59,3 +59,31 @@ def test_layouts_name_every_place_and_start_collision_free():
     for name in STATIONS:
         scene = planning_scene(name)
         assert not scene.in_collision(scene.full_q({})), name
+
+
+def test_a_second_object_sent_to_the_same_relation_goes_to_a_free_spot():
+    planner = planner_for("tabletop", planning_scene("tabletop"))
+    sizes = {"red bowl": (0.14, 0.14, 0.05), "red block": (0.04, 0.04, 0.04), "green block": (0.04, 0.04, 0.04)}
+    state = MotionState({}, {"red bowl": (0.45, 0.0, 0.025), "red block": (0.35, -0.2, 0.02)}, sizes)
+    first = planner.resolve_target("left of red bowl", state, "red block", None)
+    state = MotionState({}, {**state.object_poses, "red block": (*first.position[:2], 0.02),
+                             "green block": (0.35, 0.2, 0.02)}, sizes)
+    second = planner.resolve_target("left of red bowl", state, "green block", None)
+    gap = np.hypot(*np.subtract(second.position[:2], first.position[:2]))
+    assert gap >= 2 * np.hypot(0.02, 0.02) + 0.02  # footprints apart, not stacked
+    d = np.subtract(second.position[:2], (0.45, 0.0))
+    assert 0.04 < d[1] < 0.3 and abs(d[0]) < 0.1  # still left of the bowl
+
+
+def test_non_finite_pose_is_input_error(bimanual):
+    bad = MotionState({}, {"apple": (0.5, float("nan"), 0.04)}, STATE.object_sizes)
+    with pytest.raises(InputError, match="non-finite pose"):
+        bimanual.plan(Action(("apple",), "left bin"), bad)
+
+
+def test_an_object_on_the_grasp_point_of_another_blocks_it(bimanual):
+    # A plushie sits right over the block: no collision-free pre-grasp pose exists.
+    sizes = {"red block": (0.04, 0.04, 0.04), "pink plushie": (0.1, 0.1, 0.1)}
+    state = MotionState({}, {"red block": (0.5, 0.3, 0.02), "pink plushie": (0.5, 0.3, 0.17)}, sizes)
+    result = bimanual.plan(Action(("red block",), "left bin", "left"), state)
+    assert not result.success and result.reason == "blocked", result.solver_stats

@@ -13,15 +13,23 @@ Entry points::
 to the object's centre (xyz or a RigidTransform); ``object_sizes`` to full extents (m).
 
 Trajectory format (``PlanResult.trajectories``): a list of :class:`planner.Phase`, executed
-in order. Each phase has ``name`` (approach, descend, lift, transfer, place, retreat),
+in order. Each phase has ``name`` (approach, descend, lift, transfer, place or settle
+before a drop, retreat),
 ``robot`` (the model instance whose ``{robot}.position`` port it drives), ``trajectory`` (a
 Drake Trajectory of that robot's joint positions, plant joint order, time from 0 to
-``end_time()``, zero velocity at both ends, within velocity/acceleration limits) and
+``end_time()``, zero velocity at both ends, retimed time-optimally by Toppra within the
+joints' velocity/acceleration limits, straight moves near the table also within an
+end-effector speed limit) and
 ``gripper`` (bool held during the phase: iiwa grasp closed, or ``suction.command`` on for the
 UR5). A phase starts where the previous one ended; switch the gripper between phases.
 Hand-over and pick-up plans end holding the object (last phase gripper True).
 
+Every object of ``MotionState`` is an obstacle (a box of its extent at its pose); the moved
+object only from the descent on, when it is attached to the tool. Places on a surface or
+beside an object are the nearest free spot (two objects sent there are not stacked).
+
 ``PlanResult.success`` is False with ``reason`` in ``unreachable`` (no arm reaches object and
-target), ``ik_infeasible``, ``not_converged``, ``verification_failed``; bad requests (unknown
-object/target, wrong joint vector size) raise ``InputError``/``ValueError``.
+target), ``ik_infeasible``, ``not_converged``, ``verification_failed``, ``blocked`` (objects
+leave no collision-free grasp or place pose); bad requests (unknown object/target, wrong
+joint vector size, non-finite pose) raise ``InputError``/``ValueError``.
 """

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.trajectories import BsplineTrajectory
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from calibration.errors import InputError
 from planners.actions import Action
@@ -29,6 +29,7 @@ PREGRASP = 0.12  # m above the grasp point
 LIFT = 0.12  # m lifted straight up after grasping
 RELATION_OFFSET = 0.12  # m from the reference object for "left of X" etc.
 RELATIONS = {"left of": (0, 1), "right of": (0, -1), "front of": (-1, 0), "behind": (1, 0), "next to": (0, 1)}
+SETTLE_S = 0.4  # s held still over a bin or drawer before the drop
 SPOT_GAP = 0.02  # m kept between a placed object's footprint and any other object's
 SPOT_STEP = 0.04  # m between the candidate spots tried around a place
 
@@ -294,6 +295,7 @@ class MotionPlanner:
             q = self._straight(phases, "place", held, robot, q, goal, True)
         else:
             q = self._move(phases, "transfer", held, robot, q, goal, True, stats)
+            q = self._settle(phases, held, robot, q)
         self._straight(phases, "retreat", free, robot, q, goal + [0, 0, 0.08], False)
         return phases
 
@@ -317,6 +319,12 @@ class MotionPlanner:
         if path is None:
             raise _Failure("ik_infeasible", f"{name}: straight segment of {robot} to {np.round(p, 3)} has no IK")
         return self._add(phases, name, scene, robot, path, gripper, ee_speed=NEAR_TABLE_EE_SPEED)
+
+    def _settle(self, phases, scene, robot, q) -> np.ndarray:
+        """Hold still before a drop, so that a swinging object is released where planned."""
+        hold = PiecewisePolynomial.ZeroOrderHold([0.0, SETTLE_S], np.column_stack([q, q]))
+        phases.append(Phase("settle", robot, _robot_rows(hold, self.scene.slice(robot)), True, scene.held))
+        return q
 
     def _add(self, phases, name, scene, robot, path, gripper, ee_speed=None) -> np.ndarray:
         """Retime ``path``, verify the timed trajectory densely and append it as a phase."""

@@ -11,6 +11,7 @@ from planners.motion.scene import PlanningScene
 KNOT_DT = 0.02  # s between the knots of the resampled trajectory
 LIMIT_FRACTION = 0.97  # of each limit: room for the resampling between knots
 NEAR_TABLE_EE_SPEED = 0.25  # m/s: the Cartesian speed limit of straight moves near the table
+GRID_POINTS = (100, 211, 401)  # minimum Toppra grid sizes tried in turn
 
 
 def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: float | None = None):
@@ -20,15 +21,10 @@ def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: fl
     q0, q1 = path.value(path.start_time()).ravel(), path.value(path.end_time()).ravel()
     if path.end_time() <= path.start_time() or np.allclose(q0, q1, atol=1e-9) and _is_constant(path):
         return PiecewisePolynomial.ZeroOrderHold([0.0, KNOT_DT], np.column_stack([q0, q0]))
-    grid = Toppra.CalcGridPoints(path, CalcGridPointsOptions())
-    toppra = Toppra(path, scene.plant, grid)
-    v, a = LIMIT_FRACTION * scene.velocity_limit, LIMIT_FRACTION * scene.acceleration_limit
-    toppra.AddJointVelocityLimit(-v, v)
-    toppra.AddJointAccelerationLimit(-a, a)
-    if ee_speed is not None:
-        toppra.AddFrameTranslationalSpeedLimit(scene.ee_frame(robot), ee_speed)
-    s = toppra.SolvePathParameterization()
-    if s is None:
+    for s in _solutions(scene, path, robot, ee_speed):
+        if s is not None:
+            break
+    else:
         return None
     timed = PathParameterizedTrajectory(path, s)
     t = np.linspace(0.0, timed.end_time(), max(3, int(np.ceil(timed.end_time() / KNOT_DT)) + 1))
@@ -36,6 +32,21 @@ def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: fl
     V = np.column_stack([timed.EvalDerivative(ti, 1).ravel() for ti in t])
     V[:, 0] = V[:, -1] = 0.0
     return PiecewisePolynomial.CubicHermite(t, Q, V)
+
+
+def _solutions(scene, path, robot, ee_speed):
+    """Toppra's path parameterizations on finer and finer grids (its backward pass can fail
+    numerically at one knot of a grid and not of another)."""
+    v, a = LIMIT_FRACTION * scene.velocity_limit, LIMIT_FRACTION * scene.acceleration_limit
+    for min_points in GRID_POINTS:
+        options = CalcGridPointsOptions()
+        options.min_points = min_points
+        toppra = Toppra(path, scene.plant, Toppra.CalcGridPoints(path, options))
+        toppra.AddJointVelocityLimit(-v, v)
+        toppra.AddJointAccelerationLimit(-a, a)
+        if ee_speed is not None:
+            toppra.AddFrameTranslationalSpeedLimit(scene.ee_frame(robot), ee_speed)
+        yield toppra.SolvePathParameterization()
 
 
 def _is_constant(path) -> bool:
