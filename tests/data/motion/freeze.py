@@ -1,0 +1,8 @@
+"""Re-freeze problems.json: draw the benchmark families and record SQP's bounds.
+
+    PYTHONPATH=. python tests/data/motion/freeze.py   # also rewrites docs/results/bench-motion.txt
+"""
+from benchmarks.motion import main
+
+if __name__ == "__main__":
+    raise SystemExit(main(["--seed", "0", "--n", "20", "--freeze", "tests/data/motion/problems.json"]))
