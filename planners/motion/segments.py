@@ -13,7 +13,8 @@ JOINT_SPEED_FRACTION = 0.5  # of each joint's velocity limit
 
 def straight_segment(scene: PlanningScene, robot: str, q0: np.ndarray, p_to, *, steps: int = 4):
     """Joint trajectory (full positions, starting at t=0) moving the tool-down EE in a straight
-    line from its pose at ``q0`` to ``p_to``; None when an intermediate IK fails."""
+    line from its pose at ``q0`` to ``p_to``; None when an intermediate IK fails. Its slow
+    timing is only the path's parameterization: the planner retimes it with Toppra."""
     p_from = scene.ee_pose(robot, q0).translation()
     p_to = np.asarray(p_to, dtype=float)
     qs = [q0]
