@@ -11,7 +11,8 @@ Contenders get the same start, goal and scene, and are timed on the same span (t
 planning call, from configurations to a path): ``sqp`` (planners.motion.trajopt:
 KinematicTrajectoryOptimization + SNOPT, its own verification of candidates inside),
 ``ompl_rrtc`` (RRTConnect + path simplification, up to 5 s) and ``ompl_bitstar`` (BIT*,
-a fixed 1 s budget, then simplification). Every returned path goes through the same dense
+a fixed 1 s budget, then simplification); OMPL's valid states keep SQP's 1 cm clearance
+and its motions are checked every 0.1% of the joint space's extent. Every returned path goes through the same dense
 verifier (planners.motion.verify). Metrics over the verified paths: path_len (end-effector
 path, m), duration_s (time-optimal Toppra retiming of the path; a polyline stops at each
 vertex), jerk (RMS joint jerk of that timed motion sampled at 100 Hz, rad/s^3) and
@@ -39,7 +40,7 @@ from planners.motion.geometry import Box
 from planners.motion.planner import BimanualPlanner
 from planners.motion.scene import PlanningScene
 from planners.motion.timing import retime
-from planners.motion.trajopt import default_vias, optimize_motion
+from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import dense_samples, verify
 from station.layout import planning_scene
 from knowno_drake.progress import progress_bar
@@ -49,6 +50,8 @@ FAMILIES = ("clutter", "bins", "shelf")
 EE_Z = 0.12  # m: start and goal tool heights above the table
 RRTC_TIMEOUT_S = 5.0
 BITSTAR_BUDGET_S = 1.0
+OMPL_MARGIN = TrajOptOptions().margin  # m: the clearance a valid OMPL state keeps, as SQP's
+OMPL_RESOLUTION = 0.001  # of the joint space's extent between motion-validity checks
 
 
 # -- drawing problems ---------------------------------------------------------------------
@@ -140,8 +143,9 @@ def _ompl(scene, q0, q1, make_planner, budget_s):
         q[sl] = [state[i] for i in range(dof)]
         return q
 
-    ss.setStateValidityChecker(lambda s: not scene.in_collision(full(s)))
-    ss.getSpaceInformation().setStateValidityCheckingResolution(0.002)
+    # The same clearance SQP plans with (its verified result may come closer, as may OMPL's).
+    ss.setStateValidityChecker(lambda s: scene.min_distance(full(s), OMPL_MARGIN) >= OMPL_MARGIN)
+    ss.getSpaceInformation().setStateValidityCheckingResolution(OMPL_RESOLUTION)
     start, goal = space.allocState(), space.allocState()
     for i in range(dof):
         start[i], goal[i] = float(q0[sl][i]), float(q1[sl][i])
