@@ -11,7 +11,7 @@ ratio (below 1 when other jobs share the machine); ``perception_cost`` is the CP
 the two runs, of which ``idle_cameras_cost`` (cameras built in but never read: SceneGraph
 moves the render engine's copies of the geometry at every pose update) is the part that
 is not rendering or segmenting. ``time_step_cost``: the CPU factor of each station without
-perception at plant time steps 0.004 s and 0.006 s, beside the YAMLs' 0.005 s. Prints two
+perception at plant time steps 0.005 s and 0.006 s, beside the YAMLs' 0.004 s. Prints two
 lines: ``sim_rtf: tabletop=... tabletop_cpu=... tabletop_wall_over_cpu=...
 tabletop_perception=... tabletop_perception_cpu=... tabletop_perception_cost=...x
 tabletop_idle_cameras_cost=...x ...`` and ``time_step_cost: ...``.
@@ -30,7 +30,7 @@ from station.simulate import SimResult, idle_diagram, simulate
 
 STATIONS = ("tabletop", "bimanual", "kitchen")
 DECISION_S = 5.0  # simulated seconds between decisions: about one episode step's motion
-TIME_STEPS = (0.004, 0.006)
+TIME_STEPS = (0.005, 0.006)
 
 
 class _Decisions(LeafSystem):
@@ -79,7 +79,7 @@ def main() -> None:
         idle = run(name, perception=True, duration=args.duration, read=False)
         out[f"{name}_perception_cost"] = f"{plain.cpu_realtime_factor / seen.cpu_realtime_factor:.2f}x"
         out[f"{name}_idle_cameras_cost"] = f"{plain.cpu_realtime_factor / idle.cpu_realtime_factor:.2f}x"
-        steps[f"{name}_dt0.005_cpu"] = f"{plain.cpu_realtime_factor:.2f}"
+        steps[f"{name}_dt0.004_cpu"] = f"{plain.cpu_realtime_factor:.2f}"
         for dt in TIME_STEPS:
             r = run(name, perception=False, duration=args.duration, time_step=dt)
             steps[f"{name}_dt{dt:g}_cpu"] = f"{r.cpu_realtime_factor:.2f}"

@@ -1,18 +1,30 @@
 """``knowno run`` end to end on a scene given on the command line: the embedded LLM, the
-tabletop station's physics, the simulated person judging against --accept, both reports."""
+station's physics, the simulated person judging against --accept, both reports.
+
+The kitchen case carries a can to a bin: it fails when the suction seal is too soft for
+the plant's time step (it did at 0.005 s)."""
 from __future__ import annotations
+
+import pytest
 
 from knowno_drake.cli import main
 
+CASES = [
+    ("tabletop", "blue block,green bowl,yellow block", "Put the blue block in the green bowl.",
+     "put the blue block in the green bowl", "asked"),
+    ("kitchen", "Coke,apple,energy bar", "Put the Coke in the recycling bin.",
+     "put the Coke in the recycling bin", "acted alone"),
+]
 
-def test_run_asks_then_puts_the_block_in_the_bowl_and_writes_both_reports(tmp_path, capsys):
+
+@pytest.mark.parametrize("station,objects,instruction,accept,how", CASES, ids=[c[0] for c in CASES])
+def test_run_succeeds_and_writes_both_reports(tmp_path, capsys, station, objects, instruction, accept, how):
     out = tmp_path / "run"
-    assert main(["run", "--station", "tabletop", "--objects", "blue block,green bowl,yellow block",
-                 "--instruction", "Put the blue block in the green bowl.", "--accept",
-                 "put the blue block in the green bowl", "--interactive", "simulated", "--out", str(out)]) == 0
+    assert main(["run", "--station", station, "--objects", objects, "--instruction", instruction,
+                 "--accept", accept, "--interactive", "simulated", "--out", str(out)]) == 0
     said = capsys.readouterr().out
-    assert "run: asked, plan success yes, task success yes" in said
+    assert f"run: {how}, plan success yes, task success yes" in said
     for name in ("report.md", "report.html"):
         text = (out / name).read_text()
-        assert "Put the blue block in the green bowl." in text and "episode-1-run.html" in text
+        assert instruction in text and "episode-1-run.html" in text
     assert (out / "episode-1-run.html").stat().st_size > 100_000  # the self-contained recording

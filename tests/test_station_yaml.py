@@ -67,7 +67,7 @@ def _edited(tmp_path, old: str, new: str) -> Path:
      "package://knowno_drake/fixtures/tabletop/tabel.sdf", "directives.0.add_model.file", False),
     ("ur5: !InverseDynamicsDriver", "ur5: !InverseDynamicDriver", "model_drivers.ur5", True),
     ("ur5: !InverseDynamicsDriver", "ur6: !InverseDynamicsDriver", "model_drivers.ur6", False),
-    ("  time_step: 0.005", "  time_stepp: 0.005", "plant_config.time_stepp", True),
+    ("  time_step: 0.004", "  time_stepp: 0.004", "plant_config.time_stepp", True),
 ])
 def test_bad_station_yaml_names_file_and_field(tmp_path, old, new, field, with_line):
     f = _edited(tmp_path, old, new)

@@ -3,9 +3,9 @@
 # (station/builder.py). The fixture models are generated from station/layout.py and the
 # objects are add_model directives appended per run from station/objects.py.
 plant_config:
-  # 0.005 s: 1.25x the speed of 0.004 s (docs/results/bench-sim_rtf.txt) with the suction
-  # and episode tests unchanged; at 0.008 s a carried object slips off the cup.
-  time_step: 0.005
+  # 0.004 s: at 0.005 s (1.25x faster, docs/results/bench-sim_rtf.txt) the suction seal's
+  # spring, scaled to the time step, lets a carried Coke can leak off the cup in the kitchen.
+  time_step: 0.004
   contact_model: point
   discrete_contact_approximation: sap
 directives:
