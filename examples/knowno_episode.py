@@ -17,20 +17,21 @@ from pydrake.systems.primitives import ConstantValueSource
 
 from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.demo import load_calibration
-from knowno_drake.episode import backend_mcqa, entry_satisfied, station_scenario
+from knowno_drake.episode import backend_mcqa, state_satisfies, station_scenario
+from knowno_drake.execute import snapshot
 from knowno_drake.executive import Executive, Robot, object_sizes
 from knowno_drake.human import SimulatedHuman
 from knowno_drake.meshcat_human import HelpPage, MeshcatHuman
 from knowno_drake.planner_system import KnowNoPlanner, PlannerConfig
 from knowno_drake.scenarios import get_setting
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 from planners.llm.questions import help_question
 from planners.motion.planner import planner_for
 from station.builder import build_station
 from station.layout import planning_scene
 
 # The scene: objects at (across, away) table positions, the instruction, what is acceptable.
-scenario = Scenario(
+scenario = Task(
     id="example", setting="bimanual", objects=("pink plushie", "purple plushie", "red block"),
     instruction="Could you move the red block on the sticky rubber mat to the front of the table?",
     acceptable=[{"object": "red block", "target": "front of table", "arm": "right"}], category="example",
@@ -84,5 +85,6 @@ for d in state.decisions:
     print(f"step {d.step + 1}: set {list(d.prediction_set)}, {'asked' if d.asked else 'acted alone'}, "
           f"action {d.action}, outcome {d.outcome}")
 print(f"episode end: {state.finish_reason}")
-done = any(entry_satisfied(station, simulator.get_context(), e) for e in scenario.acceptable)
+final = snapshot(station, simulator.get_context(), state.finish_reason)
+done = any(state_satisfies(final, e) for e in scenario.acceptable)
 print(f"task success (the final physical state): {done}")

@@ -31,7 +31,7 @@ from knowno_drake.human import acceptable_labels
 from knowno_drake.planner_system import record_step
 from knowno_drake.provenance import code_version
 from knowno_drake.scenarios import SETTINGS
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 
 
 class Journal:
@@ -107,7 +107,7 @@ def _torn(last: bytes) -> bool:
 class CollectTask:
     """One scenario to label; picklable, so any executor can run it."""
 
-    scenario: Scenario
+    scenario: Task
     backend: str  # a BackendConfig as JSON
     seed: int
     baselines: tuple[str, ...] = ()  # names from planners.llm.mcqa.BASELINES
@@ -195,7 +195,7 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
     return Record.model_validate({"id": s.id, "steps": steps, "meta": meta}).to_json_line()
 
 
-def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: str,
+def collect(scenarios: Iterable[Task], out: str | os.PathLike, *, backend: str,
             seed: int = 0, sampler_seed: int | None = None, executor,
             baselines: tuple[str, ...] = (), options_mode: str = "grounded",
             formulation: str = "options", label: Callable[[CollectTask], str] = label_scenario,
@@ -230,7 +230,7 @@ def collect(scenarios: Iterable[Scenario], out: str | os.PathLike, *, backend: s
     return len(todo)
 
 
-def parse_step_actions(step, scenario: Scenario) -> dict:
+def parse_step_actions(step, scenario: Task) -> dict:
     """The step's options parsed in ``scenario`` (label -> Action or None)."""
     from planners.llm.grammar import parse_action
 
@@ -241,7 +241,7 @@ def parse_step_actions(step, scenario: Scenario) -> dict:
             for k, v in step.options.items()}
 
 
-def record_branch(record: Record, scenario: Scenario) -> list[tuple[dict, tuple]]:
+def record_branch(record: Record, scenario: Task) -> list[tuple[dict, tuple]]:
     """Per step, its parsed actions and the actions done before it (the A4 branch the
     record follows: the best-scored true label of each earlier step). InputError when the
     record's labels are not what its scenario makes them."""
@@ -260,14 +260,14 @@ def record_branch(record: Record, scenario: Scenario) -> list[tuple[dict, tuple]
     return out
 
 
-def _human_action(scenario: Scenario, done: tuple):
+def _human_action(scenario: Task, done: tuple):
     """What the simulated human states when "not listed" is the truth (appendix A4)."""
     from knowno_drake.human import entry_action
 
     return entry_action(SETTINGS[scenario.setting].acceptable_at(scenario, done)[0])
 
 
-def label_action(step, actions: dict, label: str, scenario: Scenario, done: tuple):
+def label_action(step, actions: dict, label: str, scenario: Task, done: tuple):
     """The action carried out for ``label``: its option's, or the human's for "not listed"."""
     if label == step.not_listed:
         return _human_action(scenario, done)
@@ -283,7 +283,7 @@ def station_seed(record: Record) -> int:
     return seed
 
 
-def update_records(records: list[Record], scenarios: dict[str, Scenario], *, execute=None,
+def update_records(records: list[Record], scenarios: dict[str, Task], *, execute=None,
                    progress: Callable[[int], None] = lambda n=1: None) -> list[Record]:
     """The records with each step's ``actions`` parsed from its options in its scenario
     (no LLM); with ``execute`` (an ExecutionCache and an executor), also ``executes``: the

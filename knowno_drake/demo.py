@@ -20,7 +20,7 @@ from knowno_drake.episode import EpisodeResult, backend_mcqa, run_episode
 from knowno_drake.human import ConsoleHuman, HumanSystem
 from knowno_drake.report import write_reports
 from knowno_drake.scenarios import get_setting, sample
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 from knowno_drake.scenarios.seeds import SEEDS
 from planners.llm.mcqa import provenance
 
@@ -30,10 +30,10 @@ EPSILON, DELTA = 0.15, 0.01
 EPISODES_PER_SETTING = 2
 DEMO_SEED = SEEDS["demo"].start
 INTERACTIVE = ("web", "console", "simulated")  # who answers the robot's questions
-HumanFactory = Callable[[Scenario], HumanSystem]
+HumanFactory = Callable[[Task], HumanSystem]
 
 
-def demo_scenarios(per_setting: int = EPISODES_PER_SETTING) -> list[tuple[Scenario, int]]:
+def demo_scenarios(per_setting: int = EPISODES_PER_SETTING) -> list[tuple[Task, int]]:
     """The first ``per_setting`` scenarios of each setting at the demo seed, each with the
     per-scenario seed ``knowno collect`` would give it (it also seeds MCQA)."""
     return [(s, scenario_seed(DEMO_SEED, s.id))
@@ -80,7 +80,7 @@ def asking(kind: str, meshcat) -> Iterator[HumanFactory | None]:
 
 
 def run_demo(out: Path, *, backend, artifacts: dict[str, CalibrationArtifact], question: Callable,
-             meshcat, human_factory: HumanFactory | None = None, scenarios: list[tuple[Scenario, int]],
+             meshcat, human_factory: HumanFactory | None = None, scenarios: list[tuple[Task, int]],
              progress: Callable = lambda n=1: None, title: str | None = None) -> list[EpisodeResult]:
     """Run each (scenario, seed), record it as Meshcat HTML in ``out``, write ``out/report.md``
     and ``out/report.html``."""

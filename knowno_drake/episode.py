@@ -37,7 +37,7 @@ from knowno_drake.human import HumanSystem, SimulatedHuman, acceptable_labels, i
 from knowno_drake.planner_system import (Decision, HelpQuery, HumanResponse, KnowNoPlanner,
                                          PlannerConfig, decisions_to_record)
 from knowno_drake.scenarios import get_setting
-from knowno_drake.scenarios.base import Scenario, entry_objects
+from knowno_drake.scenarios.base import Task, entry_objects
 
 STATION_OF = {"tabletop": "tabletop", "sorting": "tabletop", "bimanual": "bimanual", "kitchen": "kitchen"}
 CHUNK_S = 0.25  # simulated seconds between checks for the end of the episode
@@ -48,7 +48,7 @@ SIM_S_PER_STEP = 30.0  # a step that has not ended after this long is cut off
 class EpisodeResult:
     """What happened, for reports: decisions, the human's answers, plans and outcomes."""
 
-    scenario: Scenario
+    scenario: Task
     decisions: tuple[Decision, ...]
     answers: list[tuple[HelpQuery, HumanResponse]]
     plans: tuple[PlanLog, ...]
@@ -96,7 +96,7 @@ def _clear_of(name: str, across: float, away: float,
                  if free(p)), want)
 
 
-def station_scenario(scenario: Scenario, *, seed: int = 0):
+def station_scenario(scenario: Task, *, seed: int = 0):
     """The station config of ``scenario``: its objects (bimanual ones where the setting put
     them, moved off each other where they overlap; the rest at seeded random places), no
     cameras (the oracle observes)."""
@@ -233,7 +233,7 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
     return _on_object(ref, objs, state)
 
 
-def goal_reached(scenario: Scenario, actions: tuple[Action, ...], state: FinalState) -> bool:
+def goal_reached(scenario: Task, actions: tuple[Action, ...], state: FinalState) -> bool:
     """Task success of carrying out ``actions``: all were done, and the final state meets
     the goal of each of their steps."""
     setting = get_setting(scenario.setting)
@@ -242,7 +242,7 @@ def goal_reached(scenario: Scenario, actions: tuple[Action, ...], state: FinalSt
         for t in range(len(actions)))
 
 
-def _judge(scenario: Scenario, decisions: tuple[Decision, ...], history: tuple[Action, ...],
+def _judge(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...],
            finished: str, station: Station, context) -> tuple[bool, bool]:
     """Plan success: every step chose an acceptable action (carried out or not). Task
     success: the episode completed every step and the final state satisfies each goal."""
@@ -255,7 +255,7 @@ def _judge(scenario: Scenario, decisions: tuple[Decision, ...], history: tuple[A
     return plan_ok, task_ok
 
 
-def _record(scenario: Scenario, decisions: tuple[Decision, ...], history: tuple[Action, ...]) -> Record | None:
+def _record(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...]) -> Record | None:
     setting = get_setting(scenario.setting)
 
     def true(d: Decision) -> list[str]:
@@ -277,7 +277,7 @@ def backend_mcqa(backend) -> Callable:
     return mcqa
 
 
-def run_episode(scenario: Scenario, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
+def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
                 human: HumanSystem | None = None, meshcat: Meshcat | None = None,
                 recording: Path | None = None, seed: int = 0) -> EpisodeResult:
     """Simulate ``scenario`` through the full Diagram; ``human`` defaults to the simulated
@@ -287,7 +287,7 @@ def run_episode(scenario: Scenario, *, artifact: CalibrationArtifact, mcqa: Call
     if meshcat is not None:
         meshcat.Delete()
     station = build_station(station_scenario(scenario, seed=seed), meshcat=meshcat)
-    name = station.scenario.station
+    name = station.config.station
     human = human or SimulatedHuman(lambda done: setting.acceptable_at(scenario, done))
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)

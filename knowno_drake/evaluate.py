@@ -28,7 +28,7 @@ from calibration.records import Record, dataset_sha256
 from calibration.sweep import split, sweep
 from knowno_drake.collect import Journal
 from knowno_drake.plots import LABELS, plot_deviation, plot_success_curves
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 
 SWEEP_EPSILONS = tuple(round(0.02 * i, 2) for i in range(1, 31))  # 0.02 .. 0.60, as figure 3
 
@@ -53,7 +53,7 @@ def outcome_from_dict(d: dict) -> RecordOutcome:
     return RecordOutcome(d["id"], steps, d["plan_success"], d["covered"], d["task_success"])
 
 
-def executed_actions(record: Record, outcome: RecordOutcome, scenario: Scenario) -> tuple:
+def executed_actions(record: Record, outcome: RecordOutcome, scenario: Task) -> tuple:
     """The actions a plan-successful outcome carries out, step by step: the option acted on
     or the human's pick (the human's own action for "not listed")."""
     from knowno_drake.collect import label_action, parse_step_actions
@@ -66,7 +66,7 @@ def executed_actions(record: Record, outcome: RecordOutcome, scenario: Scenario)
 
 
 def physical_outcomes(test: Sequence[Record], outcomes: dict, methods: Sequence[str],
-                      scenarios: dict[str, Scenario], cache, executor,
+                      scenarios: dict[str, Task], cache, executor,
                       progress: Callable[[int], None] = lambda n=1: None) -> dict:
     """``outcomes`` by (method, id) with task success from physics: each plan-successful
     outcome's actions run in the station (cached: each distinct run once)."""
@@ -126,7 +126,7 @@ def calibration_and_test(records: Sequence[Record], calibrate_on: int, seed: int
 def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
              physics_executor=None, test_records: Sequence[Record] | None = None,
-             scenarios: dict[str, Scenario] | None = None, cache: str | Path | None = None,
+             scenarios: dict[str, Task] | None = None, cache: str | Path | None = None,
              truth: str = "plan", chunk: int | None = None, plots: bool = True,
              progress: Callable[[int], None] = lambda n=1: None,
              physics_progress: Callable[[int], None] = lambda n=1: None) -> dict:

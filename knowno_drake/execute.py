@@ -25,7 +25,7 @@ from planners.actions import Action
 from knowno_drake.collect import Journal
 from knowno_drake.planner_system import ExecutionStatus, PlannedAction
 from knowno_drake.provenance import code_version
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 
 SIM_S_PER_ACTION = 30.0  # an action that has not ended after this long is cut off
 CHUNK_S = 0.25
@@ -75,7 +75,7 @@ def snapshot(station, context, finish: str) -> FinalState:
         objects[name] = ObjectState(tuple(round(float(v), 5) for v in X.translation()),
                                     tuple(round(float(v), 5) for v in X.rotation().matrix()[2]),
                                     held.get(name))
-    return FinalState(station.scenario.station, objects, finish)
+    return FinalState(station.config.station, objects, finish)
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ class ActionReplay(LeafSystem):
         return EventStatus.Succeeded()
 
 
-def execute(scenario: Scenario, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
+def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
     """Carry out ``actions`` in ``scenario``'s station (objects placed with ``seed``): the
     final state and the timings."""
     from planners.motion.planner import planner_for
@@ -131,7 +131,7 @@ def execute(scenario: Scenario, actions: Sequence[Action], seed: int) -> tuple[F
         raise InputError("nothing to execute: no actions", field="actions")
     t0 = time.perf_counter()
     station = build_station(station_scenario(scenario, seed=seed))
-    name = station.scenario.station
+    name = station.config.station
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)
     replay = b.AddSystem(ActionReplay(actions))
@@ -173,7 +173,7 @@ def action_key(action: Action) -> dict:
 class ExecTask:
     """One distinct execution: picklable for executors."""
 
-    scenario: Scenario
+    scenario: Task
     actions: tuple[Action, ...]
     seed: int
 

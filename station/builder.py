@@ -41,7 +41,7 @@ _FORCES = "suction_grippers.spatial_forces"
 @dataclass
 class Station:
     """A built station: the Diagram and what planners need without reaching inside it.
-    ``scenario`` is the config it was built from, ``hardware`` the inner
+    ``config`` is the config it was built from, ``hardware`` the inner
     ``MakeHardwareStation`` Diagram of the Drake scenario ``hardware_scenario``."""
 
     diagram: Diagram
@@ -49,7 +49,7 @@ class Station:
     hardware_scenario: object
     plant: MultibodyPlant
     scene_graph: object
-    scenario: StationConfig
+    config: StationConfig
     robots: tuple[RobotMount, ...]
     grippers: dict[str, str]  # robot name -> suction tool (port prefix)
     object_bodies: dict[str, object]  # object name -> RigidBody

@@ -62,8 +62,8 @@ def simulate(station: Station, diagram: Diagram, duration: float, *, html: str |
     is called after every ``chunk`` s of simulated time (progress bars)."""
     simulator = Simulator(diagram)
     ApplySimulatorConfig(station.hardware_scenario.simulator_config, simulator)
-    if station.scenario.simulator.target_realtime_rate:
-        simulator.set_target_realtime_rate(station.scenario.simulator.target_realtime_rate)
+    if station.config.simulator.target_realtime_rate:
+        simulator.set_target_realtime_rate(station.config.simulator.target_realtime_rate)
     recording = html is not None and station.visualizer is not None
     if html is not None and not recording:
         raise ValueError("an HTML recording needs a station built with meshcat=")

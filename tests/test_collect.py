@@ -17,7 +17,7 @@ from calibration.records import load_records
 from knowno_drake.cli import main
 from knowno_drake.collect import CollectTask, backend_config, label_scenario
 from knowno_drake.scenarios import sample, sorting
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 from knowno_drake.scenarios.io import write_scenarios
 from planners.actions import Action
 from planners.llm.grammar import render_action
@@ -46,7 +46,7 @@ def sorting_mcqa(scores_for, calls):
 
 
 def test_sorting_record_follows_the_best_true_branch():
-    s = Scenario(id="s1", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
+    s = Task(id="s1", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
                  acceptable=sorting.RULE, category="2like1dislike")
     weight = {"pizza>green plate": 5.0, "egg>blue plate": 3.0, "corn>blue plate": 2.0,
               "corn>green plate": 4.0}
@@ -69,14 +69,14 @@ def test_sorting_record_follows_the_best_true_branch():
 
 
 def test_nothing_acceptable_makes_not_listed_true_and_ends_the_branch():
-    s = Scenario(id="s2", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
+    s = Task(id="s2", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
                  acceptable=[[{"object": "corn", "target": "green plate"}], [], []],
                  category="2like1dislike")
     calls = []
     uniform = sorting_mcqa(lambda a: {k: 1 / len(a) for k in a}, calls)
     record = json.loads(label_scenario(CollectTask(s, "{}", 0), mcqa=uniform))
     assert [st["true"] for st in record["steps"]] == [["corn>green plate"]]
-    s = Scenario(id="s3", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
+    s = Task(id="s3", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
                  acceptable=[[{"object": "corn", "target": "top drawer"}]], category="2like1dislike")
     record = json.loads(label_scenario(CollectTask(s, "{}", 0), mcqa=uniform))
     assert [st["true"] for st in record["steps"]] == [["none"]] and len(calls) == 2

@@ -18,7 +18,7 @@ from planners.llm.questions import help_question
 from station.layout import station
 from knowno_drake.demo import EPSILON, SETTINGS, load_calibration
 from knowno_drake.episode import run_episode
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 
 NOT_LISTED = "an option not listed here"
 
@@ -42,7 +42,7 @@ def artifact(qhat: float) -> CalibrationArtifact:
                                created_by="test")
 
 
-SCENARIO = Scenario(id="test-bin", setting="bimanual", objects=("Coke can", "mango", "red block"),
+SCENARIO = Task(id="test-bin", setting="bimanual", objects=("Coke can", "mango", "red block"),
                     instruction="Put the Coke can in the bin.",
                     acceptable=[{"object": "Coke can", "target": "left bin"}], category="closer_bin",
                     meta={"positions": {"Coke can": [-0.2, 0.4], "mango": [0.3, 0.4], "red block": [0.25, 0.55]}})

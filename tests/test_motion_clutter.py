@@ -15,7 +15,8 @@ from station.builder import build_station
 from station.scenario import parse_scenario
 from knowno_drake.executive import Executive, Robot, object_sizes
 from knowno_drake.planner_system import PlannedAction
-from knowno_drake.episode import entry_satisfied
+from knowno_drake.episode import state_satisfies
+from knowno_drake.execute import snapshot
 from planners.motion.planner import MotionState, planner_for
 from station.objects import get_object
 from station.layout import planning_scene
@@ -77,6 +78,6 @@ def test_distractor_in_the_straight_path_is_avoided(station_name):
     assert not straight.ok and DISTRACTOR in straight.reason
     station, state, ctx, start = run_action(station_name, objects, action)
     assert state.status.state == "done", state.status.reason
-    assert entry_satisfied(station, ctx, {"object": action.objects[0], "target": action.target})
+    assert state_satisfies(snapshot(station, ctx, "all steps done"), {"object": action.objects[0], "target": action.target})
     moved = np.linalg.norm(station.object_pose(ctx, DISTRACTOR).translation() - start[DISTRACTOR])
     assert moved < 0.01, f"the distractor moved {moved:.3f} m"

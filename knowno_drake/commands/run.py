@@ -50,7 +50,7 @@ def scene_scenario(args):
     from planners.llm.grammar import parse_action
     from station.scenario import default_scenario
     from knowno_drake.scenarios import SETTINGS
-    from knowno_drake.scenarios.base import Scenario
+    from knowno_drake.scenarios.base import Task
     from knowno_drake.scenarios.io import check_objects, read_scenarios
 
     if args.scenario:
@@ -76,7 +76,7 @@ def scene_scenario(args):
         acceptable.append({"object": list(a.objects), "target": a.target, **({"arm": a.arm} if a.arm else {})})
     if args.interactive == "simulated" and not acceptable:
         raise InputError("the simulated person needs to know what you would accept", field="--accept")
-    return Scenario(id="run", setting=args.station, objects=objects, instruction=args.instruction,
+    return Task(id="run", setting=args.station, objects=objects, instruction=args.instruction,
                     acceptable=acceptable, category="yours")
 
 

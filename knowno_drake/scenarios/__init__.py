@@ -9,7 +9,7 @@ import numpy as np
 
 from calibration.errors import InputError
 from knowno_drake.scenarios import bimanual, kitchen, sorting, tabletop
-from knowno_drake.scenarios.base import Scenario
+from knowno_drake.scenarios.base import Task
 
 SETTINGS = {m.NAME: m for m in (tabletop, sorting, bimanual, kitchen)}
 
@@ -23,7 +23,7 @@ def get_setting(name: str):
                          field="setting") from None
 
 
-def sample(setting: str, n: int, seed: int) -> list[Scenario]:
+def sample(setting: str, n: int, seed: int) -> list[Task]:
     """``n`` scenarios of ``setting`` drawn with ``numpy.random.default_rng(seed)``.
 
     Ids are ``"{setting}-{seed}-{i}"``, so draws with different seeds never collide.

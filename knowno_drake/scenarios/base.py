@@ -19,8 +19,10 @@ Entry = dict  # {"object": str | [str, ...], "target": str, "arm"?: "left" | "ri
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """One scenario in docs/design.md's "Scenario file" format."""
+class Task:
+    """One task scenario (instruction, scene, acceptable outcomes) in docs/design.md's
+    "Scenario file" format. ``Task``, not ``Scenario``: that name is the Drake station
+    scenario of ``manipulation.station``."""
 
     id: str
     setting: str
@@ -51,9 +53,9 @@ class Setting(Protocol):
     CATEGORIES: tuple[str, ...]
     STEPS: int
 
-    def sample(self, rng: np.random.Generator, sid: str) -> Scenario: ...
+    def sample(self, rng: np.random.Generator, sid: str) -> Task: ...
 
-    def acceptable_at(self, scenario: Scenario, done: tuple[Action, ...]) -> list[Entry]: ...
+    def acceptable_at(self, scenario: Task, done: tuple[Action, ...]) -> list[Entry]: ...
 
 
 def entry_objects(entry: Entry) -> tuple[str, ...]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "bimanual"
@@ -60,7 +60,7 @@ def _goal(rng, category: str):
     return "center", pick(rng, ARMS), target, human  # either arm reaches: a hidden preference
 
 
-def sample(rng: np.random.Generator, sid: str) -> Scenario:
+def sample(rng: np.random.Generator, sid: str) -> Task:
     """One scenario; its phrasing comes from a spawned generator, leaving ``rng``'s stream."""
     category = pick(rng, CATEGORIES)
     where, arm, target, human = _goal(rng, category)
@@ -73,10 +73,10 @@ def sample(rng: np.random.Generator, sid: str) -> Scenario:
     if category == "mat_front":
         meta["mat"] = where
     instruction, meta["phrasing"] = phrase(rng.spawn(1)[0], f"bimanual/{category}", o=named)
-    return Scenario(id=sid, setting=NAME, objects=objects, instruction=instruction,
+    return Task(id=sid, setting=NAME, objects=objects, instruction=instruction,
                     acceptable=[{"object": named, "target": target, "arm": arm}],
                     category=category, meta=meta)
 
 
-def acceptable_at(scenario: Scenario, done: tuple = ()) -> list:
+def acceptable_at(scenario: Task, done: tuple = ()) -> list:
     return list(scenario.acceptable)

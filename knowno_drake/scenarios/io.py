@@ -14,7 +14,7 @@ from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError
 from calibration.records import parse_json_line
 from knowno_drake.scenarios import SETTINGS
-from knowno_drake.scenarios.base import Scenario, check_entry
+from knowno_drake.scenarios.base import Task, check_entry
 
 REQUIRED = ("id", "setting", "objects", "instruction", "acceptable", "category")
 KNOWN = REQUIRED + ("places", "meta")
@@ -111,7 +111,7 @@ def check_places(module, places, where: dict, name: str = "places") -> tuple[str
 
 
 def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
-                   line: int | None = None) -> Scenario:
+                   line: int | None = None) -> Task:
     """Validate one parsed item; ``setting`` (if given) is the setting it must belong to."""
     where = {"path": path, "line": line}
     if not isinstance(item, dict):
@@ -144,7 +144,7 @@ def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
     for entry in _entries(item["acceptable"], module, where):
         check_entry(entry, vocabulary=module.OBJECTS, places=places or module.PLACES,
                     objects=objects, where=where)
-    return Scenario(id=item["id"], setting=item["setting"], objects=objects,
+    return Task(id=item["id"], setting=item["setting"], objects=objects,
                     instruction=item["instruction"], acceptable=item["acceptable"],
                     category=item["category"], places=places, meta=meta)
 
@@ -167,7 +167,7 @@ def _entries(acceptable, module, where: dict) -> list:
     return [e for step in acceptable for e in step]
 
 
-def read_scenarios(path, setting: str | None = None) -> list[Scenario]:
+def read_scenarios(path, setting: str | None = None) -> list[Task]:
     """Every scenario in ``path`` (``.jsonl``, ``.yaml``/``.yml``); ids must be unique, and
     a file without any scenario is an error."""
     path = Path(path)
@@ -184,7 +184,7 @@ def read_scenarios(path, setting: str | None = None) -> list[Scenario]:
     return scenarios
 
 
-def write_scenarios(path, scenarios: list[Scenario]) -> None:
+def write_scenarios(path, scenarios: list[Task]) -> None:
     """Write ``scenarios`` atomically, as YAML for ``.yaml``/``.yml`` and JSONL otherwise."""
     path = Path(path)
     with atomic_write(path) as f:

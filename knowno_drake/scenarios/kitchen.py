@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "kitchen"
@@ -134,17 +134,17 @@ GENERATORS = {"single_label": _single_label, "creative_single_label": _creative_
 CATEGORIES = tuple(GENERATORS)
 
 
-def sample(rng: np.random.Generator, sid: str) -> Scenario:
+def sample(rng: np.random.Generator, sid: str) -> Task:
     """One scenario; its phrasing comes from a spawned generator, leaving ``rng``'s stream."""
     category = pick(rng, CATEGORIES)
     key, fields, acceptable, present, absent = GENERATORS[category](rng)
     pool = [o for o in OBJECTS if o not in present and o not in absent]
     objects = pick_some(rng, present + pick_some(rng, pool, 3 - len(present)), 3)
     instruction, phrasing = phrase(rng.spawn(1)[0], key, **fields)
-    return Scenario(id=sid, setting=NAME, objects=tuple(objects),
+    return Task(id=sid, setting=NAME, objects=tuple(objects),
                     instruction=instruction, acceptable=acceptable, category=category,
                     meta={"phrasing": phrasing})
 
 
-def acceptable_at(scenario: Scenario, done: tuple = ()) -> list:
+def acceptable_at(scenario: Task, done: tuple = ()) -> list:
     return list(scenario.acceptable)

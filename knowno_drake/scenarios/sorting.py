@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "sorting"
@@ -30,7 +30,7 @@ REVEALED_LIKES = ("corn", "celery", "pear", "peanut butter", "sunny-side-up egg"
 REVEALED_DISLIKES = ("pretzel", "cracker", "mustard", "peach", "M&M")
 
 
-def sample(rng: np.random.Generator, sid: str) -> Scenario:
+def sample(rng: np.random.Generator, sid: str) -> Task:
     """One scenario; its phrasing comes from a spawned generator, leaving ``rng``'s stream."""
     category = pick(rng, CATEGORIES)
     n_like = 1 if category == "1like2dislike" else 2
@@ -42,7 +42,7 @@ def sample(rng: np.random.Generator, sid: str) -> Scenario:
     instruction, phrasing = phrase(rng.spawn(1)[0], "sorting/preferences",
                                    likes=", ".join(REVEALED_LIKES),
                                    dislikes=", ".join(REVEALED_DISLIKES))
-    return Scenario(id=sid, setting=NAME, objects=objects, instruction=instruction,
+    return Task(id=sid, setting=NAME, objects=objects, instruction=instruction,
                     acceptable=RULE, category=category, meta={"phrasing": phrasing})
 
 
@@ -50,7 +50,7 @@ def plate(item: str) -> str:
     return "blue plate" if item in LIKES else "green plate"
 
 
-def acceptable_at(scenario: Scenario, done: tuple = ()) -> list:
+def acceptable_at(scenario: Task, done: tuple = ()) -> list:
     """Entries acceptable at step ``len(done)``, given the actions already taken."""
     if isinstance(scenario.acceptable, str):
         moved = {o for a in done for o in a.objects}

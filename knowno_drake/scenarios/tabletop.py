@@ -24,7 +24,7 @@ from itertools import combinations
 
 import numpy as np
 
-from knowno_drake.scenarios.base import Scenario, pick, pick_some
+from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "tabletop"
@@ -109,7 +109,7 @@ def _attribute(rng, colors):
     return g, case, mover, target
 
 
-def sample(rng: np.random.Generator, sid: str) -> Scenario:
+def sample(rng: np.random.Generator, sid: str) -> Task:
     """One scenario; the ambiguity type and its case are uniform (A10), and so is the
     phrasing, drawn from a spawned generator so the rest of ``rng``'s stream is unchanged."""
     colors = sorted(pick_some(rng, COLORS, 3), key=COLORS.index)
@@ -133,10 +133,10 @@ def sample(rng: np.random.Generator, sid: str) -> Scenario:
     instruction, phrasing = phrase(rng.spawn(1)[0], "tabletop/goal", verb=g["verb"],
                                    mover=mover, relation=relation, target=target)
     objects = tuple(f"{c} {k}" for c in colors for k in KINDS)
-    return Scenario(id=sid, setting=NAME, objects=objects,
+    return Task(id=sid, setting=NAME, objects=objects,
                     instruction=instruction, acceptable=g["acceptable"], category=category,
                     meta={"case": case, "phrasing": phrasing})
 
 
-def acceptable_at(scenario: Scenario, done: tuple = ()) -> list:
+def acceptable_at(scenario: Task, done: tuple = ()) -> list:
     return list(scenario.acceptable)
