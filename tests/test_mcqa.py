@@ -3,6 +3,7 @@ calibration step they produce; plus the grammar and help questions without a mod
 import hashlib
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -230,3 +231,19 @@ def test_tabletop_options_hold_an_acceptable_action(backend, scenario_id):
                           mcqa=lambda **kw: run_mcqa(backend, **kw))
     step, = parse_record(line).steps
     assert step.true and step.not_listed not in step.true
+
+
+@pytest.mark.parametrize("instruction,said", [("Put the Coke in the recycling bin.", "acts alone on"),
+                                              ("Put the soda away.", "asks (")])
+def test_mcqa_artifact_decides_with_the_planners_rule(tmp_path, capsys, instruction, said):
+    """`knowno mcqa --artifact` prints the decision of calibration.methods.decide, as the
+    planner would take it: act on a singleton action, ask otherwise."""
+    from knowno_drake.cli import main
+
+    artifact = tmp_path / "k.json"
+    records = Path(__file__).resolve().parents[1] / "data" / "records" / "kitchen-cal.jsonl"
+    assert main(["calibrate", str(records), "--epsilon", "0.15", "--delta", "0.01",
+                 "--out", str(artifact)]) == 0
+    assert main(["mcqa", "--setting", "kitchen", "--objects", "Coke,apple,energy bar",
+                 "--instruction", instruction, "--artifact", str(artifact)]) == 0
+    assert said in capsys.readouterr().out

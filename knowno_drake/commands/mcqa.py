@@ -75,6 +75,7 @@ def run(args) -> int:
 
     from calibration.atomic import reading
     from calibration.conformal import CalibrationArtifact
+    from calibration.methods import decide, scores_of
     from planners.llm.mcqa import parse_baselines, run_mcqa
 
     safe = argtypes.markup_safe
@@ -109,7 +110,10 @@ def run(args) -> int:
         if getattr(result, name) is not None:
             console.print(f"{name}: {safe(getattr(result, name))}")
     if artifact:
-        pred = artifact.prediction_set(result.scores)
-        console.print(f"prediction set (qhat={artifact.qhat:.4g}): {safe(pred)}")
-        console.print(f"help question: {safe(result.question(pred))}")
+        d = decide(scores_of(result, artifact.score_field), artifact, result.actions)
+        console.print(f"prediction set (qhat={artifact.qhat:.4g}): {safe(list(d.set))}")
+        if d.help:
+            console.print(f"asks ({safe(d.why)}): {safe(result.question(list(d.set)))}")
+        else:
+            console.print(f"acts alone on {safe(d.chosen)} ({safe(d.why)})")
     return 0
