@@ -2,6 +2,9 @@
 acceleration limits and optionally an end-effector speed limit (used near the table)."""
 from __future__ import annotations
 
+import logging
+from contextlib import nullcontext
+
 import numpy as np
 from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
 from pydrake.trajectories import PathParameterizedTrajectory, PiecewisePolynomial
@@ -36,9 +39,11 @@ def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: fl
 
 def _solutions(scene, path, robot, ee_speed):
     """Toppra's path parameterizations on finer and finer grids (its backward pass can fail
-    numerically at one knot of a grid and not of another)."""
+    numerically at one knot of a grid and not of another). Drake's error log of a failed
+    grid is kept quiet unless it is the last one tried."""
     v, a = LIMIT_FRACTION * scene.velocity_limit, LIMIT_FRACTION * scene.acceleration_limit
     for min_points in GRID_POINTS:
+        quiet = _quiet_drake() if min_points != GRID_POINTS[-1] else nullcontext()
         options = CalcGridPointsOptions()
         options.min_points = min_points
         toppra = Toppra(path, scene.plant, Toppra.CalcGridPoints(path, options))
@@ -46,7 +51,21 @@ def _solutions(scene, path, robot, ee_speed):
         toppra.AddJointAccelerationLimit(-a, a)
         if ee_speed is not None:
             toppra.AddFrameTranslationalSpeedLimit(scene.ee_frame(robot), ee_speed)
-        yield toppra.SolvePathParameterization()
+        with quiet:
+            solution = toppra.SolvePathParameterization()
+        yield solution
+
+
+class _quiet_drake:
+    """Raise the ``drake`` Python logger (where pydrake sends Drake's log) above ERROR."""
+
+    def __enter__(self):
+        self._logger = logging.getLogger("drake")
+        self._level = self._logger.level
+        self._logger.setLevel(logging.CRITICAL)
+
+    def __exit__(self, *exc):
+        self._logger.setLevel(self._level)
 
 
 def _is_constant(path) -> bool:
