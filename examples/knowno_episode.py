@@ -17,7 +17,7 @@ from pydrake.systems.primitives import ConstantValueSource
 
 from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.demo import load_calibration
-from knowno_drake.episode import backend_mcqa, state_satisfies, station_scenario
+from knowno_drake.episode import backend_mcqa, state_satisfies, station_config
 from knowno_drake.execute import snapshot
 from knowno_drake.executive import Executive, Robot, object_sizes
 from knowno_drake.human import SimulatedHuman
@@ -40,7 +40,7 @@ SEED = 1801138998  # the object placement and the LLM's sampling
 setting = get_setting(scenario.setting)
 
 meshcat = Meshcat()
-station = build_station(station_scenario(scenario, seed=SEED), meshcat=meshcat)
+station = build_station(station_config(scenario, seed=SEED), meshcat=meshcat)
 backend = backend_for(backend_config("embedded"))  # the shipped model and adapter
 artifact = load_calibration(backend.describe())[scenario.setting]  # CP on the shipped records
 

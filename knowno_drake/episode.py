@@ -96,7 +96,7 @@ def _clear_of(name: str, across: float, away: float,
                  if free(p)), want)
 
 
-def station_scenario(scenario: Task, *, seed: int = 0):
+def station_config(scenario: Task, *, seed: int = 0):
     """The station config of ``scenario``: its objects (bimanual ones where the setting put
     them, moved off each other where they overlap; the rest at seeded random places), no
     cameras (the oracle observes)."""
@@ -286,7 +286,7 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
     setting = get_setting(scenario.setting)
     if meshcat is not None:
         meshcat.Delete()
-    station = build_station(station_scenario(scenario, seed=seed), meshcat=meshcat)
+    station = build_station(station_config(scenario, seed=seed), meshcat=meshcat)
     name = station.config.station
     human = human or SimulatedHuman(lambda done: setting.acceptable_at(scenario, done))
     b = DiagramBuilder()

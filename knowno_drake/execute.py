@@ -124,13 +124,13 @@ def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[Final
     from planners.motion.planner import planner_for
     from station.builder import build_station
     from station.layout import planning_scene
-    from knowno_drake.episode import station_scenario
+    from knowno_drake.episode import station_config
     from knowno_drake.executive import Executive, Robot, object_sizes
 
     if not actions:
         raise InputError("nothing to execute: no actions", field="actions")
     t0 = time.perf_counter()
-    station = build_station(station_scenario(scenario, seed=seed))
+    station = build_station(station_config(scenario, seed=seed))
     name = station.config.station
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)

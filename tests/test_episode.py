@@ -105,12 +105,12 @@ def test_bimanual_scenes_become_stations_without_overlaps():
     """The sampler draws positions independently; the station moves objects off each
     other, keeping which arms reach each one (what the instructions are about)."""
     from station.scenario import placements
-    from knowno_drake.episode import station_scenario
+    from knowno_drake.episode import station_config
     from knowno_drake.scenarios import get_setting, sample
 
     arms, moved = get_setting("bimanual").reachable_arms, 0
     for s in sample("bimanual", 200, 0):
-        placed = {p.spec.name: p.position for p in placements(station_scenario(s))}
+        placed = {p.spec.name: p.position for p in placements(station_config(s))}
         for name, (across, away) in s.meta["positions"].items():
             assert arms(-placed[name][1]) == arms(across)
             moved += abs(placed[name][0] - (0.38 + (away - 0.3) * 0.7)) > 1e-9
