@@ -3,7 +3,8 @@
 Runs the evaluate command for each setting at 1-eps = 0.85 and 0.75 (delta = 0.01, plan
 level), then writes the tables, the KnowNo-vs-Simple-Set help reduction at matched plan
 success and the deviation plot into ``docs/results/`` and between the README's result
-markers. Then physics (tabletop, bimanual at 1-eps = 0.85): every method's executed
+markers. Then physics (tabletop, bimanual; every method at 1-eps = 0.85, KnowNo alone at
+0.75 and 0.6): each method's executed
 actions on the test scenarios in the station, plan-level KnowNo against execution-aware
 KnowNo (calibrated on the options that executed, ``knowno collect --update --execute``);
 the simulated final states come from the committed caches ``data/records/S-test.executions.jsonl``
@@ -204,9 +205,10 @@ def table(setting: str, results: dict[float, dict]) -> str:
 
 
 PHYSICS_SETTINGS = ("tabletop", "bimanual")
-# 1-eps = 0.85 with every method; 0.75 with KnowNo alone, a level execution-aware
-# calibration may reach where 0.85 is beyond the station's physics.
-PHYSICS_EPSILONS = (0.15, 0.25)
+# 1-eps = 0.85 with every method; 0.75 and 0.6 with KnowNo alone: execution-aware
+# calibration needs about 1 - eps_hat of the calibration scenarios to have an executing
+# option, so it is feasible only at targets the station's physics can reach.
+PHYSICS_EPSILONS = (0.15, 0.25, 0.4)
 
 
 def run_physics(setting: str, truth: str, eps: float) -> tuple[dict | None, str]:
