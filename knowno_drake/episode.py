@@ -31,7 +31,7 @@ from station.layout import planning_scene
 from station.layout import station as station_layout
 from station.objects import get_object
 from station.scenario import RandomPlacement, parse_scenario
-from knowno_drake.executive import Executive, PlanLog, Robot, object_sizes
+from knowno_drake.executive import Executive, PlanLog, Robot, connect_to_station, object_sizes
 from knowno_drake.execute import FinalState, ObjectState, snapshot
 from knowno_drake.human import HumanSystem, SimulatedHuman, acceptable_labels, is_acceptable
 from knowno_drake.planner_system import (Decision, HelpQuery, HumanResponse, KnowNoPlanner,
@@ -334,7 +334,6 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
 
 def _wire(b: DiagramBuilder, sd, planner, executive, human, instruction, station: Station) -> None:
     b.Connect(sd.GetOutputPort("observation"), planner.GetInputPort("observation"))
-    b.Connect(sd.GetOutputPort("observation"), executive.GetInputPort("observation"))
     b.Connect(instruction.get_output_port(), planner.GetInputPort("instruction"))
     b.Connect(planner.GetOutputPort("help_query"), human.GetInputPort("help_query"))
     b.Connect(human.GetOutputPort("human_response"), planner.GetInputPort("human_response"))
@@ -342,12 +341,7 @@ def _wire(b: DiagramBuilder, sd, planner, executive, human, instruction, station
         b.Connect(sd.GetOutputPort("observation"), human.GetInputPort("observation"))
     b.Connect(planner.GetOutputPort("action"), executive.GetInputPort("action"))
     b.Connect(executive.GetOutputPort("execution_status"), planner.GetInputPort("execution_status"))
-    for r in station.robots:
-        g = station.grippers[r.name]
-        b.Connect(sd.GetOutputPort(f"{r.name}.state_estimated"), executive.GetInputPort(f"{r.name}.state_estimated"))
-        b.Connect(executive.GetOutputPort(f"{r.name}.position"), sd.GetInputPort(f"{r.name}.position"))
-        b.Connect(executive.GetOutputPort(f"{g}.command"), sd.GetInputPort(f"{g}.command"))
-        b.Connect(sd.GetOutputPort(f"{g}.grasped"), executive.GetInputPort(f"{g}.grasped"))
+    connect_to_station(b, sd, executive, station)
 
 
 def _save_recording(station: Station, meshcat: Meshcat, path: Path) -> None:

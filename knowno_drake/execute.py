@@ -125,7 +125,7 @@ def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[Final
     from station.builder import build_station
     from station.layout import planning_scene
     from knowno_drake.episode import station_config
-    from knowno_drake.executive import Executive, Robot, object_sizes
+    from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
 
     if not actions:
         raise InputError("nothing to execute: no actions", field="actions")
@@ -138,15 +138,9 @@ def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[Final
     executive = b.AddSystem(Executive(planner_for(name, planning_scene(name)),
                                       [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
                                       object_sizes(scenario.objects)))
-    b.Connect(sd.GetOutputPort("observation"), executive.GetInputPort("observation"))
     b.Connect(replay.GetOutputPort("action"), executive.GetInputPort("action"))
     b.Connect(executive.GetOutputPort("execution_status"), replay.GetInputPort("execution_status"))
-    for r in station.robots:
-        g = station.grippers[r.name]
-        b.Connect(sd.GetOutputPort(f"{r.name}.state_estimated"), executive.GetInputPort(f"{r.name}.state_estimated"))
-        b.Connect(executive.GetOutputPort(f"{r.name}.position"), sd.GetInputPort(f"{r.name}.position"))
-        b.Connect(executive.GetOutputPort(f"{g}.command"), sd.GetInputPort(f"{g}.command"))
-        b.Connect(sd.GetOutputPort(f"{g}.grasped"), executive.GetInputPort(f"{g}.grasped"))
+    connect_to_station(b, sd, executive, station)
     simulator = Simulator(b.Build())
     context = simulator.get_mutable_context()
     rc = replay.GetMyContextFromRoot(context)

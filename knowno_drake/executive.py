@@ -211,3 +211,16 @@ class _Constant:
 def object_sizes(names) -> dict[str, tuple[float, float, float]]:
     """Full extents (x, y, z) of the station's objects, as the motion planner wants them."""
     return {n: _full_extent(get_object(n)) for n in names}
+
+
+def connect_to_station(builder, station_system, executive: Executive, station) -> None:
+    """Wire ``executive`` to the station Diagram ``station_system`` (built as ``station``):
+    the observation, and per arm its state, position command, suction command and grasp."""
+    builder.Connect(station_system.GetOutputPort("observation"), executive.GetInputPort("observation"))
+    for r in station.robots:
+        g = station.grippers[r.name]
+        builder.Connect(station_system.GetOutputPort(f"{r.name}.state_estimated"),
+                        executive.GetInputPort(f"{r.name}.state_estimated"))
+        builder.Connect(executive.GetOutputPort(f"{r.name}.position"), station_system.GetInputPort(f"{r.name}.position"))
+        builder.Connect(executive.GetOutputPort(f"{g}.command"), station_system.GetInputPort(f"{g}.command"))
+        builder.Connect(station_system.GetOutputPort(f"{g}.grasped"), executive.GetInputPort(f"{g}.grasped"))

@@ -13,7 +13,7 @@ from planners.actions import Action
 from planners.motion.verify import verify
 from station.builder import build_station
 from station.scenario import parse_scenario
-from knowno_drake.executive import Executive, Robot, object_sizes
+from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
 from knowno_drake.planner_system import PlannedAction
 from knowno_drake.episode import state_satisfies
 from knowno_drake.execute import snapshot
@@ -41,13 +41,7 @@ def run_action(station_name: str, objects: dict, action: Action, limit_s: float 
                                object_sizes(objects)))
     src = b.AddSystem(ConstantValueSource(AbstractValue.Make(PlannedAction(1, 0, action, "A", False))))
     b.Connect(src.get_output_port(), ex.GetInputPort("action"))
-    b.Connect(sd.GetOutputPort("observation"), ex.GetInputPort("observation"))
-    for r in station.robots:
-        g = station.grippers[r.name]
-        b.Connect(sd.GetOutputPort(f"{r.name}.state_estimated"), ex.GetInputPort(f"{r.name}.state_estimated"))
-        b.Connect(ex.GetOutputPort(f"{r.name}.position"), sd.GetInputPort(f"{r.name}.position"))
-        b.Connect(ex.GetOutputPort(f"{g}.command"), sd.GetInputPort(f"{g}.command"))
-        b.Connect(sd.GetOutputPort(f"{g}.grasped"), ex.GetInputPort(f"{g}.grasped"))
+    connect_to_station(b, sd, ex, station)
     sim = Simulator(b.Build())
     ctx = sim.get_mutable_context()
     ec = ex.GetMyContextFromRoot(ctx)
