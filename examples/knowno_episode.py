@@ -19,7 +19,7 @@ from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.demo import load_calibration
 from knowno_drake.episode import backend_mcqa, state_satisfies, station_config
 from knowno_drake.execute import snapshot
-from knowno_drake.executive import Executive, Robot, object_sizes
+from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
 from knowno_drake.human import SimulatedHuman
 from knowno_drake.meshcat_human import HelpPage, MeshcatHuman
 from knowno_drake.planner_system import KnowNoPlanner, PlannerConfig
@@ -62,18 +62,12 @@ else:
 instruction = builder.AddSystem(ConstantValueSource(AbstractValue.Make(scenario.instruction)))
 
 builder.Connect(instruction.get_output_port(), planner.GetInputPort("instruction"))
-for sink in (planner, executive):
-    builder.Connect(st.GetOutputPort("observation"), sink.GetInputPort("observation"))
+builder.Connect(st.GetOutputPort("observation"), planner.GetInputPort("observation"))
 builder.Connect(planner.GetOutputPort("help_query"), human.GetInputPort("help_query"))
 builder.Connect(human.GetOutputPort("human_response"), planner.GetInputPort("human_response"))
 builder.Connect(planner.GetOutputPort("action"), executive.GetInputPort("action"))
 builder.Connect(executive.GetOutputPort("execution_status"), planner.GetInputPort("execution_status"))
-for r in station.robots:
-    g = station.grippers[r.name]
-    builder.Connect(st.GetOutputPort(f"{r.name}.state_estimated"), executive.GetInputPort(f"{r.name}.state_estimated"))
-    builder.Connect(executive.GetOutputPort(f"{r.name}.position"), st.GetInputPort(f"{r.name}.position"))
-    builder.Connect(executive.GetOutputPort(f"{g}.command"), st.GetInputPort(f"{g}.command"))
-    builder.Connect(st.GetOutputPort(f"{g}.grasped"), executive.GetInputPort(f"{g}.grasped"))
+connect_to_station(builder, st, executive, station)  # observation, arm states and commands, suction
 
 simulator = Simulator(builder.Build())
 context = planner.GetMyContextFromRoot(simulator.get_mutable_context())
