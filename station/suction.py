@@ -15,8 +15,8 @@ in the plant's context (active status, parameters), which no System in the Diagr
 change through ports -- only code holding the root context, such as a Simulator monitor --
 and a weld's relative pose is fixed when the plant is built. An applied force is an
 ordinary port, works with every discrete solver (constraints need SAP) and makes the force
-limit physical rather than a rule. The spring is scaled by the object's mass and inertia
-(natural frequency min(100, 0.2 / time_step) rad/s) so the explicit coupling stays stable
+limit physical rather than a rule. The spring is scaled by the object's mass and rotational
+inertia matrix (natural frequency min(100, 0.2 / time_step) rad/s) so the explicit coupling stays stable
 at the plant's time step.
 """
 from __future__ import annotations
@@ -61,8 +61,9 @@ class SuctionGrippers(LeafSystem):
         self._geometry_to_object = {gid: k for k, b in enumerate(self._objects)
                                     for gid in plant.GetCollisionGeometriesForBody(b)}
         self._mass = [b.default_mass() for b in self._objects]
-        self._inertia = [float(np.max(b.default_rotational_inertia().CalcPrincipalMomentsOfInertia()))
-                         for b in self._objects]
+        # Rotational inertia about the centre of mass, in the body frame: the spring is as stiff
+        # about each axis as that axis' inertia asks (a scalar bound makes a rod spin about its axis).
+        self._inertia = [b.default_rotational_inertia().CopyToFullMatrix3() for b in self._objects]
         self._omega = min(100.0, 0.2 / period)
         self._rated, self._seal, self._leak = rated_force, seal_distance, leak_distance
         self._poses = self.DeclareAbstractInputPort(
@@ -151,8 +152,8 @@ class SuctionGrippers(LeafSystem):
         f = self._mass[i] * (w2 * (X_WOd.translation() - p_WO) + c * (v_des - V_WO.translational())
                              + _UP_G)
         aa = AngleAxis((X_WOd.rotation().multiply(X_WO.rotation().inverse())).matrix())
-        tau = self._inertia[i] * (w2 * aa.angle() * aa.axis()
-                                  + c * (V_WB.rotational() - V_WO.rotational()))
+        R = X_WO.rotation().matrix()
+        tau = R @ self._inertia[i] @ R.T @ (w2 * aa.angle() * aa.axis() + c * (V_WB.rotational() - V_WO.rotational()))
         f = _clip(f, self._rated)
         tau = _clip(tau, self._rated * 0.05)
         on_object = ExternallyAppliedSpatialForce()
