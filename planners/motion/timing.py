@@ -3,7 +3,6 @@ acceleration limits and optionally an end-effector speed limit (used near the ta
 from __future__ import annotations
 
 import logging
-from contextlib import nullcontext
 
 import numpy as np
 from pydrake.multibody.optimization import CalcGridPointsOptions, Toppra
@@ -20,16 +19,13 @@ GRID_POINTS = (100, 211, 401)  # minimum Toppra grid sizes tried in turn
 def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: float | None = None):
     """The time-optimal, rest-to-rest trajectory along ``path`` (full positions, any time
     parameterization) as a cubic-Hermite PiecewisePolynomial from t=0; with ``ee_speed``,
-    ``robot``'s end effector moves no faster than that (m/s). None when Toppra fails."""
+    ``robot``'s end effector moves no faster than that (m/s). Where Toppra fails on every
+    grid, the path is slowed uniformly until every limit holds instead."""
     q0, q1 = path.value(path.start_time()).ravel(), path.value(path.end_time()).ravel()
     if path.end_time() <= path.start_time() or np.allclose(q0, q1, atol=1e-9) and _is_constant(path):
         return PiecewisePolynomial.ZeroOrderHold([0.0, KNOT_DT], np.column_stack([q0, q0]))
-    for s in _solutions(scene, path, robot, ee_speed):
-        if s is not None:
-            break
-    else:
-        return None
-    timed = PathParameterizedTrajectory(path, s)
+    s = next((s for s in _solutions(scene, path, robot, ee_speed) if s is not None), None)
+    timed = PathParameterizedTrajectory(path, s if s is not None else _uniform(scene, path, robot, ee_speed))
     t = np.linspace(0.0, timed.end_time(), max(3, int(np.ceil(timed.end_time() / KNOT_DT)) + 1))
     Q = np.column_stack([timed.value(ti).ravel() for ti in t])
     V = np.column_stack([timed.EvalDerivative(ti, 1).ravel() for ti in t])
@@ -40,10 +36,9 @@ def retime(scene: PlanningScene, path, *, robot: str | None = None, ee_speed: fl
 def _solutions(scene, path, robot, ee_speed):
     """Toppra's path parameterizations on finer and finer grids (its backward pass can fail
     numerically at one knot of a grid and not of another). Drake's error log of a failed
-    grid is kept quiet unless it is the last one tried."""
+    grid is kept quiet: a failure on every grid falls back to :func:`_uniform`."""
     v, a = LIMIT_FRACTION * scene.velocity_limit, LIMIT_FRACTION * scene.acceleration_limit
     for min_points in GRID_POINTS:
-        quiet = _quiet_drake() if min_points != GRID_POINTS[-1] else nullcontext()
         options = CalcGridPointsOptions()
         options.min_points = min_points
         toppra = Toppra(path, scene.plant, Toppra.CalcGridPoints(path, options))
@@ -51,9 +46,24 @@ def _solutions(scene, path, robot, ee_speed):
         toppra.AddJointAccelerationLimit(-a, a)
         if ee_speed is not None:
             toppra.AddFrameTranslationalSpeedLimit(scene.ee_frame(robot), ee_speed)
-        with quiet:
+        with _quiet_drake():
             solution = toppra.SolvePathParameterization()
         yield solution
+
+
+def _uniform(scene, path, robot, ee_speed, samples: int = 400):
+    """A linear time scaling (t -> path time) slowing ``path`` just enough that its joint
+    velocities and accelerations, and the end effector's speed, stay within the limits."""
+    t0, t1 = path.start_time(), path.end_time()
+    t = np.linspace(t0, t1, samples)
+    v = np.column_stack([path.EvalDerivative(ti, 1).ravel() for ti in t])
+    a = np.column_stack([path.EvalDerivative(ti, 2).ravel() for ti in t])
+    vmax, amax = LIMIT_FRACTION * scene.velocity_limit, LIMIT_FRACTION * scene.acceleration_limit
+    k = max(np.max(np.abs(v) / vmax[:, None]), np.sqrt(np.max(np.abs(a) / amax[:, None])), 1e-3)
+    if ee_speed is not None:
+        p = np.array([scene.ee_pose(robot, path.value(ti).ravel()).translation() for ti in t])
+        k = max(k, np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)) / ee_speed)
+    return PiecewisePolynomial.FirstOrderHold([0.0, k * (t1 - t0)], np.array([[t0, t1]]))
 
 
 class _quiet_drake:
