@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from calibration.errors import InputError
@@ -24,6 +25,7 @@ from station.objects import get_object
 from knowno_drake.planner_system import ExecutionStatus, PlannedAction
 
 GRASP_CHECK_S = 0.25  # s of gripper-on before a missing seal counts as a failure
+ROUND = ("cylinder", "sphere", "bowl")  # shapes whose footprint is a circle
 
 
 @dataclass(frozen=True)
@@ -136,8 +138,11 @@ class Executive(LeafSystem):
     def _motion_state(self, context) -> MotionState:
         obs: Observation = self._observation.Eval(context)
         q = {r.name: np.asarray(self._measured[r.name].Eval(context))[:len(r.home)] for r in self._robots}
-        return MotionState(q=q, object_poses={o.name: o.position for o in obs.objects},
-                           object_sizes={o.name: self._sizes[o.name] for o in obs.objects if o.name in self._sizes})
+        return MotionState(q=q, object_poses={o.name: RigidTransform(RollPitchYaw(0, 0, o.yaw), o.position)
+                                              for o in obs.objects},
+                           object_sizes={o.name: self._sizes[o.name] for o in obs.objects if o.name in self._sizes},
+                           suction_points={o.name: o.suction_point for o in obs.objects if o.suction_point},
+                           round=frozenset(o.name for o in obs.objects if get_object(o.name).shape in ROUND))
 
     def _start(self, context, s: ExecState, cmd: PlannedAction, t: float) -> ExecState:
         hold = self._holds(context)

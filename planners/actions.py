@@ -50,11 +50,14 @@ class Action:
 
 @dataclass(frozen=True)
 class ObservedObject:
-    """One object as the planner sees it: name and position in the world frame (m)."""
+    """One object as the planner sees it: name, position in the world frame (m), where a
+    suction cup seals on it from above (its top, a bowl's inner bottom) and its yaw about
+    world z (rad; the body x axis, which lies along an elongated object)."""
 
     name: str
     position: tuple[float, float, float]
     suction_point: tuple[float, float, float] | None = None
+    yaw: float = 0.0
 
 
 @dataclass(frozen=True)

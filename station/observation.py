@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
@@ -27,8 +27,8 @@ class CameraView:
 
 
 class OracleObservation(LeafSystem):
-    """Object positions (body origins) and suction points (above the origin, at
-    ``ObjectSpec.suction_z``) from ``body_poses``."""
+    """Object positions (body origins), suction points (above the origin, at
+    ``ObjectSpec.suction_z``) and yaws from ``body_poses``."""
 
     def __init__(self, objects: list[tuple], places: tuple[str, ...]):
         """``objects``: (ObjectSpec, BodyIndex) pairs."""
@@ -42,9 +42,11 @@ class OracleObservation(LeafSystem):
         poses = self._poses.Eval(context)
         seen = []
         for spec, index in self._objects:
-            p = poses[int(index)].translation()
+            X = poses[int(index)]
+            p = X.translation()
             top = p + np.array([0.0, 0.0, spec.suction_z])
-            seen.append(ObservedObject(spec.name, tuple(map(float, p)), tuple(map(float, top))))
+            yaw = float(RollPitchYaw(X.rotation()).yaw_angle())
+            seen.append(ObservedObject(spec.name, tuple(map(float, p)), tuple(map(float, top)), yaw))
         output.set_value(Observation(tuple(seen), self._places))
 
 

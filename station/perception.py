@@ -106,9 +106,22 @@ def _suction_pixel(mask: np.ndarray) -> tuple[int, int]:
     return int(v[k]), int(u[k])
 
 
+def _yaw(spec, xy: np.ndarray) -> float:
+    """Yaw (rad, modulo pi) of ``spec``'s body x axis from its top face's points ``xy``: the
+    long side of their smallest enclosing rectangle is the long axis of a box or rod. Round
+    objects have no yaw that matters (0)."""
+    if spec.shape not in ("box", "rod") or len(xy) < 3:
+        return 0.0
+    _, (w, h), deg = cv2.minAreaRect(xy.astype(np.float32))
+    long_side = np.deg2rad(deg) + (0.0 if w >= h else np.pi / 2)
+    x_is_long = spec.shape == "rod" or spec.size[0] >= spec.size[1]
+    yaw = long_side if x_is_long else long_side + np.pi / 2
+    return float((yaw + np.pi / 2) % np.pi - np.pi / 2)
+
+
 def locate(mask: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray,
-           spec) -> tuple[np.ndarray, np.ndarray] | None:
-    """(centre, suction point) in the world of object ``spec`` (an ObjectSpec) under
+           spec) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(centre, suction point, yaw) in the world of object ``spec`` (an ObjectSpec) under
     ``mask`` (from :func:`segment`), or None when too little of it is visible. Mask pixels
     farther than the object's footprint from the anchor component are dropped."""
     valid = ((mask > 0) & np.isfinite(depth) & (depth > 0)).astype(np.uint8)
@@ -133,7 +146,7 @@ def locate(mask: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray,
     sv, su = _suction_pixel(grip)
     suction = deproject(np.array([float(su)]), np.array([float(sv)]),
                         np.array([depth[sv, su]]), K, X_WC)[0]
-    return center, suction
+    return center, suction, _yaw(spec, pts[top, :2])
 
 
 def detect(rgb: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray, objects: list,
@@ -145,5 +158,5 @@ def detect(rgb: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray, 
         loc = locate(mask, depth, K, X_WC, spec)
         if loc is not None:
             found.append((ObservedObject(spec.name, tuple(map(float, loc[0])),
-                                         tuple(map(float, loc[1]))), int(mask.sum())))
+                                         tuple(map(float, loc[1])), loc[2]), int(mask.sum())))
     return found

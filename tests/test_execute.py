@@ -8,7 +8,8 @@ import pytest
 
 from planners.actions import Action
 from knowno_drake.episode import goal_reached, state_satisfies
-from knowno_drake.execute import ExecTask, ExecutionCache
+from knowno_drake.execute import ExecTask, ExecutionCache, execute
+from knowno_drake.scenarios.base import Task
 from knowno_drake.executors import make_executor
 from test_episode import SCENARIO  # Coke can at the left, asked for the left bin
 
@@ -50,3 +51,26 @@ def test_the_cache_resumes_without_simulating(cache):
     assert calls == [2] and len(c.path.read_text().splitlines()) == 2
     row = json.loads(c.path.read_text().splitlines()[0])
     assert set(row["code"]) == {"version", "commit", "dirty"} and row["seed"] == 0
+
+
+# The grasp follows the object's shape: a bowl is sucked at its inner bottom, a banana is
+# taken across its narrow side (the fingers would land on it along its length), and the
+# suction spring holds a rod without spinning it about its axis.
+BOWL = Task(id="test-bowl", setting="tabletop", objects=("red bowl", "blue block", "green block"),
+            instruction="Put the red bowl left of the blue block.",
+            acceptable=[{"object": "red bowl", "target": "left of blue block"}], category="test")
+BANANA = Task(id="test-banana", setting="bimanual", objects=("banana", "mango"),
+              instruction="Put the banana in the left bin.",
+              acceptable=[{"object": "banana", "target": "left bin"}], category="test",
+              meta={"positions": {"banana": [-0.15, 0.45], "mango": [0.3, 0.4]}})
+
+
+@pytest.mark.parametrize("task, action", [
+    (BOWL, Action(("red bowl",), "left of blue block")),
+    (BANANA, Action(("banana",), "left bin", "left"))], ids=["bowl", "banana"])
+def test_objects_that_need_their_own_grasp_reach_the_goal(task, action):
+    state, _ = execute(task, (action,), 3)
+    assert state.completed, state.finish
+    assert goal_reached(task, (action,), state)
+    assert not state_satisfies(state, {"object": action.objects[0], "target": "right bin"
+                                       if task is BANANA else "right of blue block"})

@@ -87,3 +87,48 @@ def test_an_object_on_the_grasp_point_of_another_blocks_it(bimanual):
     state = MotionState({}, {"red block": (0.5, 0.3, 0.02), "pink plushie": (0.5, 0.3, 0.17)}, sizes)
     result = bimanual.plan(Action(("red block",), "left bin", "left"), state)
     assert not result.success and result.reason == "blocked", result.solver_stats
+
+
+def test_toppra_failing_on_every_grid_falls_back_to_a_slower_uniform_timing(bimanual, monkeypatch):
+    from planners.motion import timing
+    from planners.motion.verify import verify
+    from pydrake.trajectories import PiecewisePolynomial
+    scene, sl = bimanual.scene, bimanual.scene.slice("iiwa_left")
+    q0 = scene.full_q({})
+    q1 = q0.copy()
+    q1[sl] += 0.6
+    path = PiecewisePolynomial.CubicShapePreserving([0.0, 0.1], np.column_stack([q0, q1]), True)
+    monkeypatch.setattr(timing, "_solutions", lambda *a: iter([None, None, None]))
+    timed = timing.retime(scene, path)
+    assert np.allclose(timed.value(timed.end_time()).ravel(), q1, atol=1e-6)
+    assert verify(scene, "iiwa_left", timed).ok  # within the joint velocity limits (0.1 s is far too fast)
+    a = np.column_stack([timed.EvalDerivative(t, 2).ravel() for t in np.linspace(0, timed.end_time(), 200)])
+    assert np.all(np.abs(a) <= scene.acceleration_limit[:, None] * 1.05)
+
+
+def test_no_free_spot_for_a_relation_is_blocked():
+    planner = planner_for("tabletop", planning_scene("tabletop"))
+    sizes = {n: (0.14, 0.14, 0.05) for n in ("red bowl", "blue bowl", "green bowl")} | {"red block": (0.04, 0.04, 0.04)}
+    # Bowls fill the whole region left of the block (4-30 cm along +y, within 10 cm across).
+    state = MotionState({}, {"red block": (0.45, -0.2, 0.02), "blue bowl": (0.45, -0.07, 0.025),
+                             "green bowl": (0.45, 0.08, 0.025), "red bowl": (0.3, 0.3, 0.025)}, sizes,
+                        round=frozenset(["red bowl", "blue bowl", "green bowl"]))
+    result = planner.plan(Action(("red bowl",), "left of red block"), state)
+    assert not result.success and result.reason == "blocked", result.solver_stats
+    free = MotionState({}, {n: p for n, p in state.object_poses.items() if n == "red block" or n == "red bowl"},
+                       sizes, round=state.round)
+    spot = planner.resolve_target("left of red block", free, "red bowl", None)
+    assert free.clearance("red block", spot.position[:2], 0.07) >= 0.02
+
+
+def test_an_elongated_object_is_grasped_across_its_narrow_side(bimanual):
+    from pydrake.math import RigidTransform, RollPitchYaw
+    yaw = 0.7
+    state = MotionState({}, {"banana": RigidTransform(RollPitchYaw(0, 0, yaw), [0.5, 0.3, 0.018])},
+                        {"banana": (0.18, 0.036, 0.036)})
+    result = bimanual.plan(Action(("banana",), "left bin"), state)
+    assert result.success, result.solver_stats
+    descend = next(p for p in result.trajectories if p.name == "descend").trajectory
+    q = bimanual.scene.full_q({"iiwa_left": descend.value(descend.end_time()).ravel()})
+    fingers = bimanual.scene.ee_pose("iiwa_left", q).rotation().matrix()[:, 1]
+    assert abs(fingers @ [np.cos(yaw), np.sin(yaw), 0.0]) < 0.05  # closing across the banana's axis

@@ -37,6 +37,10 @@ def test_perception_matches_the_plant_on_a_random_table(station_name, setting, s
         assert abs(found.suction_point[2] - obj.suction_point[2]) < 0.01, obj.name
         assert np.linalg.norm(np.subtract(found.suction_point[:2], obj.position[:2])) \
             < 0.6 * spec.footprint_radius, obj.name
+        if spec.shape in ("box", "rod"):  # the yaw of the long axis, modulo the shape's symmetry
+            period = np.pi / 2 if spec.shape == "box" and spec.size[0] == spec.size[1] else np.pi
+            error = (found.yaw - obj.yaw + period / 2) % period - period / 2
+            assert abs(error) < 0.1, (obj.name, found.yaw, obj.yaw)
 
 
 @pytest.mark.parametrize("station_name, setting", [

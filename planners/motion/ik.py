@@ -10,17 +10,21 @@ from pydrake.solvers import SnoptSolver
 from planners.motion.scene import PlanningScene
 
 _SOLVER = SnoptSolver()
+FINGER_TOL = 0.02  # rad: how closely the hand's closing axis follows EETarget.finger_axis
 
 
 @dataclass(frozen=True)
 class EETarget:
     """End-effector goal: frame origin at ``position`` (world, m) within ``pos_tol``; with
-    ``tool_down`` the EE z axis points along world -z within ``angle_tol`` rad (any yaw)."""
+    ``tool_down`` the EE z axis points along world -z within ``angle_tol`` rad, at any yaw
+    unless ``finger_axis`` (a world direction) fixes where the EE y axis, along which a
+    hand closes, points (within FINGER_TOL)."""
 
     position: tuple[float, float, float]
     tool_down: bool = True
     pos_tol: float = 0.002
     angle_tol: float = 0.03
+    finger_axis: tuple[float, float, float] | None = None
 
 
 def robot_bounds(scene: PlanningScene, robot: str, q_fixed: np.ndarray, margin: float = 0.0):
@@ -44,6 +48,9 @@ def add_ee_constraints(scene: PlanningScene, robot: str, target: EETarget, plant
     if target.tool_down:
         add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.array([0.0, 0.0, -1.0]), frame,
                                           np.array([0.0, 0.0, 1.0]), 0.0, target.angle_tol, plant_context))
+    if target.finger_axis is not None:
+        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.asarray(target.finger_axis, dtype=float),
+                                          frame, np.array([0.0, 1.0, 0.0]), 0.0, FINGER_TOL, plant_context))
 
 
 def solve_ik(scene: PlanningScene, robot: str, target: EETarget, seeds: list[np.ndarray], *,

@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from calibration.errors import InputError
@@ -29,19 +29,28 @@ PREGRASP = 0.12  # m above the grasp point
 LIFT = 0.12  # m lifted straight up after grasping
 RELATION_OFFSET = 0.12  # m from the reference object for "left of X" etc.
 RELATIONS = {"left of": (0, 1), "right of": (0, -1), "front of": (-1, 0), "behind": (1, 0), "next to": (0, 1)}
+# Where "<relation> X" holds: centre 4-30 cm from X's along the relation, within 10 cm across it.
+RELATION_ALONG = (0.04, 0.30)
+RELATION_ACROSS = 0.10
 SETTLE_S = 0.4  # s held still over a bin or drawer before the drop
 SPOT_GAP = 0.02  # m kept between a placed object's footprint and any other object's
 SPOT_STEP = 0.04  # m between the candidate spots tried around a place
+GRASP_CLEARANCE = 0.005  # m kept from everything at a grasp (its fingertips are 1 cm above the table)
 
 
 @dataclass(frozen=True)
 class MotionState:
     """The world as the motion planner needs it: joint positions per robot, object centres
-    (world xyz, or a RigidTransform) and full object sizes (x, y, z) in metres."""
+    (world xyz, or a RigidTransform whose yaw is the object's), full object sizes (x, y, z)
+    in metres along the object's axes, where a suction cup seals on each object from
+    above (world xyz; its top when not given) and which objects are round seen from above
+    (cylinders, spheres, bowls: their footprint is a circle, not their box)."""
 
     q: dict[str, np.ndarray]
     object_poses: dict[str, object]
     object_sizes: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    suction_points: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    round: frozenset[str] = frozenset()
 
     def position(self, name: str) -> np.ndarray:
         if name not in self.object_poses:
@@ -73,10 +82,29 @@ class MotionState:
         return tuple(Box(f"object {n}", tuple(self.size(n)), tuple(self.position(n)), self.yaw(n))
                      for n in sorted(self.object_poses) if n not in exclude)
 
-    def moved(self, name: str, center) -> "MotionState":
-        """The state with object ``name``'s centre at ``center`` (after a place)."""
-        return MotionState(self.q, {**self.object_poses, name: tuple(np.asarray(center, dtype=float))},
-                           self.object_sizes)
+    def suction_point(self, name: str) -> np.ndarray:
+        if name in self.suction_points:
+            return np.asarray(self.suction_points[name], dtype=float).reshape(3)
+        return self.position(name) + [0.0, 0.0, self.size(name)[2] / 2]
+
+    def moved(self, name: str, center, yaw: float) -> "MotionState":
+        """The state with object ``name``'s centre at ``center`` and its yaw ``yaw`` (after a place)."""
+        center = np.asarray(center, dtype=float)
+        points = dict(self.suction_points)
+        if name in points:
+            points[name] = tuple(self.suction_point(name) - self.position(name) + center)
+        return MotionState(self.q, {**self.object_poses, name: RigidTransform(RollPitchYaw(0, 0, yaw), center)},
+                           self.object_sizes, points, self.round)
+
+    def clearance(self, name: str, p, radius: float) -> float:
+        """How far a circle of ``radius`` at xy ``p`` is from object ``name``'s footprint (its
+        circle if round, else its box at its yaw); negative when they overlap."""
+        c, half = self.position(name)[:2], self.size(name)[:2] / 2
+        if name in self.round:
+            return float(np.linalg.norm(np.asarray(p) - c) - half[0] - radius)
+        yaw = self.yaw(name)
+        rot = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
+        return float(np.linalg.norm(np.maximum(np.abs(rot @ (np.asarray(p) - c)) - half, 0.0)) - radius)
 
 
 @dataclass
@@ -139,12 +167,13 @@ class MotionPlanner:
         self.opts = opts
 
     # -- what subclasses define -----------------------------------------------------------
-    def grasp_height(self, size: np.ndarray) -> float:
-        """Height of the EE frame above the object's bottom when grasping."""
+    def grasp_point(self, state: MotionState, obj: str) -> np.ndarray:
+        """Where the EE frame goes to grasp ``obj`` (world xyz, tool down)."""
         raise NotImplementedError
 
-    def held(self, robot: str, size: np.ndarray) -> HeldObject:
-        raise NotImplementedError
+    def finger_axis(self, state: MotionState, obj: str) -> np.ndarray | None:
+        """The world direction the hand must close along to grasp ``obj``, or None (any)."""
+        return None
 
     # -- targets --------------------------------------------------------------------------
     def _places(self, name: str) -> list[Place]:
@@ -162,16 +191,19 @@ class MotionPlanner:
             place = match[0]
             if place.hold or place.release_height > 0:
                 return place
-            return self._free_spot(place, state, moved, spots=[(0, 0)] + _ring(1) + _ring(2))
+            spots = [np.asarray(place.position[:2]) + SPOT_STEP * np.array(ij) for ij in [(0, 0)] + _ring(1) + _ring(2)]
+            return self._free_spot(place, state, moved, spots)
         for rel, (dx, dy) in RELATIONS.items():
             if target.startswith(rel + " "):
                 ref = target[len(rel) + 1:]
                 c, sz = state.position(ref), state.size(ref)
                 off = RELATION_OFFSET + 0.5 * max(sz[0], sz[1])
-                nominal = Place(target, (c[0] + dx * off, c[1] + dy * off, c[2] - sz[2] / 2))
-                # Farther out along the relation first, then across it.
-                spots = [(dx * a - dy * b, dy * a + dx * b) for a in range(4) for b in (0, 1, -1, 2, -2)]
-                return self._free_spot(nominal, state, moved, spots=spots)
+                # Where the relation holds, nearest the nominal offset first, then across it.
+                lo, hi = RELATION_ALONG
+                alongs = sorted(np.arange(lo + SPOT_GAP, hi - SPOT_GAP + 1e-9, SPOT_STEP / 2), key=lambda a: abs(a - off))
+                acrosses = [b * SPOT_STEP for b in (0, 1, -1, 2, -2) if abs(b * SPOT_STEP) < RELATION_ACROSS - SPOT_GAP]
+                spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses]
+                return self._free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
         ref = target[3:] if target.startswith("on ") or target.startswith("in ") else target
         if ref in state.object_poses and ref != moved:
             c, sz = state.position(ref), state.size(ref)
@@ -180,18 +212,17 @@ class MotionPlanner:
         raise InputError(f"unknown target {target!r}; known places and objects: {known}", field="target")
 
     @staticmethod
-    def _free_spot(place: Place, state: MotionState, moved: str, *, spots) -> Place:
-        """``place`` moved by the first of ``spots`` (multiples of SPOT_STEP) where ``moved``'s
-        footprint keeps SPOT_GAP from every other object's; the nominal spot when none is free."""
-        radius = 0.5 * np.hypot(*state.size(moved)[:2])
-        others = [(state.position(n)[:2], 0.5 * np.hypot(*state.size(n)[:2]))
-                  for n in state.object_poses if n != moved]
-        for i, j in spots:
-            p = np.asarray(place.position[:2]) + SPOT_STEP * np.array([i, j])
-            if all(np.linalg.norm(p - c) >= radius + r + SPOT_GAP for c, r in others):
+    def _free_spot(place: Place, state: MotionState, moved: str, spots) -> Place:
+        """``place`` at the first of the xy ``spots`` where ``moved``'s footprint (a circle
+        covering it at any yaw it is put down at) keeps SPOT_GAP from every other object's;
+        ``blocked`` when none is free."""
+        half = state.size(moved)[:2] / 2
+        radius = half[0] if moved in state.round else float(np.hypot(*half))
+        for p in spots:
+            if all(state.clearance(n, p, radius) >= SPOT_GAP for n in state.object_poses if n != moved):
                 return Place(place.name, (float(p[0]), float(p[1]), place.position[2]), place.release_height,
                              place.side, place.hold)
-        return place
+        raise _Failure("blocked", f"no free spot for {moved!r} at {place.name!r}")
 
     # -- reachability ---------------------------------------------------------------------
     def _seeds(self, robot: str, q: np.ndarray, p) -> list[np.ndarray]:
@@ -210,9 +241,9 @@ class MotionPlanner:
 
     def reachable(self, robot: str, q: np.ndarray, points) -> bool:
         """True when ``robot`` reaches every point tool-down with 0.1 rad inside its joint limits
-        and 5 mm clear of the fixtures (a grasp puts the fingertips 1 cm above the table)."""
+        and GRASP_CLEARANCE clear of the fixtures."""
         return all(solve_ik(self.scene, robot, EETarget(tuple(p)), self._seeds(robot, q, p),
-                            min_distance=0.005, limit_margin=0.1) is not None for p in points)
+                            min_distance=GRASP_CLEARANCE, limit_margin=0.1) is not None for p in points)
 
     # -- planning -------------------------------------------------------------------------
     def candidate_robots(self, action: Action) -> list[str]:
@@ -228,10 +259,10 @@ class MotionPlanner:
         robot = None
         try:
             for obj in action.objects:
-                robot, new, placed = self._plan_object(action, state, obj, q, stats)
+                robot, new, placed, yaw = self._plan_object(action, state, obj, q, stats)
                 phases += new
                 q = self._end_q(q, robot, new)
-                state = state.moved(obj, placed)
+                state = state.moved(obj, placed, yaw)
         except _Failure as f:
             stats["detail"] = str(f)
             return PlanResult(False, f.reason, [], time.perf_counter() - t0, stats, robot)
@@ -244,70 +275,96 @@ class MotionPlanner:
         return out
 
     def _plan_object(self, action, state, obj, q, stats):
-        """The robot, phases and the object's centre afterwards of moving ``obj``."""
-        c, size = state.position(obj), self.scene_size(state, obj)
-        bottom = c[2] - size[2] / 2
-        grasp = np.array([c[0], c[1], bottom + self.grasp_height(size)])
-        errors = []
+        """The robot, the phases, and the object's centre and yaw afterwards, of moving ``obj``."""
+        c, size = state.position(obj), state.size(obj)
+        grasp = self.grasp_point(state, obj)
+        grip = grasp[2] - (c[2] - size[2] / 2)  # the grasp's height above the object's bottom
+        failures = []
         for robot in self.candidate_robots(action):
             side = self.scene.robot(robot).side
             try:
                 place = self.resolve_target(action.target, state, obj, side)
             except _Failure as f:
-                errors.append(str(f))
+                failures.append(f)
                 continue
-            goal = np.array(place.position) + [0, 0, place.release_height + self.grasp_height(size)]
+            goal = np.array(place.position) + [0, 0, place.release_height + grip]
             if not self.reachable(robot, q, [grasp, grasp + [0, 0, PREGRASP], goal]):
-                errors.append(f"{robot} cannot reach {obj!r} and {action.target!r}")
+                failures.append(_Failure("unreachable", f"{robot} cannot reach {obj!r} and {action.target!r}"))
                 continue
-            scenes = self._scenes(state, obj, robot, size, q)
-            placed = np.array(place.position) + [0, 0, size[2] / 2]
-            return robot, self._pick_and_place(robot, q, grasp, goal, place, scenes, stats), placed
-        raise _Failure("unreachable", "; ".join(errors) or "no robot")
+            phases, yaw = self._pick_and_place(robot, q, state, obj, grasp, goal, place, stats)
+            return robot, phases, np.array(place.position) + [0, 0, size[2] / 2], yaw
+        reason = next((f.reason for f in failures if f.reason != "unreachable"), "unreachable")
+        raise _Failure(reason, "; ".join(map(str, failures)) or "no robot")
 
-    def _scenes(self, state: MotionState, obj: str, robot: str, size, q) -> dict[str, PlanningScene]:
-        """The scenes of one pick and place: ``approach`` (every object an obstacle),
-        ``free`` (all but ``obj``: descend, retreat) and ``held`` (``obj`` on the tool).
-        An object the robots touch at the start (one held from an earlier action) is no obstacle."""
+    def _scenes(self, state: MotionState, obj: str, q) -> tuple[PlanningScene, PlanningScene]:
+        """The scenes of one pick: ``approach`` (every object an obstacle) and ``free`` (all but
+        ``obj``). An object the robots touch at the start (one held from an earlier action)
+        is no obstacle."""
         touching = {b for pair in self.scene.with_obstacles(state.boxes()).colliding_pairs(q) for b in pair
                     if b.startswith("object ")}
         others = tuple(b for b in state.boxes(exclude=(obj,)) if b.name not in touching)
         free = self.scene.with_obstacles(others)
         target = tuple(b for b in state.boxes() if b.name == f"object {obj}" and b.name not in touching)
-        return {"approach": free.with_obstacles(target), "free": free,
-                "held": free.with_held(self.held(robot, size))}
+        return free.with_obstacles(target), free
 
-    def scene_size(self, state: MotionState, obj: str) -> np.ndarray:
-        return state.size(obj)
+    def _grasp_q(self, robot, q, grasp, free: PlanningScene, obj: str, axis) -> np.ndarray:
+        """A collision-free configuration at the grasp (the hand closing along ``axis``, either
+        way, when given); ``blocked`` when the neighbours leave none."""
+        axes = [None] if axis is None else [tuple(axis), tuple(-np.asarray(axis))]
+        for a in axes:
+            target = EETarget(tuple(grasp), finger_axis=a)
+            q_grasp = solve_ik(free, robot, target, self._seeds(robot, q, grasp), min_distance=GRASP_CLEARANCE)
+            if q_grasp is not None:
+                return q_grasp
+        raise _Failure("blocked", f"no collision-free grasp of {obj!r} for {robot}")
 
-    def _pick_and_place(self, robot, q, grasp, goal, place, scenes, stats) -> list[Phase]:
-        free, held = scenes["free"], scenes["held"]
-        pre = grasp + [0, 0, PREGRASP]
+    def _held(self, robot, state: MotionState, obj: str, grasp, q) -> HeldObject:
+        """``obj`` held by ``robot`` at configuration ``q``: its box at its yaw in the tool frame."""
+        R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
+        x = R_EO.matrix()[:, 0]
+        return HeldObject(robot, tuple(state.size(obj)), offset=float(grasp[2] - state.position(obj)[2]),
+                          yaw=float(np.arctan2(x[1], x[0])))
+
+    def _pick_and_place(self, robot, q, state, obj, grasp, goal, place, stats) -> tuple[list[Phase], float]:
+        """The phases of one pick and place, and the object's yaw afterwards."""
+        approach, free = self._scenes(state, obj, q)
+        q_grasp = self._grasp_q(robot, q, grasp, free, obj, self.finger_axis(state, obj))
+        fingers = tuple(self.scene.ee_pose(robot, q_grasp).rotation().matrix()[:, 1])
         phases: list[Phase] = []
-        q = self._move(phases, "approach", scenes["approach"], robot, q, pre, False, stats)
+        q = self._move(phases, "approach", approach, robot, q,
+                       EETarget(tuple(grasp + [0, 0, PREGRASP]), finger_axis=fingers), False, stats)
         q = self._straight(phases, "descend", free, robot, q, grasp, False)
-        q = self._straight(phases, "lift", held, robot, q, grasp + [0, 0, LIFT], True)
+        held_obj = self._held(robot, state, obj, grasp, q)
+        R_WO = self.scene.ee_pose(robot, q).rotation() @ RotationMatrix.MakeZRotation(held_obj.yaw)
+        held = free.with_held(held_obj)
+        # The neighbours the object touches where it stands do not block its lift straight up.
+        lifted = held.without({a if b.endswith("held_object") else b for a, b in held.colliding_pairs(q)
+                               if a.endswith("held_object") or b.endswith("held_object")})
+        q = self._straight(phases, "lift", lifted, robot, q, grasp + [0, 0, LIFT], True)
         if place.hold:
-            self._move(phases, "transfer", held, robot, q, goal, True, stats)
-            return phases
-        if place.release_height == 0.0:
-            q = self._move(phases, "transfer", held, robot, q, goal + [0, 0, PREGRASP], True, stats)
+            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal)), True, stats)
+        elif place.release_height == 0.0:
+            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal + [0, 0, PREGRASP])), True, stats)
             q = self._straight(phases, "place", held, robot, q, goal, True)
         else:
-            q = self._move(phases, "transfer", held, robot, q, goal, True, stats)
+            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal)), True, stats)
             q = self._settle(phases, held, robot, q)
-        self._straight(phases, "retreat", free, robot, q, goal + [0, 0, 0.08], False)
-        return phases
+        yaw = float(RollPitchYaw(self.scene.ee_pose(robot, q).rotation() @ R_WO.inverse()
+                                 @ RotationMatrix.MakeZRotation(state.yaw(obj))).yaw_angle())
+        if not place.hold:
+            self._straight(phases, "retreat", free, robot, q, goal + [0, 0, 0.08], False)
+        return phases, yaw
 
-    def _move(self, phases, name, scene, robot, q, p, gripper, stats) -> np.ndarray:
-        q_goal = self.ik(robot, q, p, scene, margin=self.opts.margin)
+    def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats) -> np.ndarray:
+        def ik(s):
+            return solve_ik(s, robot, target, self._seeds(robot, q, target.position), min_distance=self.opts.margin)
+        q_goal = ik(scene)
         if q_goal is None:
-            blocked = scene.obstacles != self.scene.obstacles and self.ik(
-                robot, q, p, self.scene.with_held(scene.held), margin=self.opts.margin) is not None
+            blocked = scene.obstacles != self.scene.obstacles and ik(self.scene.with_held(scene.held)) is not None
             raise _Failure("blocked" if blocked else "ik_infeasible",
-                           f"{name}: no collision-free IK for {robot} at {np.round(p, 3)}"
+                           f"{name}: no collision-free IK for {robot} at {np.round(target.position, 3)}"
                            + (" (objects in the way)" if blocked else ""))
-        res = optimize_motion(scene, robot, q, EETarget(tuple(p)), q_goal_guess=q_goal,
+        res = optimize_motion(scene, robot, q, target, q_goal_guess=q_goal,
                               via=lambda: default_vias(scene, robot, q, q_goal), opts=self.opts)
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
@@ -329,8 +386,6 @@ class MotionPlanner:
     def _add(self, phases, name, scene, robot, path, gripper, ee_speed=None) -> np.ndarray:
         """Retime ``path``, verify the timed trajectory densely and append it as a phase."""
         traj = retime(scene, path, robot=robot, ee_speed=ee_speed)
-        if traj is None:
-            raise _Failure("not_converged", f"{name}: time-optimal retiming failed")
         check = verify(scene, robot, traj)
         if not check.ok:
             raise _Failure("verification_failed", f"{name}: {check.reason}")
@@ -342,12 +397,17 @@ class MotionPlanner:
 class BimanualPlanner(MotionPlanner):
     """Two iiwa7 arms with rigid hands: top-down grasps at mid-height of the object."""
 
-    def grasp_height(self, size):
-        return float(min(max(size[2] / 2, 0.035), max(size[2] - 0.01, 0.01)))
+    def grasp_point(self, state, obj):
+        c, size = state.position(obj), state.size(obj)
+        height = min(max(size[2] / 2, 0.035), max(size[2] - 0.01, 0.01))  # above the bottom
+        return np.array([c[0], c[1], c[2] - size[2] / 2 + height])
 
-    def held(self, robot, size):
-        # The EE frame sits grasp_height above the bottom: the centre is below it by the rest.
-        return HeldObject(robot, tuple(size), offset=float(self.grasp_height(size) - size[2] / 2))
+    def finger_axis(self, state, obj):
+        """Across an elongated object (one horizontal extent 20 % over the other): the fingers
+        straddle its narrow side instead of landing on it."""
+        sx, sy = state.size(obj)[:2]
+        yaw = state.yaw(obj) + (np.pi / 2 if sx > 1.2 * sy else 0.0)
+        return np.array([np.cos(yaw), np.sin(yaw), 0.0]) if max(sx, sy) > 1.2 * min(sx, sy) else None
 
     def candidate_robots(self, action: Action) -> list[str]:
         if action.arm is None:
@@ -363,12 +423,8 @@ class SuctionPlanner(MotionPlanner):
 
     gripper_name = "suction"
 
-    def grasp_height(self, size):
-        return float(size[2])
-
-    def held(self, robot, size):
-        # Tool z points down into the object: its centre is half its height along +z.
-        return HeldObject(robot, tuple(size), offset=float(size[2] / 2))
+    def grasp_point(self, state, obj):
+        return state.suction_point(obj)
 
     def candidate_robots(self, action: Action) -> list[str]:
         if action.arm is not None:

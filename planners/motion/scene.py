@@ -27,11 +27,13 @@ HELD_SHRINK = 0.01  # m removed from each held-object extent (contact is not col
 
 @dataclass(frozen=True)
 class HeldObject:
-    """An object of full ``size`` held by ``robot``; its centre sits ``offset`` m along the EE z axis."""
+    """An object of full ``size`` held by ``robot``; its centre sits ``offset`` m along the EE
+    z axis, its x axis at ``yaw`` about that axis from the EE x axis."""
 
     robot: str
     size: tuple[float, float, float]
     offset: float = 0.0
+    yaw: float = 0.0
 
 
 class PlanningScene:
@@ -66,7 +68,8 @@ class PlanningScene:
         if held is not None:
             size = [max(s - HELD_SHRINK, 0.005) for s in held.size]
             body = self.ee_frame(held.robot).body()
-            X = self.ee_frame(held.robot).GetFixedPoseInBodyFrame() @ RigidTransform([0, 0, held.offset])
+            X = self.ee_frame(held.robot).GetFixedPoseInBodyFrame() @ RigidTransform(
+                RollPitchYaw(0, 0, held.yaw), [0, 0, held.offset])
             self.plant.RegisterCollisionGeometry(body, X, DrakeBox(*size), "held_object", CoulombFriction(0.5, 0.5))
         self.plant.Finalize()
         self._filter_near_links()
@@ -190,6 +193,11 @@ class PlanningScene:
         if held not in self._held_cache:
             self._held_cache[held] = PlanningScene(self.robots, self.obstacles, self.places, held)
         return self._held_cache[held]
+
+    def without(self, names) -> "PlanningScene":
+        """This scene (same held object) without the obstacles named in ``names``."""
+        kept = tuple(b for b in self.obstacles if b.name not in set(names))
+        return self if len(kept) == len(self.obstacles) else PlanningScene(self.robots, kept, self.places, self.held)
 
     def with_obstacles(self, extra: tuple[Box, ...]) -> "PlanningScene":
         """This scene (same held object) with the boxes ``extra`` added as obstacles."""
