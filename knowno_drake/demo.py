@@ -66,15 +66,16 @@ def asking(kind: str, meshcat) -> Iterator[HumanFactory | None]:
     """Who answers (one of INTERACTIVE): a factory of the human system for each scenario,
     None for the simulated person of appendix A4. ``web`` serves the help page beside
     ``meshcat`` (and prints where) for as long as the block runs."""
+    def places(s):
+        return tuple(s.places or get_setting(s.setting).PLACES)
     if kind == "console":
-        yield lambda s: ConsoleHuman()
+        yield lambda s: ConsoleHuman(setting=s.setting, places=places(s))
     elif kind == "web":
         from knowno_drake.meshcat_human import HelpPage, MeshcatHuman
 
         with HelpPage(meshcat) as page:
             print(f"the robot asks for help at {page.url} (live scene: {meshcat.web_url()})", flush=True)
-            yield lambda s: MeshcatHuman(page, setting=s.setting,
-                                         places=tuple(s.places or get_setting(s.setting).PLACES))
+            yield lambda s: MeshcatHuman(page, setting=s.setting, places=places(s))
     else:
         yield None
 

@@ -3,7 +3,8 @@
 - :class:`SimulatedHuman` knows the scenario's acceptable outcomes and follows appendix A4:
   it picks the highest-ranked acceptable option of the set, supplies the right action when
   "an option not listed here" is in the set and really is the case, and halts otherwise.
-- :class:`ConsoleHuman` asks whoever sits at the terminal.
+- :class:`ConsoleHuman` asks whoever sits at the terminal; what a person types there or on
+  the help page is read by one rule, :func:`read_typed_action`.
 - :class:`knowno_drake.meshcat_human.MeshcatHuman` asks in the browser, beside the scene.
 - :class:`ScriptedHuman` replays fixed answers (tests).
 """
@@ -15,8 +16,11 @@ from typing import Callable, Iterable, Sequence
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from planners.actions import Action
+from planners.actions import Action, Observation
+from planners.llm.grammar import parse_action
 from knowno_drake.planner_system import HelpQuery, HumanResponse
+
+TYPED_MAX = 200  # characters of a typed action
 
 
 def entry_action(entry: dict) -> Action:
@@ -110,38 +114,54 @@ class ScriptedHuman(HumanSystem):
         return HumanResponse(query.id, label=item) if item else HumanResponse(query.id, halt=True)
 
 
-def parse_console_answer(text: str, query: HelpQuery) -> HumanResponse | None:
-    """``A`` picks a label; ``object -> target`` gives an unlisted action; empty or ``q`` halts.
+def read_typed_action(text: str, query: HelpQuery, *, setting: str, objects: tuple[str, ...],
+                      places: tuple[str, ...]) -> tuple[HumanResponse | None, str]:
+    """The answer ``text`` gives to ``query``, or (None, why it is refused).
 
-    Returns None when the text is none of these (ask again).
+    The text must be one action of the setting's grammar naming objects and places of this
+    scene; an action that is one of the options answers with that option's label.
     """
     text = text.strip()
-    if text.lower() in ("", "q", "quit", "none"):
-        return HumanResponse(query.id, halt=True)
-    if "->" in text:
-        obj, _, target = (p.strip() for p in text.partition("->"))
-        if obj and target:
-            return HumanResponse(query.id, label=query.not_listed, action=Action((obj,), target))
-        return None
-    label = text.upper() if text.upper() in dict(query.options) else text
-    return HumanResponse(query.id, label=label) if label in dict(query.options) else None
+    if not text:
+        return None, "Type an action first, e.g. 'put the ... in the ...'."
+    if len(text) > TYPED_MAX or not text.isprintable():
+        return None, f"Refused: type one line of at most {TYPED_MAX} characters."
+    action = parse_action(text, objects, places, setting)
+    if action is None:
+        where = f"one place ({', '.join(places)})" if places else "where it goes by another object"
+        return None, (f"Refused: {text[:60]!r} is not an action in this scene. Name one of the "
+                      f"objects ({', '.join(objects)}) and {where}.")
+    label = next((k for k, a in query.actions if a == action), None)
+    if label is not None:
+        return HumanResponse(query.id, label=label), ""
+    return HumanResponse(query.id, label=query.not_listed, action=action), ""
 
 
 class ConsoleHuman(HumanSystem):
-    """Asks at the terminal (``--interactive``); ``read``/``write`` default to input/print."""
+    """Asks at the terminal (``--interactive console``): a label picks an option, q or an
+    empty line halts, anything else is read as an action by :func:`read_typed_action` in
+    the scene the ``observation`` input shows. ``read``/``write`` default to input/print."""
 
-    def __init__(self, read: Callable[[str], str] = input, write: Callable[[str], None] = print, **kw):
+    def __init__(self, *, setting: str, places: tuple[str, ...], read: Callable[[str], str] = input,
+                 write: Callable[[str], None] = print, **kw):
         super().__init__(**kw)
+        self._setting, self._places = setting, tuple(places)
         self._read, self._write = read, write
+        self._observation = self.DeclareAbstractInputPort("observation", AbstractValue.Make(Observation(objects=())))
 
-    def answer(self, query: HelpQuery) -> HumanResponse:
+    def respond(self, context, query: HelpQuery) -> HumanResponse:
+        objects = self._observation.Eval(context).object_names
         options = dict(query.options)
         self._write(f"\nThe robot asks: {query.question}")
         for label in query.ranked:
             self._write(f"  {label}) {options[label]}")
         while True:
-            resp = parse_console_answer(self._read(
-                "Your answer (a label, 'object -> target' for another action, or q to stop): "), query)
+            text = self._read("Your answer (a label, an action in your words, or q to stop): ").strip()
+            if text.lower() in ("", "q", "quit", "none"):
+                return HumanResponse(query.id, halt=True)
+            if text.upper() in options:
+                return HumanResponse(query.id, label=text.upper())
+            resp, why = read_typed_action(text, query, setting=self._setting, objects=objects, places=self._places)
             if resp is not None:
                 return resp
-            self._write("  not understood; type one of the labels above")
+            self._write(f"  {why}")

@@ -25,15 +25,14 @@ from pydrake.geometry import Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform
 
 from planners.actions import Observation
-from planners.llm.grammar import parse_action, render_action
+from planners.llm.grammar import render_action
 from station.objects import get_object
-from knowno_drake.human import HumanSystem
+from knowno_drake.human import TYPED_MAX, HumanSystem, read_typed_action
 from knowno_drake.planner_system import HelpQuery, HumanResponse
 
 NONE_OF_THESE = "none of these (stop)"
 HIGHLIGHT = "/knowno/highlight"
 HIGHLIGHT_RGBA = Rgba(1.0, 0.8, 0.0, 0.45)
-TYPED_MAX = 200  # characters of a typed action
 BODY_MAX = 4096  # bytes of a POST to the page
 
 _PAGE = """<!DOCTYPE html>
@@ -188,29 +187,6 @@ def _handler(board: _Board, body: bytes, token: str):
         def log_message(self, *args):  # quiet: the terminal shows the robot, not HTTP
             pass
     return Handler
-
-
-def read_typed_action(text: str, query: HelpQuery, *, setting: str, objects: tuple[str, ...],
-                      places: tuple[str, ...]) -> tuple[HumanResponse | None, str]:
-    """The answer ``text`` gives to ``query``, or (None, why it is refused).
-
-    The text must be one action of the setting's grammar naming objects and places of this
-    scene; an action that is one of the options answers with that option's label.
-    """
-    text = text.strip()
-    if not text:
-        return None, "Type an action first, e.g. 'put the ... in the ...'."
-    if len(text) > TYPED_MAX or not text.isprintable():
-        return None, f"Refused: type one line of at most {TYPED_MAX} characters."
-    action = parse_action(text, objects, places, setting)
-    if action is None:
-        where = f"one place ({', '.join(places)})" if places else "where it goes by another object"
-        return None, (f"Refused: {text[:60]!r} is not an action in this scene. Name one of the "
-                      f"objects ({', '.join(objects)}) and {where}.")
-    label = next((k for k, a in query.actions if a == action), None)
-    if label is not None:
-        return HumanResponse(query.id, label=label), ""
-    return HumanResponse(query.id, label=query.not_listed, action=action), ""
 
 
 def named_objects(query: HelpQuery, objects: tuple[str, ...]) -> list[str]:

@@ -1,4 +1,4 @@
-"""The humans: appendix A4's choice rule, the console parser, and the systems in a Diagram."""
+"""The humans: appendix A4's choice rule, the one reader of typed answers, and the systems in a Diagram."""
 from __future__ import annotations
 
 from pydrake.common.value import AbstractValue
@@ -6,10 +6,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from planners.actions import Action
+from planners.actions import Action, Observation, ObservedObject
 from planners.llm.grammar import render_action
 from knowno_drake.human import (ConsoleHuman, ScriptedHuman, SimulatedHuman, acceptable_labels,
-                                parse_console_answer, simulated_choice)
+                                read_typed_action, simulated_choice)
 from knowno_drake.planner_system import HelpQuery
 
 ACTIONS = {"A": Action(("Coke can",), "hand-over", "left"), "B": Action(("Coke can",), "hand-over", "right"),
@@ -46,21 +46,15 @@ def test_not_listed_is_false_when_a_listed_option_is_acceptable():
     assert simulated_choice(query(["D", "C"]), ok).halt
 
 
-def test_console_parser():
-    q = query(["A", "B"])
-    assert parse_console_answer(" b ", q).label == "B"
-    assert parse_console_answer("q", q).halt
-    unlisted = parse_console_answer("mango -> pick-up", q)
-    assert unlisted.action == Action(("mango",), "pick-up") and unlisted.label == "D"
-    assert parse_console_answer("Z", q) is None
-    assert parse_console_answer("mango ->", q) is None
-
-
 def _answer_in_diagram(human, queries):
     b = DiagramBuilder()
     h = b.AddSystem(human)
     src = b.AddSystem(ConstantValueSource(AbstractValue.Make(queries[0])))
     b.Connect(src.get_output_port(), h.GetInputPort("help_query"))
+    if h.HasInputPort("observation"):
+        seen = Observation(tuple(ObservedObject(n, (0.4, 0.0, 0.02)) for n in ("Coke can", "mango")))
+        b.Connect(b.AddSystem(ConstantValueSource(AbstractValue.Make(seen))).get_output_port(),
+                  h.GetInputPort("observation"))
     sim = Simulator(b.Build())
     ctx = h.GetMyContextFromRoot(sim.get_mutable_context())
     sim.AdvanceTo(0.2)
@@ -74,14 +68,30 @@ def test_systems_answer_each_query_once():
     assert resp.label == "B" and len(answers) == 1  # answered once over four update events
     resp, _ = _answer_in_diagram(ScriptedHuman([Action(("mango",), "pick-up")]), [query(["A", "B"])])
     assert resp.action == Action(("mango",), "pick-up") and resp.label == "D"
-    typed, said = iter(["nonsense", "a"]), []
-    resp, _ = _answer_in_diagram(ConsoleHuman(read=lambda prompt: next(typed), write=said.append),
-                                 [query(["A", "B"])])
-    assert resp.label == "A" and any("not understood" in s for s in said)
+
+
+
+def console(*typed):
+    """The answer a ConsoleHuman reads from ``typed`` lines, and what it said."""
+    lines, said = iter(typed), []
+    human = ConsoleHuman(setting="bimanual", places=("left bin", "hand-over"), read=lambda prompt: next(lines),
+                         write=said.append)
+    resp, _ = _answer_in_diagram(human, [query(["A", "B"])])
+    return resp, said
+
+
+def test_the_console_reads_labels_and_typed_actions_by_the_scenes_grammar():
+    resp, said = console("nonsense", "mango -> pick-up", "put the banana in the left bin", " b ")
+    assert resp.label == "B" and sum("Refused" in s for s in said) == 3  # the old arrow syntax too
+    resp, _ = console("put the mango in the hand-over with the right arm")
+    assert resp.label == "D" and resp.action == Action(("mango",), "hand-over", "right")
+    resp, _ = console("Put the Coke can in the left bin with the left arm.")
+    assert resp.label == "E" and resp.action is None  # a listed option, typed out
+    assert console("q")[0].halt and console("")[0].halt
 
 
 def test_typed_actions_are_read_by_the_grammar_of_the_scene():
-    from knowno_drake.meshcat_human import named_objects, read_typed_action
+    from knowno_drake.meshcat_human import named_objects
 
     scene = {"setting": "bimanual", "objects": ("Coke can", "mango"), "places": ("left bin", "hand-over")}
     q = query(["A", "C"])
