@@ -132,3 +132,28 @@ def test_an_elongated_object_is_grasped_across_its_narrow_side(bimanual):
     q = bimanual.scene.full_q({"iiwa_left": descend.value(descend.end_time()).ravel()})
     fingers = bimanual.scene.ee_pose("iiwa_left", q).rotation().matrix()[:, 1]
     assert abs(fingers @ [np.cos(yaw), np.sin(yaw), 0.0]) < 0.05  # closing across the banana's axis
+
+
+def test_a_second_object_put_on_an_object_goes_on_top_of_the_first():
+    planner = planner_for("tabletop", planning_scene("tabletop"))
+    sizes = {n: (0.04, 0.04, 0.04) for n in ("red block", "blue block", "green block")}
+    state = MotionState({}, {"green block": (0.5, 0.0, 0.02), "red block": (0.4, 0.2, 0.02),
+                             "blue block": (0.4, -0.2, 0.02)}, sizes)
+    result = planner.plan(Action(("red block", "blue block"), "green block"), state)
+    assert result.success, result.solver_stats
+    on_first = MotionState({}, {**state.object_poses, "red block": (0.5, 0.0, 0.06)}, sizes)
+    assert planner.resolve_target("green block", on_first, "blue block", None).position[2] == pytest.approx(0.08)
+
+
+def test_round_objects_are_cylinders_in_the_planning_scene():
+    from pydrake.geometry import Box as DrakeBox
+    from pydrake.geometry import Cylinder, Role
+    planner = planner_for("tabletop", planning_scene("tabletop"))
+    state = MotionState({}, {"red bowl": (0.5, 0.0, 0.025), "red block": (0.4, 0.2, 0.02)},
+                        {"red bowl": (0.14, 0.14, 0.05), "red block": (0.04, 0.04, 0.04)}, round=frozenset(["red bowl"]))
+    scene = planner.scene.with_obstacles(state.boxes())
+    inspector = scene.scene_graph.model_inspector()
+    shapes = {inspector.GetName(g): inspector.GetShape(g)
+              for g in inspector.GetAllGeometryIds(Role.kProximity) if inspector.GetName(g).startswith("object")}
+    assert isinstance(shapes["object red bowl"], Cylinder) and shapes["object red bowl"].radius() == 0.07
+    assert isinstance(shapes["object red block"], DrakeBox)

@@ -25,13 +25,15 @@ class RobotMount:
 
 @dataclass(frozen=True)
 class Box:
-    """An axis-aligned (up to ``yaw`` about z) box obstacle: full ``size`` and ``center`` (m)."""
+    """An axis-aligned (up to ``yaw`` about z) box obstacle: full ``size`` and ``center`` (m);
+    ``round``: the upright cylinder inscribed in it (a can, a bowl) instead."""
 
     name: str
     size: Vec3
     center: Vec3
     yaw: float = 0.0
     rgba: tuple[float, float, float, float] = (0.6, 0.5, 0.4, 1.0)
+    round: bool = False
 
 
 @dataclass(frozen=True)

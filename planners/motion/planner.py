@@ -2,7 +2,8 @@
 UR5 with suction. A plan is a list of phases (approach, descend, lift, transfer, place,
 retreat), each a joint trajectory of one robot plus the gripper flag during that phase.
 
-Every object of the state is an obstacle at its pose (a box of its full extent); the
+Every object of the state is an obstacle at its pose (a box of its full extent, the
+inscribed cylinder for a round one); the
 object being moved is left out only from the descent on, and is attached to the tool
 while carried. Every phase is retimed time-optimally (:mod:`planners.motion.timing`)."""
 from __future__ import annotations
@@ -78,8 +79,9 @@ class MotionState:
         return float(RollPitchYaw(pose.rotation()).yaw_angle()) if isinstance(pose, RigidTransform) else 0.0
 
     def boxes(self, exclude: tuple[str, ...] = ()) -> tuple[Box, ...]:
-        """Every object but ``exclude`` as an obstacle box of its full extent at its pose."""
-        return tuple(Box(f"object {n}", tuple(self.size(n)), tuple(self.position(n)), self.yaw(n))
+        """Every object but ``exclude`` as an obstacle of its full extent at its pose (a
+        cylinder if round, else a box)."""
+        return tuple(Box(f"object {n}", tuple(self.size(n)), tuple(self.position(n)), self.yaw(n), round=n in self.round)
                      for n in sorted(self.object_poses) if n not in exclude)
 
     def suction_point(self, name: str) -> np.ndarray:
@@ -206,8 +208,12 @@ class MotionPlanner:
                 return self._free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
         ref = target[3:] if target.startswith("on ") or target.startswith("in ") else target
         if ref in state.object_poses and ref != moved:
+            # On top of the stack there: what an earlier object of the action was put on it.
             c, sz = state.position(ref), state.size(ref)
-            return Place(target, (c[0], c[1], c[2] + sz[2] / 2), release_height=0.03)
+            on = [n for n in state.object_poses if n not in (ref, moved) and state.position(n)[2] > c[2]
+                  and np.linalg.norm(state.position(n)[:2] - c[:2]) < min(sz[:2]) / 2]
+            top = max([c[2] + sz[2] / 2] + [state.position(n)[2] + state.size(n)[2] / 2 for n in on])
+            return Place(target, (c[0], c[1], top), release_height=0.03)
         known = sorted({p.name for p in self.scene.places} | set(state.object_poses))
         raise InputError(f"unknown target {target!r}; known places and objects: {known}", field="target")
 
@@ -323,7 +329,7 @@ class MotionPlanner:
         R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
         x = R_EO.matrix()[:, 0]
         return HeldObject(robot, tuple(state.size(obj)), offset=float(grasp[2] - state.position(obj)[2]),
-                          yaw=float(np.arctan2(x[1], x[0])))
+                          yaw=float(np.arctan2(x[1], x[0])), round=obj in state.round)
 
     def _pick_and_place(self, robot, q, state, obj, grasp, goal, place, stats) -> tuple[list[Phase], float]:
         """The phases of one pick and place, and the object's yaw afterwards."""

@@ -1,7 +1,7 @@
 """A collision-only Drake model of a station for IK, trajectory optimization and checks.
 
 Built from :mod:`planners.motion.geometry` descriptions (robots, obstacle boxes, places), so
-the motion planners never import ``station``. A held object is a box registered on the
+the motion planners never import ``station``. A held object is a box (or cylinder) registered on the
 end-effector body (same-body pairs are never checked), shrunk by ``HELD_SHRINK`` so an
 object resting on a surface at grasp or place time does not count as a collision.
 """
@@ -12,6 +12,7 @@ from functools import cached_property
 
 import numpy as np
 from pydrake.geometry import Box as DrakeBox
+from pydrake.geometry import Cylinder as DrakeCylinder
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
@@ -28,12 +29,18 @@ HELD_SHRINK = 0.01  # m removed from each held-object extent (contact is not col
 @dataclass(frozen=True)
 class HeldObject:
     """An object of full ``size`` held by ``robot``; its centre sits ``offset`` m along the EE
-    z axis, its x axis at ``yaw`` about that axis from the EE x axis."""
+    z axis, its x axis at ``yaw`` about that axis from the EE x axis (``round``: a cylinder)."""
 
     robot: str
     size: tuple[float, float, float]
     offset: float = 0.0
     yaw: float = 0.0
+    round: bool = False
+
+
+def _shape(size, round_: bool):
+    """A box of full ``size``, or the upright cylinder inscribed in it."""
+    return DrakeCylinder(min(size[0], size[1]) / 2, size[2]) if round_ else DrakeBox(*size)
 
 
 class PlanningScene:
@@ -64,13 +71,14 @@ class PlanningScene:
         world = self.plant.world_body()
         for b in self.obstacles:
             X = RigidTransform(RollPitchYaw(0, 0, b.yaw), list(b.center))
-            self.plant.RegisterCollisionGeometry(world, X, DrakeBox(*b.size), b.name, CoulombFriction(0.5, 0.5))
+            self.plant.RegisterCollisionGeometry(world, X, _shape(b.size, b.round), b.name, CoulombFriction(0.5, 0.5))
         if held is not None:
             size = [max(s - HELD_SHRINK, 0.005) for s in held.size]
             body = self.ee_frame(held.robot).body()
             X = self.ee_frame(held.robot).GetFixedPoseInBodyFrame() @ RigidTransform(
                 RollPitchYaw(0, 0, held.yaw), [0, 0, held.offset])
-            self.plant.RegisterCollisionGeometry(body, X, DrakeBox(*size), "held_object", CoulombFriction(0.5, 0.5))
+            self.plant.RegisterCollisionGeometry(body, X, _shape(size, held.round), "held_object",
+                                                 CoulombFriction(0.5, 0.5))
         self.plant.Finalize()
         self._filter_near_links()
         self.diagram = builder.Build()
