@@ -25,7 +25,7 @@ from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
-from planners.motion.planner import RELATIONS, planner_for
+from planners.motion.planner import RELATION_ACROSS, RELATION_ALONG, RELATIONS, planner_for
 from station.builder import Station, build_station
 from station.layout import planning_scene
 from station.layout import station as station_layout
@@ -177,7 +177,7 @@ def _by_relation(rel: str, ref: ObjectState, name: str, o: ObjectState) -> bool:
         placed = 0.04 < np.hypot(*d) < 0.3
     else:
         along, across = d @ (dx, dy), abs(d @ (-dy, dx))
-        placed = 0.04 < along < 0.3 and across < 0.1
+        placed = RELATION_ALONG[0] < along < RELATION_ALONG[1] and across < RELATION_ACROSS
     return bool(placed and _on_table(name, o))
 
 
