@@ -15,21 +15,24 @@ _SOLVER = SnoptSolver()
 @dataclass(frozen=True)
 class EETarget:
     """End-effector goal: frame origin at ``position`` (world, m) within ``pos_tol``; with
-    ``tool_down`` the EE z axis points along world -z within ``angle_tol`` rad (any yaw)."""
+    ``tool_down`` the EE z axis points along world ``axis`` (default -z) within ``angle_tol``
+    rad (any roll about it)."""
 
     position: tuple[float, float, float]
     tool_down: bool = True
     pos_tol: float = 0.002
     angle_tol: float = 0.03
+    axis: tuple[float, float, float] = (0.0, 0.0, -1.0)
 
 
-def robot_bounds(scene: PlanningScene, robot: str, q_fixed: np.ndarray, margin: float = 0.0):
-    """Bounds on the full position vector: ``robot``'s joint limits shrunk by ``margin``
-    rad, every other robot pinned at ``q_fixed``."""
+def robot_bounds(scene: PlanningScene, robot: str | tuple[str, ...], q_fixed: np.ndarray, margin: float = 0.0):
+    """Bounds on the full position vector: the joint limits of ``robot`` (a name or several)
+    shrunk by ``margin`` rad, every other robot pinned at ``q_fixed``."""
     lo, hi = q_fixed.copy(), q_fixed.copy()
-    sl = scene.slice(robot)
-    lo[sl] = scene.lower[sl] + margin
-    hi[sl] = scene.upper[sl] - margin
+    for name in (robot,) if isinstance(robot, str) else robot:
+        sl = scene.slice(name)
+        lo[sl] = scene.lower[sl] + margin
+        hi[sl] = scene.upper[sl] - margin
     return lo, hi
 
 
@@ -42,7 +45,7 @@ def add_ee_constraints(scene: PlanningScene, robot: str, target: EETarget, plant
     add(PositionConstraint(plant, plant.world_frame(), p - target.pos_tol, p + target.pos_tol, frame,
                            np.zeros(3), plant_context))
     if target.tool_down:
-        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.array([0.0, 0.0, -1.0]), frame,
+        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.asarray(target.axis, dtype=float), frame,
                                           np.array([0.0, 0.0, 1.0]), 0.0, target.angle_tol, plant_context))
 
 

@@ -41,13 +41,15 @@ class MotionResult:
     stats: dict = field(default_factory=dict)
 
 
-def _problem(scene, robot, q0, goal, q_fixed, opts, *, collision: bool, guess):
+def _problem(scene, goals: dict, q0, opts, *, collision: bool, guess):
+    """The optimization moving the robots of ``goals`` (each to an :class:`EETarget` or to its
+    block of a full position vector); the other robots stay at ``q0``."""
     n = scene.plant.num_positions()
     kto = KinematicTrajectoryOptimization(n, opts.num_control_points, spline_order=4)
     prog = kto.get_mutable_prog()
     kto.AddDurationCost(opts.duration_weight)
     kto.AddPathLengthCost(opts.path_length_weight)
-    lo, hi = robot_bounds(scene, robot, q_fixed)
+    lo, hi = robot_bounds(scene, tuple(goals), q0)
     kto.AddPositionBounds(lo, hi)
     vmax = scene.velocity_limit.copy()
     kto.AddVelocityBounds(-vmax, vmax)
@@ -59,10 +61,17 @@ def _problem(scene, robot, q0, goal, q_fixed, opts, *, collision: bool, guess):
     kto.AddPathVelocityConstraint(zeros, zeros, 0.0)
     kto.AddPathVelocityConstraint(zeros, zeros, 1.0)
     ctx = scene.plant_context
-    if isinstance(goal, EETarget):
-        add_ee_constraints(scene, robot, goal, ctx, lambda c: kto.AddPathPositionConstraint(c, 1.0))
-    else:
-        kto.AddPathPositionConstraint(goal, goal, 1.0)
+    # One end-point constraint: joint goals fixed, EE-goal robots free, the others at q0.
+    end_lo, end_hi = np.array(q0, dtype=float), np.array(q0, dtype=float)
+    for robot, goal in goals.items():
+        sl = scene.slice(robot)
+        if isinstance(goal, EETarget):
+            add_ee_constraints(scene, robot, goal, ctx, lambda c: kto.AddPathPositionConstraint(c, 1.0))
+            end_lo[sl], end_hi[sl] = -np.inf, np.inf
+        else:
+            end_lo[sl] = end_hi[sl] = np.asarray(goal)[sl]
+    if np.isfinite(end_lo).any():
+        kto.AddPathPositionConstraint(end_lo, end_hi, 1.0)
     if collision:
         con = MinimumDistanceLowerBoundConstraint(scene.plant, opts.margin, ctx, None, opts.influence)
         for s in np.linspace(0, 1, opts.collision_samples)[1:-1]:
@@ -94,7 +103,16 @@ def _solve(kto, prog):
 def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q_goal_guess: np.ndarray,
                     via=(), opts: TrajOptOptions = TrajOptOptions()) -> MotionResult:
     """Optimize a motion of ``robot`` from ``q0`` to ``goal`` (an :class:`EETarget` or a full
-    position vector); other robots stay at their ``q0`` values.
+    position vector); other robots stay at their ``q0`` values. See :func:`optimize_goals`."""
+    return optimize_goals(scene, q0, {robot: goal}, q_goal_guess=q_goal_guess, via=via, opts=opts,
+                          check=lambda traj: verify(scene, robot, traj))
+
+
+def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_guess: np.ndarray, check,
+                   via=(), opts: TrajOptOptions = TrajOptOptions()) -> MotionResult:
+    """Optimize one motion of all the robots of ``goals`` at once (robot -> :class:`EETarget`
+    or full position vector whose block is its goal) from ``q0``; ``check(traj)`` is the
+    dense verification of a candidate (a :class:`Verification`).
 
     First the relaxed problem (no collision constraints) from the straight-line guess; if
     its solution passes dense verification it is the answer, else it warm-starts the full
@@ -111,32 +129,32 @@ def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q
     for k, points in enumerate(guesses()):
         guess = straight_guess(points, opts)
         if k == 0:
-            kto, prog = _problem(scene, robot, q0, goal, q0, opts, collision=False, guess=guess)
+            kto, prog = _problem(scene, goals, q0, opts, collision=False, guess=guess)
             result, info = _solve(kto, prog)
             stats["solves"] += 1
             stats["snopt_info"].append(info)
             if result.is_success():
                 traj = kto.ReconstructTrajectory(result)
-                check = verify(scene, robot, traj)
-                if check.ok:
+                verdict = check(traj)
+                if verdict.ok:
                     stats["relaxed_ok"] = True
-                    return MotionResult(True, "ok", traj, check, stats)
+                    return MotionResult(True, "ok", traj, verdict, stats)
                 guess = result_guess(kto, result)
         # A solution that cuts a corner between collision samples is refined once with
         # twice the samples and clearance, warm-started from itself.
         for o in (opts, replace(opts, collision_samples=2 * opts.collision_samples, margin=2 * opts.margin)):
-            kto, prog = _problem(scene, robot, q0, goal, q0, o, collision=True, guess=guess)
+            kto, prog = _problem(scene, goals, q0, o, collision=True, guess=guess)
             result, info = _solve(kto, prog)
             stats["solves"] += 1
             stats["snopt_info"].append(info)
             if not result.is_success():
                 break
             traj = kto.ReconstructTrajectory(result)
-            check = verify(scene, robot, traj)
-            if check.ok:
-                return MotionResult(True, "ok", traj, check, stats)
+            verdict = check(traj)
+            if verdict.ok:
+                return MotionResult(True, "ok", traj, verdict, stats)
             last = "verification_failed"
-            stats["verification"] = check.reason
+            stats["verification"] = verdict.reason
             guess = result_guess(kto, result)
     return MotionResult(False, last, None, None, stats)
 
