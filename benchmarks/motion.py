@@ -1,20 +1,25 @@
 """Free-motion planning on problems that need real planning: SQP vs OMPL, like with like.
 
-Families (the bimanual station's left iiwa7, 7 DoF, the right arm standing at home):
+Families of the bimanual station's left iiwa7 (7 DoF, the right arm standing at home):
 ``clutter`` (5-10 objects on the table, tall ones between start and goal), ``bins`` (from
 the table into the left bin, whose walls block the straight path), ``shelf`` (over a box
-fixture, sometimes under a shelf board above it). Each problem is a start and a goal
-configuration (collision-free IK of tool-down points) in one collision model; problems
-whose straight joint-space segment is collision-free are rejected at draw time.
+fixture, sometimes under a shelf board above it). Families of both iiwas moving at once
+(14 DoF, planners.motion.dual): ``handover`` (arm-to-arm: the giver carries a held box
+from the table, over tall objects, to a hand-over pose in the middle where the receiver's
+tool meets it) and ``twopicks`` (each arm from its side of the table to a pre-grasp point
+in the middle strip, among tall objects). Each problem is a start and a goal
+configuration (collision-free IK) in one collision model; problems whose straight
+joint-space segment (over all moving joints) is collision-free are rejected at draw time.
 
 Contenders get the same start, goal and scene, and are timed on the same span (the
-planning call, from configurations to a path): ``sqp`` (planners.motion.trajopt:
-KinematicTrajectoryOptimization + SNOPT, its own verification of candidates inside),
+planning call, from configurations to a path): ``sqp`` (planners.motion.trajopt, or
+planners.motion.dual over both arms: KinematicTrajectoryOptimization + SNOPT, its own
+verification of candidates inside),
 ``ompl_rrtc`` (RRTConnect + path simplification, up to 5 s) and ``ompl_bitstar`` (BIT*,
 a fixed 1 s budget, then simplification); OMPL's valid states keep SQP's 1 cm clearance
 and its motions are checked every 0.1% of the joint space's extent. Every returned path goes through the same dense
-verifier (planners.motion.verify). Metrics over the verified paths: path_len (end-effector
-path, m), duration_s (time-optimal Toppra retiming of the path; a polyline stops at each
+verifier (planners.motion.verify; for two arms at <= 1 cm of either end effector's travel).
+Metrics over the verified paths: path_len (end-effector path, m; both arms' summed), duration_s (time-optimal Toppra retiming of the path; a polyline stops at each
 vertex), jerk (RMS joint jerk of that timed motion sampled at 100 Hz, rad/s^3) and
 clearance_min (smallest signed distance along any verified path, m).
 
@@ -36,17 +41,21 @@ from ompl import util as ou
 from pydrake.trajectories import PiecewisePolynomial
 
 from calibration.atomic import atomic_write
+from planners.motion.dual import goal_configuration, handover_targets, optimize_dual, verify_robots
 from planners.motion.geometry import Box
+from planners.motion.ik import EETarget
 from planners.motion.planner import BimanualPlanner
 from planners.motion.scene import PlanningScene
 from planners.motion.timing import retime
 from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
-from planners.motion.verify import dense_samples, verify
+from planners.motion.verify import dense_samples
 from station.layout import planning_scene
 from knowno_drake.progress import progress_bar
 
 ROBOT = "iiwa_left"
-FAMILIES = ("clutter", "bins", "shelf")
+BOTH = ("iiwa_left", "iiwa_right")
+DUAL_FAMILIES = ("handover", "twopicks")
+FAMILIES = ("clutter", "bins", "shelf") + DUAL_FAMILIES
 EE_Z = 0.12  # m: start and goal tool heights above the table
 RRTC_TIMEOUT_S = 5.0
 BITSTAR_BUDGET_S = 1.0
@@ -77,8 +86,50 @@ def _boxes_clutter(rng, a, b):
     return tuple(boxes)
 
 
+def robots_of(family: str) -> tuple[str, ...]:
+    return BOTH if family in DUAL_FAMILIES else (ROBOT,)
+
+
+def _mirror(p: np.ndarray) -> np.ndarray:
+    return p * [1, -1, 1]
+
+
+def _renamed(boxes, prefix: str):
+    return tuple(Box(f"{prefix}{b.name}", b.size, b.center, b.yaw) for b in boxes)
+
+
+def _draw_dual(family: str, rng, scene: PlanningScene, planner: BimanualPlanner):
+    """One (extra boxes, held object or None, q0, q1) of a two-arm family, or None."""
+    # Each arm starts on its own side; the right arm's points are the left arm's mirrored.
+    a = [_point(rng, y=(0.25, 0.6)), _mirror(_point(rng, y=(0.25, 0.6)))]
+    if family == "handover":
+        giver, receiver = BOTH if rng.random() < 0.5 else BOTH[::-1]
+        size = (0.05, 0.05, float(rng.uniform(0.08, 0.12)))
+        held = planner.held(giver, np.array(size))
+        point = np.array([rng.uniform(0.45, 0.6), rng.uniform(-0.08, 0.08), rng.uniform(0.25, 0.4)])
+        extra = _boxes_clutter(rng, a[BOTH.index(giver)], point)
+    else:
+        held, b = None, [_point(rng, y=(0.0, 0.2)), _mirror(_point(rng, y=(0.0, 0.2)))]
+        extra = _boxes_clutter(rng, a[0], b[0]) + _renamed(_boxes_clutter(rng, a[1], b[1]), "right ")
+    s = scene.with_obstacles(extra).with_held(held)
+    q0 = s.full_q({})
+    for robot, p in zip(BOTH, a):
+        q0 = planner.ik(robot, q0, p, s) if q0 is not None else None
+    if q0 is None:
+        return None
+    targets = handover_targets(s, giver, receiver, point, held) if held else \
+        {r: EETarget(tuple(p)) for r, p in zip(BOTH, b)}
+    q1 = goal_configuration(s, q0, targets)
+    if q1 is None or straight_free(s, BOTH, q0, q1):
+        return None
+    return extra, held, q0, q1
+
+
 def draw_problem(family: str, rng, scene: PlanningScene, planner: BimanualPlanner):
-    """One (extra boxes, q0, q1) of ``family``, or None when this draw is not usable."""
+    """One (extra boxes, held object or None, q0, q1) of ``family``, or None when this draw
+    is not usable."""
+    if family in DUAL_FAMILIES:
+        return _draw_dual(family, rng, scene, planner)
     if family == "clutter":
         a, b = _point(rng, y=(0.05, 0.3)), _point(rng, y=(0.4, 0.62))
         extra = _boxes_clutter(rng, a, b)
@@ -96,15 +147,22 @@ def draw_problem(family: str, rng, scene: PlanningScene, planner: BimanualPlanne
     q_home = s.full_q({})
     q0 = planner.ik(ROBOT, q_home, a, s)
     q1 = planner.ik(ROBOT, q_home, b, s) if q0 is not None else None
-    if q1 is None or straight_free(s, q0, q1):
+    if q1 is None or straight_free(s, (ROBOT,), q0, q1):
         return None
-    return extra, q0, q1
+    return extra, None, q0, q1
 
 
-def straight_free(scene: PlanningScene, q0, q1) -> bool:
+def dense_configurations(scene: PlanningScene, robots, traj):
+    """Full positions along ``traj`` at <= 1 cm of travel of each robot's end effector."""
+    for robot in robots:
+        _, q, _ = dense_samples(scene, robot, traj)
+        yield from q.T
+
+
+def straight_free(scene: PlanningScene, robots, q0, q1) -> bool:
     """Whether the straight joint-space segment from ``q0`` to ``q1`` is collision-free."""
-    _, q, _ = dense_samples(scene, ROBOT, PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([q0, q1])))
-    return not any(scene.in_collision(q[:, i]) for i in range(q.shape[1]))
+    segment = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([q0, q1]))
+    return not any(scene.in_collision(q) for q in dense_configurations(scene, robots, segment))
 
 
 def draw(family: str, n: int, seed: int, scene, planner):
@@ -122,14 +180,17 @@ def draw(family: str, n: int, seed: int, scene, planner):
 
 
 # -- contenders -----------------------------------------------------------------------------
-def sqp(scene, q0, q1):
+def sqp(scene, robots, q0, q1):
+    if len(robots) > 1:
+        return optimize_dual(scene, q0, q1, robots).trajectory
     res = optimize_motion(scene, ROBOT, q0, q1, q_goal_guess=q1, via=lambda: default_vias(scene, ROBOT, q0, q1))
     return res.trajectory
 
 
-def _ompl(scene, q0, q1, make_planner, budget_s):
-    sl = scene.slice(ROBOT)
-    dof = sl.stop - sl.start
+def _ompl(scene, robots, q0, q1, make_planner, budget_s):
+    """OMPL over the joints of ``robots`` (one real vector space), the others at ``q0``."""
+    sl = np.concatenate([np.arange(scene.slice(r).start, scene.slice(r).stop) for r in robots])
+    dof = len(sl)
     space = ob.RealVectorStateSpace(dof)
     bounds = ob.RealVectorBounds(dof)
     for i in range(dof):
@@ -166,8 +227,8 @@ def _polyline(scene, Q):
 
 CONTENDERS = {
     "sqp": sqp,
-    "ompl_rrtc": lambda scene, q0, q1: _ompl(scene, q0, q1, og.RRTConnect, RRTC_TIMEOUT_S),
-    "ompl_bitstar": lambda scene, q0, q1: _ompl(scene, q0, q1, og.BITstar, BITSTAR_BUDGET_S),
+    "ompl_rrtc": lambda scene, robots, q0, q1: _ompl(scene, robots, q0, q1, og.RRTConnect, RRTC_TIMEOUT_S),
+    "ompl_bitstar": lambda scene, robots, q0, q1: _ompl(scene, robots, q0, q1, og.BITstar, BITSTAR_BUDGET_S),
 }
 
 
@@ -197,26 +258,25 @@ def jerk_rms(traj, hz: float = 100.0) -> float:
     return float(np.sqrt(np.mean(np.sum(j ** 2, axis=0))))
 
 
-def measure(scene, path) -> dict | None:
+def measure(scene, robots, path) -> dict | None:
     """The common verifier and metrics of one returned path (None: it fails verification)."""
     shape = _polyline(scene, path) if isinstance(path, np.ndarray) else path
-    check = verify(scene, ROBOT, shape)
+    check = verify_robots(scene, robots, shape)
     if not check.ok:
         return None
     timed = timed_motion(scene, path)
-    _, q, _ = dense_samples(scene, ROBOT, shape)
-    clearance = min(scene.min_distance(q[:, i]) for i in range(q.shape[1]))
+    clearance = min(scene.min_distance(q) for q in dense_configurations(scene, robots, shape))
     return {"path_len": check.ee_path_length, "duration_s": timed.end_time() if timed else float("nan"),
             "jerk": jerk_rms(timed) if timed else float("nan"), "clearance_min": clearance}
 
 
-def run_problem(scene, q0, q1) -> dict[str, dict]:
+def run_problem(scene, robots, q0, q1) -> dict[str, dict]:
     out = {}
     for name, plan in CONTENDERS.items():
         t0 = time.perf_counter()
-        path = plan(scene, q0, q1)
+        path = plan(scene, robots, q0, q1)
         dt = time.perf_counter() - t0
-        m = measure(scene, path) if path is not None else None
+        m = measure(scene, robots, path) if path is not None else None
         out[name] = {"ok": m is not None, "s": dt, **(m or {})}
     return out
 
@@ -239,12 +299,25 @@ def summary(family: str, n: int, rejected: int, results: list[dict]) -> str:
     return " ".join(parts)
 
 
-def freeze_record(family, k, extra, q0, q1, sqp_result) -> dict:
-    """A frozen problem with SQP's cost bounds (1.25x its path length and duration + slack)."""
-    return {"id": f"{family}-{k:02d}", "family": family, "q0": q0[:7].tolist(), "q1": q1[:7].tolist(),
-            "boxes": [{"name": b.name, "size": list(b.size), "center": list(b.center), "yaw": b.yaw} for b in extra],
-            "bounds": {"path_len": round(1.25 * sqp_result["path_len"] + 0.02, 3),
-                       "duration_s": round(1.25 * sqp_result["duration_s"] + 0.1, 3)}}
+def freeze_record(family, k, extra, held, q0, q1, sqp_result) -> dict:
+    """A frozen problem (the moving robots' joints) with SQP's cost bounds (1.25x its path
+    length and duration + slack); a two-arm problem also records its held object."""
+    n = 7 * len(robots_of(family))
+    out = {"id": f"{family}-{k:02d}", "family": family, "q0": q0[:n].tolist(), "q1": q1[:n].tolist(),
+           "boxes": [{"name": b.name, "size": list(b.size), "center": list(b.center), "yaw": b.yaw} for b in extra]}
+    if held is not None:
+        out["held"] = {"robot": held.robot, "size": list(held.size), "offset": held.offset}
+    out["bounds"] = {"path_len": round(1.25 * sqp_result["path_len"] + 0.02, 3),
+                     "duration_s": round(1.25 * sqp_result["duration_s"] + 0.1, 3)}
+    return out
+
+
+def merged(out: Path, lines: list[str]) -> list[str]:
+    """``lines`` and the summary lines of the other families already in ``out``, in family order."""
+    mine = {line.split("]")[0] for line in lines}
+    kept = [line for line in (out.read_text().splitlines() if out.exists() else [])
+            if line.startswith("motion[") and line.split("]")[0] not in mine]
+    return sorted(lines + kept, key=lambda line: FAMILIES.index(line[len("motion["):].split("]")[0]))
 
 
 def main(argv=None) -> int:
@@ -264,21 +337,27 @@ def main(argv=None) -> int:
         problems, rejected = draw(family, args.n, args.seed, scene, planner)
         results = []
         with progress_bar(f"motion[{family}]", len(problems)) as advance:
-            for k, (extra, q0, q1) in enumerate(problems):
-                results.append(run_problem(scene.with_obstacles(extra), q0, q1))
+            for k, (extra, held, q0, q1) in enumerate(problems):
+                results.append(run_problem(scene.with_obstacles(extra).with_held(held), robots_of(family), q0, q1))
                 if results[-1]["sqp"]["ok"]:
-                    frozen.append(freeze_record(family, k, extra, q0, q1, results[-1]["sqp"]))
+                    frozen.append(freeze_record(family, k, extra, held, q0, q1, results[-1]["sqp"]))
                 advance()
         lines.append(summary(family, args.n, rejected, results))
         print(lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    lines = merged(args.out, lines)
+    kept = [f for f in FAMILIES if f not in args.families and any(x.startswith(f"motion[{f}]") for x in lines)]
+    runs = f"--seed {args.seed} --n {args.n}" + (f" --families {' '.join(args.families)} (the lines of "
+                                                  f"{' '.join(kept)} kept from an earlier run)" if kept else "")
     with atomic_write(args.out) as f:
-        f.write(f"# benchmarks/motion.py --seed {args.seed} --n {args.n}; straight-line-feasible problems "
+        f.write(f"# benchmarks/motion.py {runs}; straight-line-feasible problems "
                 "rejected at draw time\n" + "\n".join(lines) + "\n")
     if args.freeze:
+        what = "both iiwas' joints, extra obstacle boxes, held object" if set(args.families) & set(DUAL_FAMILIES) \
+            else "left iiwa joints, extra obstacle boxes"
         with atomic_write(args.freeze) as f:
             json.dump({"about": f"benchmarks/motion.py --seed {args.seed} --n {args.n} --freeze: problems "
-                                "(left iiwa joints, extra obstacle boxes) with SQP's recorded bounds",
+                                f"({what}) with SQP's recorded bounds",
                        "problems": frozen}, f, indent=1)
     return 0
 
