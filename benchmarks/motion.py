@@ -19,13 +19,14 @@ verification of candidates inside),
 a fixed 1 s budget, then simplification); OMPL's valid states keep SQP's 1 cm clearance
 and its motions are checked every 0.1% of the joint space's extent. Every returned path goes through the same dense
 verifier (planners.motion.verify; for two arms at <= 1 cm of either end effector's travel).
-Metrics over the verified paths: path_len (end-effector path, m; both arms' summed), duration_s (time-optimal Toppra retiming of the path; a polyline stops at each
-vertex), jerk (RMS joint jerk of that timed motion sampled at 100 Hz, rad/s^3) and
+Metrics over the verified paths: path_len (end-effector path, m; both arms' summed),
+duration_s (time-optimal Toppra retiming of the path; a polyline stops at each vertex), jerk (RMS joint jerk of that timed motion sampled at 100 Hz, rad/s^3) and
 clearance_min (smallest signed distance along any verified path, m).
 
 Prints one line per family, ``motion[clutter]: n=... success=... median_s=... ...``, and
-writes them to --out. ``--freeze PATH`` writes the drawn problems with SQP's recorded cost
-bounds (the regression set in tests/data/motion).
+writes them to --out (keeping the lines there of families not run). ``--freeze PATH`` and
+``--freeze-dual PATH`` write the drawn one-arm and two-arm problems with SQP's recorded
+cost bounds (the regression sets in tests/data/motion).
 """
 from __future__ import annotations
 
@@ -68,11 +69,12 @@ def _point(rng, x=(0.42, 0.6), y=(0.05, 0.6), z=EE_Z) -> np.ndarray:
     return np.array([rng.uniform(*x), rng.uniform(*y), z])
 
 
-def _boxes_clutter(rng, a, b):
-    """2-3 tall objects around the start-goal midpoint, the rest of 5-10 objects elsewhere."""
+def _boxes_clutter(rng, a, b, count=(5, 11)):
+    """2-3 tall objects around the start-goal midpoint, the rest of ``count`` (a range: 5-10)
+    objects elsewhere."""
     boxes, mid = [], 0.5 * (a + b)
     n_tall = int(rng.integers(2, 4))
-    for k in range(int(rng.integers(5, 11))):
+    for k in range(int(rng.integers(*count))):
         tall = k < n_tall
         for _ in range(50):
             c = mid[:2] + rng.normal(0, 0.04, 2) if tall else _point(rng, (0.3, 0.7), (-0.1, 0.7))[:2]
@@ -110,7 +112,7 @@ def _draw_dual(family: str, rng, scene: PlanningScene, planner: BimanualPlanner)
         extra = _boxes_clutter(rng, a[BOTH.index(giver)], point)
     else:
         held, b = None, [_point(rng, y=(0.0, 0.2)), _mirror(_point(rng, y=(0.0, 0.2)))]
-        extra = _boxes_clutter(rng, a[0], b[0]) + _renamed(_boxes_clutter(rng, a[1], b[1]), "right ")
+        extra = _boxes_clutter(rng, a[0], b[0], (3, 6)) + _renamed(_boxes_clutter(rng, a[1], b[1], (3, 6)), "right ")
     s = scene.with_obstacles(extra).with_held(held)
     q0 = s.full_q({})
     for robot, p in zip(BOTH, a):
@@ -326,7 +328,8 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=10, help="problems per family")
     ap.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="families to run")
     ap.add_argument("--out", type=Path, default=Path("docs/results/bench-motion.txt"), help="summary file")
-    ap.add_argument("--freeze", type=Path, help="also write the problems with SQP's bounds (JSON)")
+    ap.add_argument("--freeze", type=Path, help="also write the one-arm problems with SQP's bounds (JSON)")
+    ap.add_argument("--freeze-dual", type=Path, help="also write the two-arm problems with SQP's bounds (JSON)")
     args = ap.parse_args(argv)
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     scene = planning_scene("bimanual")
@@ -352,13 +355,13 @@ def main(argv=None) -> int:
     with atomic_write(args.out) as f:
         f.write(f"# benchmarks/motion.py {runs}; straight-line-feasible problems "
                 "rejected at draw time\n" + "\n".join(lines) + "\n")
-    if args.freeze:
-        what = "both iiwas' joints, extra obstacle boxes, held object" if set(args.families) & set(DUAL_FAMILIES) \
-            else "left iiwa joints, extra obstacle boxes"
-        with atomic_write(args.freeze) as f:
-            json.dump({"about": f"benchmarks/motion.py --seed {args.seed} --n {args.n} --freeze: problems "
-                                f"({what}) with SQP's recorded bounds",
-                       "problems": frozen}, f, indent=1)
+    for path, dual, what in ((args.freeze, False, "left iiwa joints, extra obstacle boxes"),
+                             (args.freeze_dual, True, "both iiwas' joints, extra obstacle boxes, held object")):
+        if path:
+            with atomic_write(path) as f:
+                json.dump({"about": f"benchmarks/motion.py --seed {args.seed} --n {args.n} --freeze: problems "
+                                    f"({what}) with SQP's recorded bounds",
+                           "problems": [p for p in frozen if (p["family"] in DUAL_FAMILIES) == dual]}, f, indent=1)
     return 0
 
 

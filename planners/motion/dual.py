@@ -17,7 +17,7 @@ from calibration.errors import InputError
 from planners.motion.ik import EETarget, solve_ik
 from planners.motion.scene import HeldObject, PlanningScene
 from planners.motion.timing import retime
-from planners.motion.trajopt import TrajOptOptions, optimize_goals
+from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_goals
 from planners.motion.verify import Verification, verify
 
 HANDOVER_GAP = 0.06  # m between the held object's far face and the receiver's tool frame
@@ -51,13 +51,15 @@ def verify_robots(scene: PlanningScene, robots, traj) -> Verification:
 
 
 def _vias(scene: PlanningScene, robots, q0: np.ndarray, q1: np.ndarray) -> list[list[np.ndarray]]:
-    """Alternative initialisations: both arms through home, then each arm through home alone
-    (the other moving straight), so that one arm can give way to the other."""
-    home = scene.full_q({})
-    mid = 0.5 * (q0 + q1)
-    out = [[home]]
+    """Alternative initialisations, all arms at once: through raised midpoints of their
+    tool paths, through home, then each arm through home alone (one giving way)."""
+    home, raised = scene.full_q({}), q0.copy()
     for r in robots:
-        via = mid.copy()
+        vias = default_vias(scene, r, q0, q1)  # [[r at home], [r at its raised midpoint]?]
+        raised[scene.slice(r)] = vias[-1][0][scene.slice(r)]
+    out = [[raised], [home]]
+    for r in robots:
+        via = 0.5 * (q0 + q1)
         via[scene.slice(r)] = home[scene.slice(r)]
         out.append([via])
     return out
@@ -125,10 +127,13 @@ def plan_dual(scene: PlanningScene, q0, goals: dict, opts: TrajOptOptions = Traj
     q0 = _full(scene, q0)
     targets = {r: g for r, g in goals.items() if isinstance(g, EETarget)}
     for r, t in targets.items():
-        if not np.all(np.isfinite(t.position)):
-            raise InputError(f"target of {r!r} is not finite: {t.position}", field="goal")
+        if np.shape(t.position) != (3,) or not np.all(np.isfinite(t.position)):
+            raise InputError(f"target of {r!r} must be 3 finite coordinates, got {t.position}", field="goals")
     joints = {r: g for r, g in goals.items() if r not in targets}
-    q1 = scene.full_q({**{r.name: q0[scene.slice(r.name)] for r in scene.robots}, **joints})
+    try:
+        q1 = scene.full_q({**{r.name: q0[scene.slice(r.name)] for r in scene.robots}, **joints})
+    except ValueError as e:
+        raise InputError(str(e), field="goals") from None
     if scene.in_collision(q1):
         return DualResult(False, "blocked", stats={"detail": f"goal in collision: {scene.colliding_pairs(q1)[:2]}"})
     q1 = goal_configuration(scene, q1, targets, opts.margin)
