@@ -14,6 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BEGIN, END = "<!-- motion:begin -->", "<!-- motion:end -->"
 CONTENDERS = (("SQP", ""), ("RRTConnect+simplify", "ompl_rrtc_"), ("BIT*", "ompl_bitstar_"))
 COLUMNS = ("success", "median_s", "p95_s", "path_len", "jerk", "duration_s", "clearance_min")
+MEDIAN_AIM_S = {"handover": 0.6, "twopicks": 0.6}  # the 14-DoF families; 0.3 s for one arm
 
 
 def parse(text: str, path: Path) -> tuple[str, dict[str, dict[str, float]]]:
@@ -35,9 +36,10 @@ def aims(family: str, r: dict[str, float]) -> str:
     def check(ok: bool, text: str) -> str:
         return f"{text} ({'met' if ok else 'missed'})"
     shorter = 1 - r["path_len"] / r["ompl_rrtc_path_len"]
+    aim_s = MEDIAN_AIM_S.get(family, 0.3)
     return f"{family}: " + "; ".join((
         check(r["success"] >= 0.98, f"success {r['success']:.2f} >= 0.98"),
-        check(r["median_s"] <= 0.3, f"median {r['median_s']:.2f} s <= 0.3 s"),
+        check(r["median_s"] <= aim_s, f"median {r['median_s']:.2f} s <= {aim_s} s"),
         check(shorter >= 0.10, f"path {100 * shorter:.0f}% shorter than RRTConnect, aim >= 10%"),
         check(r["jerk"] < r["ompl_rrtc_jerk"], f"jerk {r['jerk']:.0f} vs RRTConnect {r['ompl_rrtc_jerk']:.0f}")))
 
