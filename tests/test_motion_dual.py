@@ -14,7 +14,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from calibration.errors import InputError
 from planners.motion.dual import plan_dual, plan_handover, verify_robots
 from planners.motion.geometry import Box
-from planners.motion.ik import EETarget
+from planners.motion.ik import EETarget, solve_ik
 from planners.motion.scene import HeldObject
 from planners.motion.verify import dense_samples
 from station.layout import planning_scene
@@ -92,7 +92,6 @@ def test_goal_inside_an_obstacle_fails_with_a_reason(scene):
 
 def test_crossing_arms_fail_with_a_reason(scene):
     # Each arm's goal alone is collision-free; together the two hands occupy the same spot.
-    from planners.motion.ik import solve_ik
     q0 = scene.full_q({})
     goal = {r: solve_ik(scene, r, EETarget((0.5, 0.0, 0.15)), [q0])[scene.slice(r)] for r in BOTH}
     res = plan_dual(scene, q0, goal)

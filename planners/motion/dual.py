@@ -52,11 +52,13 @@ def verify_robots(scene: PlanningScene, robots, traj) -> Verification:
 
 def _vias(scene: PlanningScene, robots, q0: np.ndarray, q1: np.ndarray) -> list[list[np.ndarray]]:
     """Alternative initialisations, all arms at once: through raised midpoints of their
-    tool paths, through home, then each arm through home alone (one giving way)."""
-    home, raised = scene.full_q({}), q0.copy()
+    tool paths (trajopt.default_vias' last, or home when its IK fails), through home, then
+    each arm through home alone (the other straight: one giving way)."""
+    home, raised = q0.copy(), q0.copy()
     for r in robots:
-        vias = default_vias(scene, r, q0, q1)  # [[r at home], [r at its raised midpoint]?]
-        raised[scene.slice(r)] = vias[-1][0][scene.slice(r)]
+        sl = scene.slice(r)
+        home[sl] = scene.robot(r).home
+        raised[sl] = default_vias(scene, r, q0, q1)[-1][0][sl]
     out = [[raised], [home]]
     for r in robots:
         via = 0.5 * (q0 + q1)
@@ -92,7 +94,8 @@ def _full(scene: PlanningScene, q0) -> np.ndarray:
 def _timed(scene: PlanningScene, robots, q0, q1, opts, stats) -> DualResult:
     """Optimize, retime and densely re-verify the concurrent motion from ``q0`` to ``q1``."""
     if scene.in_collision(q0):
-        return DualResult(False, "blocked", stats={**stats, "detail": f"start in collision: {scene.colliding_pairs(q0)[:2]}"})
+        detail = f"start in collision: {scene.colliding_pairs(q0)[:2]}"
+        return DualResult(False, "blocked", stats={**stats, "detail": detail})
     res = optimize_dual(scene, q0, q1, robots, opts)
     stats = {**stats, **res.stats}
     if not res.success:
