@@ -15,42 +15,60 @@ FINGER_TOL = 0.02  # rad: how closely the hand's closing axis follows EETarget.f
 
 @dataclass(frozen=True)
 class EETarget:
-    """End-effector goal: frame origin at ``position`` (world, m) within ``pos_tol``; with
-    ``tool_down`` the EE z axis points along world -z within ``angle_tol`` rad, at any yaw
-    unless ``finger_axis`` (a world direction) fixes where the EE y axis, along which a
-    hand closes, points (within FINGER_TOL)."""
+    """End-effector goal: frame origin at ``position`` (world, m) within ``pos_tol``, and its
+    orientation: exactly ``rotation`` (a 3x3 world rotation, row-major) when given; else,
+    with ``tool_down``, the EE z axis along world ``axis`` (default -z, top-down), with
+    ``upright`` the EE x axis along world -z (a side grasp: the tool horizontal, a held
+    object upright), and with ``finger_axis`` (a world direction) the EE y axis, along
+    which a hand closes, there. The z and x axes hold within ``angle_tol`` rad, the
+    fingers within FINGER_TOL."""
 
     position: tuple[float, float, float]
     tool_down: bool = True
     pos_tol: float = 0.002
     angle_tol: float = 0.03
+    axis: tuple[float, float, float] = (0.0, 0.0, -1.0)
     finger_axis: tuple[float, float, float] | None = None
+    upright: bool = False
+    rotation: tuple[float, ...] | None = None
 
 
-def robot_bounds(scene: PlanningScene, robot: str, q_fixed: np.ndarray, margin: float = 0.0):
-    """Bounds on the full position vector: ``robot``'s joint limits shrunk by ``margin``
-    rad, every other robot pinned at ``q_fixed``."""
+def robot_bounds(scene: PlanningScene, robot: str | tuple[str, ...], q_fixed: np.ndarray, margin: float = 0.0):
+    """Bounds on the full position vector: the joint limits of ``robot`` (a name or several)
+    shrunk by ``margin`` rad, every other robot pinned at ``q_fixed``."""
     lo, hi = q_fixed.copy(), q_fixed.copy()
-    sl = scene.slice(robot)
-    lo[sl] = scene.lower[sl] + margin
-    hi[sl] = scene.upper[sl] - margin
+    for name in (robot,) if isinstance(robot, str) else robot:
+        sl = scene.slice(name)
+        lo[sl] = scene.lower[sl] + margin
+        hi[sl] = scene.upper[sl] - margin
     return lo, hi
 
 
 def add_ee_constraints(scene: PlanningScene, robot: str, target: EETarget, plant_context, add):
-    """Add the position (and tool-down) constraints of ``target``; ``add(constraint)`` binds them."""
-    from pydrake.multibody.inverse_kinematics import AngleBetweenVectorsConstraint, PositionConstraint
+    """Add the position and orientation constraints of ``target``; ``add(constraint)`` binds them."""
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import (AngleBetweenVectorsConstraint, OrientationConstraint,
+                                                      PositionConstraint)
 
     plant, frame = scene.plant, scene.ee_frame(robot)
     p = np.asarray(target.position, dtype=float)
     add(PositionConstraint(plant, plant.world_frame(), p - target.pos_tol, p + target.pos_tol, frame,
                            np.zeros(3), plant_context))
+
+    def along(world_dir, ee_axis, tol):
+        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.asarray(world_dir, dtype=float), frame,
+                                          np.asarray(ee_axis, dtype=float), 0.0, tol, plant_context))
+    if target.rotation is not None:
+        R = RotationMatrix(np.asarray(target.rotation, dtype=float).reshape(3, 3))
+        add(OrientationConstraint(plant, plant.world_frame(), R, frame, RotationMatrix(), target.angle_tol,
+                                  plant_context))
+        return
     if target.tool_down:
-        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.array([0.0, 0.0, -1.0]), frame,
-                                          np.array([0.0, 0.0, 1.0]), 0.0, target.angle_tol, plant_context))
+        along(target.axis, (0.0, 0.0, 1.0), target.angle_tol)
+    if target.upright:
+        along((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), target.angle_tol)
     if target.finger_axis is not None:
-        add(AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.asarray(target.finger_axis, dtype=float),
-                                          frame, np.array([0.0, 1.0, 0.0]), 0.0, FINGER_TOL, plant_context))
+        along(target.finger_axis, (0.0, 1.0, 0.0), FINGER_TOL)
 
 
 def solve_ik(scene: PlanningScene, robot: str, target: EETarget, seeds: list[np.ndarray], *,
