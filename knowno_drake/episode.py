@@ -25,7 +25,7 @@ from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
-from planners.motion.planner import RELATION_ACROSS, RELATION_ALONG, RELATIONS, planner_for
+from planners.motion.planner import RELATION_ALONG, RELATIONS, planner_for, relation_holds
 from station.builder import Station, build_station
 from station.layout import planning_scene
 from station.layout import station as station_layout
@@ -174,10 +174,10 @@ def _by_relation(rel: str, ref: ObjectState, name: str, o: ObjectState) -> bool:
     dx, dy = RELATIONS[rel]
     d = np.asarray(o.position[:2]) - ref.position[:2]
     if rel == "next to":
-        placed = 0.04 < np.hypot(*d) < 0.3
+        placed = RELATION_ALONG[0] < np.hypot(*d) < RELATION_ALONG[1]
     else:
         along, across = d @ (dx, dy), abs(d @ (-dy, dx))
-        placed = RELATION_ALONG[0] < along < RELATION_ALONG[1] and across < RELATION_ACROSS
+        placed = relation_holds(along, across)
     return bool(placed and _on_table(name, o))
 
 

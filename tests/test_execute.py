@@ -74,3 +74,16 @@ def test_objects_that_need_their_own_grasp_reach_the_goal(task, action):
     assert goal_reached(task, (action,), state)
     assert not state_satisfies(state, {"object": action.objects[0], "target": "right bin"
                                        if task is BANANA else "right of blue block"})
+
+
+def test_a_can_grasped_from_the_side_is_put_down_upright(monkeypatch):
+    # With no top-down grasp possible (a vertical closing axis cannot be tool-down), the
+    # planner takes the tall can from the side; in physics it is carried and set down upright.
+    import numpy as np
+    from planners.motion.planner import BimanualPlanner
+    monkeypatch.setattr(BimanualPlanner, "finger_axis", lambda self, state, obj: np.array([0.0, 0.0, 1.0]))
+    action = Action(("Coke can",), "front of table", "left")
+    state, _ = execute(SCENARIO, (action,), 0)
+    assert state.completed, state.finish
+    assert state_satisfies(state, {"object": "Coke can", "target": "front of table", "arm": "left"})
+    assert not state_satisfies(state, {"object": "Coke can", "target": "left bin"})

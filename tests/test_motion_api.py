@@ -4,7 +4,7 @@ import pytest
 
 from calibration.errors import InputError
 from planners.actions import Action
-from planners.motion.planner import MotionState, planner_for
+from planners.motion.planner import SPOT_GAP, MotionState, planner_for
 from station.layout import STATIONS, planning_scene, station
 
 
@@ -70,7 +70,7 @@ def test_a_second_object_sent_to_the_same_relation_goes_to_a_free_spot():
                              "green block": (0.35, 0.2, 0.02)}, sizes)
     second = planner.resolve_target("left of red bowl", state, "green block", None)
     gap = np.hypot(*np.subtract(second.position[:2], first.position[:2]))
-    assert gap >= 2 * np.hypot(0.02, 0.02) + 0.02  # footprints apart, not stacked
+    assert gap >= 2 * np.hypot(0.02, 0.02) + SPOT_GAP  # footprints apart, not stacked
     d = np.subtract(second.position[:2], (0.45, 0.0))
     assert 0.04 < d[1] < 0.3 and abs(d[0]) < 0.1  # still left of the bowl
 
@@ -118,7 +118,7 @@ def test_no_free_spot_for_a_relation_is_blocked():
     free = MotionState({}, {n: p for n, p in state.object_poses.items() if n == "red block" or n == "red bowl"},
                        sizes, round=state.round)
     spot = planner.resolve_target("left of red block", free, "red bowl", None)
-    assert free.clearance("red block", spot.position[:2], 0.07) >= 0.02
+    assert free.clearance("red block", spot.position[:2], 0.07) >= SPOT_GAP
 
 
 def test_an_elongated_object_is_grasped_across_its_narrow_side(bimanual):
@@ -157,3 +157,22 @@ def test_round_objects_are_cylinders_in_the_planning_scene():
               for g in inspector.GetAllGeometryIds(Role.kProximity) if inspector.GetName(g).startswith("object")}
     assert isinstance(shapes["object red bowl"], Cylinder) and shapes["object red bowl"].radius() == 0.07
     assert isinstance(shapes["object red block"], DrakeBox)
+
+
+def test_a_tall_object_under_a_board_is_grasped_from_the_side(bimanual):
+    from planners.motion.verify import verify_plan
+    # A board 3 cm over the Coke can leaves no room for the hand above it; the can is tall
+    # and fits between the fingers, so the planner takes it from the side.
+    sizes = {"Coke can": (0.066, 0.066, 0.12), "board": (0.14, 0.14, 0.02)}
+    state = MotionState({}, {"Coke can": (0.5, 0.3, 0.06), "board": (0.5, 0.3, 0.16)}, sizes,
+                        round=frozenset(["Coke can"]))
+    result = bimanual.plan(Action(("Coke can",), "left bin", "left"), state)
+    assert result.success, result.solver_stats
+    descend = next(p for p in result.trajectories if p.name == "descend").trajectory
+    q = bimanual.scene.full_q({"iiwa_left": descend.value(descend.end_time()).ravel()})
+    R = bimanual.scene.ee_pose("iiwa_left", q).rotation().matrix()
+    assert R[2, 0] < -0.99 and abs(R[2, 2]) < 0.05  # the tool horizontal, its x axis down
+    scene = bimanual.scene.with_obstacles(state.boxes(exclude=("Coke can",)))
+    assert all(v.ok for v in verify_plan(scene, result.trajectories, bimanual.scene.full_q({})))
+    low = MotionState({}, state.object_poses, {**sizes, "Coke can": (0.066, 0.066, 0.05)}, round=state.round)
+    assert not bimanual.plan(Action(("Coke can",), "left bin", "left"), low).success  # not tall: top-down only

@@ -83,6 +83,11 @@ def test_behind_means_behind_and_on_the_table():
                       "behind blue block")  # in front
     assert not judged(behind_scene(resting("green block", 0.52, 0.2), blue), "green block",
                       "behind blue block")  # off to the side
+    assert not judged(behind_scene(resting("green block", 0.47, 0.1), blue), "green block",
+                      "behind blue block")  # more beside it than behind it
+    assert judged(behind_scene(resting("green block", 0.6, 0.1), blue), "green block", "behind blue block")
+    assert not judged(behind_scene(resting("green block", 0.78, 0.0), blue), "green block",
+                      "behind blue block")  # too far off
     assert not judged(behind_scene(resting("green block", 0.52, 0.0, 0.2), blue), "green block",
                       "behind blue block")  # held above the spot
 

@@ -20,7 +20,7 @@ from planners.actions import Action
 from planners.motion.geometry import Box, Place
 from planners.motion.ik import EETarget, solve_ik
 from planners.motion.scene import HeldObject, PlanningScene
-from planners.motion.segments import straight_segment
+from planners.motion.segments import HOLD_TOL, straight_segment
 from planners.motion.timing import NEAR_TABLE_EE_SPEED, retime
 from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import verify
@@ -30,13 +30,22 @@ PREGRASP = 0.12  # m above the grasp point
 LIFT = 0.12  # m lifted straight up after grasping
 RELATION_OFFSET = 0.12  # m from the reference object for "left of X" etc.
 RELATIONS = {"left of": (0, 1), "right of": (0, -1), "front of": (-1, 0), "behind": (1, 0), "next to": (0, 1)}
-# Where "<relation> X" holds: centre 4-30 cm from X's along the relation, within 10 cm across it.
-RELATION_ALONG = (0.04, 0.30)
-RELATION_ACROSS = 0.10
+# Where "<relation> X" holds: centre 4-35 cm from X's along the relation, and less across it
+# than along it, at most 12 cm (two bowls fit side by side there).
+RELATION_ALONG = (0.04, 0.35)
+RELATION_ACROSS = 0.12
+
+
+def relation_holds(along: float, across: float) -> bool:
+    """Whether an offset ``along`` / ``across`` (m) a relation's direction from its reference is there."""
+    return RELATION_ALONG[0] < along < RELATION_ALONG[1] and abs(across) < min(RELATION_ACROSS, along)
 SETTLE_S = 0.4  # s held still over a bin or drawer before the drop
-SPOT_GAP = 0.02  # m kept between a placed object's footprint and any other object's
+SPOT_GAP = 0.012  # m kept between a placed object's footprint and any other object's
 SPOT_STEP = 0.04  # m between the candidate spots tried around a place
 GRASP_CLEARANCE = 0.005  # m kept from everything at a grasp (its fingertips are 1 cm above the table)
+FINGER_GAP = 0.11  # m between the iiwa hand's rigid fingers
+SIDE_BELOW_TOP = 0.03  # m under an object's top where a side grasp holds it (the arm stays off the table)
+SIDE_LIFT = 0.02  # m an object grasped from the side is raised while backing out
 
 
 @dataclass(frozen=True)
@@ -177,6 +186,10 @@ class MotionPlanner:
         """The world direction the hand must close along to grasp ``obj``, or None (any)."""
         return None
 
+    def side_approaches(self, robot: str, state: MotionState, obj: str) -> list[np.ndarray]:
+        """Horizontal directions ``robot`` may grasp ``obj`` from the side along (none: top-down only)."""
+        return []
+
     # -- targets --------------------------------------------------------------------------
     def _places(self, name: str) -> list[Place]:
         return [p for p in self.scene.places if p.name == name]
@@ -203,8 +216,10 @@ class MotionPlanner:
                 # Where the relation holds, nearest the nominal offset first, then across it.
                 lo, hi = RELATION_ALONG
                 alongs = sorted(np.arange(lo + SPOT_GAP, hi - SPOT_GAP + 1e-9, SPOT_STEP / 2), key=lambda a: abs(a - off))
-                acrosses = [b * SPOT_STEP for b in (0, 1, -1, 2, -2) if abs(b * SPOT_STEP) < RELATION_ACROSS - SPOT_GAP]
-                spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses]
+                reach = RELATION_ACROSS - SPOT_GAP
+                acrosses = sorted(np.arange(-reach, reach + 1e-9, SPOT_STEP / 2), key=abs)
+                spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses
+                         if relation_holds(a, abs(b) + SPOT_GAP)]
                 return self._free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
         ref = target[3:] if target.startswith("on ") or target.startswith("in ") else target
         if ref in state.object_poses and ref != moved:
@@ -313,57 +328,88 @@ class MotionPlanner:
         target = tuple(b for b in state.boxes() if b.name == f"object {obj}" and b.name not in touching)
         return free.with_obstacles(target), free
 
-    def _grasp_q(self, robot, q, grasp, free: PlanningScene, obj: str, axis) -> np.ndarray:
-        """A collision-free configuration at the grasp (the hand closing along ``axis``, either
-        way, when given); ``blocked`` when the neighbours leave none."""
-        axes = [None] if axis is None else [tuple(axis), tuple(-np.asarray(axis))]
-        for a in axes:
-            target = EETarget(tuple(grasp), finger_axis=a)
-            q_grasp = solve_ik(free, robot, target, self._seeds(robot, q, grasp), min_distance=GRASP_CLEARANCE)
+    def _grasp(self, robot, q, grasp, at_goal, free: PlanningScene, state: MotionState, obj: str):
+        """(a collision-free configuration at the grasp, the grasp point, the pre-grasp point,
+        whether it is a side grasp): top-down at ``grasp`` first (the hand closing along
+        ``finger_axis`` either way when the object asks for one, else preferably as it
+        does in ``at_goal``, a configuration at the goal), then from the side along
+        each of ``side_approaches``, SIDE_BELOW_TOP under the object's top (seeded by a side
+        pose above it: a top-down seed rarely converges to one); ``blocked`` when the
+        neighbours leave none."""
+        axis = self.finger_axis(state, obj)
+        if axis is None and at_goal is not None:  # any yaw: first the hand's at the goal, so the wrist need not turn
+            axis = self.scene.ee_pose(robot, at_goal).rotation().matrix()[:, 1]
+        for a in [tuple(axis), tuple(-axis), None] if axis is not None else [None]:
+            q_grasp = solve_ik(free, robot, EETarget(tuple(grasp), finger_axis=a), self._seeds(robot, q, grasp),
+                               min_distance=GRASP_CLEARANCE)
             if q_grasp is not None:
-                return q_grasp
+                return q_grasp, grasp, grasp + [0, 0, PREGRASP], False
+        top = state.position(obj)[2] + state.size(obj)[2] / 2
+        side = np.array([grasp[0], grasp[1], max(grasp[2], top - SIDE_BELOW_TOP)])
+        directions = self.side_approaches(robot, state, obj)
+        above = solve_ik(self.scene, robot, EETarget(tuple(side + [0, 0, PREGRASP]), tool_down=False, upright=True),
+                         self._seeds(robot, q, side), min_distance=None) if directions else None
+        for d in directions if above is not None else []:
+            q_grasp = solve_ik(free, robot, EETarget(tuple(side), axis=tuple(d), upright=True),
+                               [above, *self._seeds(robot, q, side)], min_distance=GRASP_CLEARANCE)
+            pre = side - PREGRASP * d  # backing out along the approach must be possible too
+            if q_grasp is not None and solve_ik(self.scene, robot, EETarget(tuple(pre), rotation=tuple(
+                    self.scene.ee_pose(robot, q_grasp).rotation().matrix().ravel())), [q_grasp], min_distance=None) is not None:
+                return q_grasp, side, pre, True
         raise _Failure("blocked", f"no collision-free grasp of {obj!r} for {robot}")
 
-    def _held(self, robot, state: MotionState, obj: str, grasp, q) -> HeldObject:
+    def _held(self, robot, state: MotionState, obj: str, grasp, q, side: bool) -> HeldObject:
         """``obj`` held by ``robot`` at configuration ``q``: its box at its yaw in the tool frame."""
         R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
-        x = R_EO.matrix()[:, 0]
+        M = (RotationMatrix.MakeYRotation(np.pi / 2) @ R_EO if side else R_EO).matrix()
         return HeldObject(robot, tuple(state.size(obj)), offset=float(grasp[2] - state.position(obj)[2]),
-                          yaw=float(np.arctan2(x[1], x[0])), round=obj in state.round)
+                          yaw=float(np.arctan2(M[1, 0], M[0, 0])), round=obj in state.round, side=side)
 
     def _pick_and_place(self, robot, q, state, obj, grasp, goal, place, stats) -> tuple[list[Phase], float]:
         """The phases of one pick and place, and the object's yaw afterwards."""
         approach, free = self._scenes(state, obj, q)
-        q_grasp = self._grasp_q(robot, q, grasp, free, obj, self.finger_axis(state, obj))
-        fingers = tuple(self.scene.ee_pose(robot, q_grasp).rotation().matrix()[:, 1])
+        at_goal = solve_ik(self.scene, robot, EETarget(tuple(goal)), self._seeds(robot, q, goal), min_distance=None)
+        q_grasp, at, pre, side = self._grasp(robot, q, grasp, at_goal, free, state, obj)
+        near_goal = None if side else at_goal
+        goal = goal + [0, 0, at[2] - grasp[2]]  # held higher up, put down as high
+        grasp = at
         phases: list[Phase] = []
+        R_grasp = self.scene.ee_pose(robot, q_grasp).rotation()
         q = self._move(phases, "approach", approach, robot, q,
-                       EETarget(tuple(grasp + [0, 0, PREGRASP]), finger_axis=fingers), False, stats)
+                       EETarget(tuple(pre), rotation=tuple(R_grasp.matrix().ravel()), angle_tol=HOLD_TOL), False, stats,
+                       near=q_grasp)
         q = self._straight(phases, "descend", free, robot, q, grasp, False)
-        held_obj = self._held(robot, state, obj, grasp, q)
-        R_WO = self.scene.ee_pose(robot, q).rotation() @ RotationMatrix.MakeZRotation(held_obj.yaw)
+        held_obj = self._held(robot, state, obj, grasp, q, side)
+        R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
         held = free.with_held(held_obj)
         # The neighbours the object touches where it stands do not block its lift straight up.
         lifted = held.without({a if b.endswith("held_object") else b for a, b in held.colliding_pairs(q)
                                if a.endswith("held_object") or b.endswith("held_object")})
-        q = self._straight(phases, "lift", lifted, robot, q, grasp + [0, 0, LIFT], True)
+        # Up, or for a side grasp (there may be something over it) back out the way it came, raised a little.
+        q = self._straight(phases, "lift", lifted, robot, q, pre + [0, 0, SIDE_LIFT] if side else grasp + [0, 0, LIFT],
+                           True)
         if place.hold:
-            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal)), True, stats)
+            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal), tool_down=not side, upright=side),
+                           True, stats, near=near_goal)
         elif place.release_height == 0.0:
-            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal + [0, 0, PREGRASP])), True, stats)
+            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal + [0, 0, PREGRASP]), tool_down=not side,
+                                                                         upright=side), True, stats, near=near_goal)
             q = self._straight(phases, "place", held, robot, q, goal, True)
         else:
-            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal)), True, stats)
+            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal), tool_down=not side, upright=side),
+                           True, stats, near=near_goal)
             q = self._settle(phases, held, robot, q)
-        yaw = float(RollPitchYaw(self.scene.ee_pose(robot, q).rotation() @ R_WO.inverse()
-                                 @ RotationMatrix.MakeZRotation(state.yaw(obj))).yaw_angle())
+        yaw = float(RollPitchYaw(self.scene.ee_pose(robot, q).rotation() @ R_EO).yaw_angle())
         if not place.hold:
             self._straight(phases, "retreat", free, robot, q, goal + [0, 0, 0.08], False)
         return phases, yaw
 
-    def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats) -> np.ndarray:
+    def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats, near=None) -> np.ndarray:
+        """A free motion of ``robot`` from ``q`` to ``target`` (its IK seeded also by ``near``,
+        a configuration close to the goal)."""
         def ik(s):
-            return solve_ik(s, robot, target, self._seeds(robot, q, target.position), min_distance=self.opts.margin)
+            seeds = ([near] if near is not None else []) + self._seeds(robot, q, target.position)
+            return solve_ik(s, robot, target, seeds, min_distance=self.opts.margin)
         q_goal = ik(scene)
         if q_goal is None:
             blocked = scene.obstacles != self.scene.obstacles and ik(self.scene.with_held(scene.held)) is not None
@@ -422,6 +468,18 @@ class BimanualPlanner(MotionPlanner):
         if not named:
             raise InputError(f"no {action.arm} arm in this scene", field="arm")
         return named
+
+
+    def side_approaches(self, robot, state, obj):
+        """From the side, for a tall object that fits between the fingers (a can, a bottle):
+        from the arm's base towards it, then turned by up to 90 degrees either way."""
+        size = state.size(obj)
+        if size[2] < 1.5 * max(size[:2]) or max(size[:2]) > FINGER_GAP - 0.02:
+            return []
+        toward = state.position(obj)[:2] - np.asarray(self.scene.robot(robot).base_xyz[:2])
+        heading = np.arctan2(toward[1], toward[0])
+        return [np.array([np.cos(heading + a), np.sin(heading + a), 0.0])
+                for a in np.deg2rad([0, 30, -30, 60, -60, 90, -90])]
 
 
 class SuctionPlanner(MotionPlanner):

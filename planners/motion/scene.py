@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.geometry import Box as DrakeBox
 from pydrake.geometry import Cylinder as DrakeCylinder
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.systems.framework import DiagramBuilder
@@ -23,19 +23,28 @@ from planners.motion.geometry import Box, Place, RobotMount
 
 EE_FRAME = {"iiwa": "iiwa_grasp", "ur5": "suction_tip"}
 BASE_LINK = {"iiwa": "iiwa_link_0", "ur5": "base_link"}
-HELD_SHRINK = 0.01  # m removed from each held-object extent (contact is not collision)
+HELD_SHRINK = 0.01  # m removed from a held object's height (resting on a surface is not collision)
 
 
 @dataclass(frozen=True)
 class HeldObject:
-    """An object of full ``size`` held by ``robot``; its centre sits ``offset`` m along the EE
-    z axis, its x axis at ``yaw`` about that axis from the EE x axis (``round``: a cylinder)."""
+    """An object of full ``size`` held by ``robot`` (``round``: a cylinder). Held from above,
+    its centre sits ``offset`` m along the EE z axis and its x axis at ``yaw`` about that
+    axis from the EE x axis; held from the ``side``, its centre sits ``offset`` along the
+    EE x axis (which points down) and ``yaw`` turns it about its own vertical axis."""
 
     robot: str
     size: tuple[float, float, float]
     offset: float = 0.0
     yaw: float = 0.0
     round: bool = False
+    side: bool = False
+
+    def pose_in_tool(self) -> RigidTransform:
+        if self.side:
+            return RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2) @ RotationMatrix.MakeZRotation(self.yaw),
+                                  [self.offset, 0.0, 0.0])
+        return RigidTransform(RotationMatrix.MakeZRotation(self.yaw), [0.0, 0.0, self.offset])
 
 
 def _shape(size, round_: bool):
@@ -73,10 +82,9 @@ class PlanningScene:
             X = RigidTransform(RollPitchYaw(0, 0, b.yaw), list(b.center))
             self.plant.RegisterCollisionGeometry(world, X, _shape(b.size, b.round), b.name, CoulombFriction(0.5, 0.5))
         if held is not None:
-            size = [max(s - HELD_SHRINK, 0.005) for s in held.size]
+            size = [*held.size[:2], max(held.size[2] - HELD_SHRINK, 0.005)]
             body = self.ee_frame(held.robot).body()
-            X = self.ee_frame(held.robot).GetFixedPoseInBodyFrame() @ RigidTransform(
-                RollPitchYaw(0, 0, held.yaw), [0, 0, held.offset])
+            X = self.ee_frame(held.robot).GetFixedPoseInBodyFrame() @ held.pose_in_tool()
             self.plant.RegisterCollisionGeometry(body, X, _shape(size, held.round), "held_object",
                                                  CoulombFriction(0.5, 0.5))
         self.plant.Finalize()
