@@ -238,12 +238,44 @@ def executable_share(records) -> str:
     return f"{hits / len(records):.2f} ({hits} of {len(records)})"
 
 
+def failure_kind(finish: str) -> str:
+    """The kind of one execution's end: done, the planner's reason, the grasp or the physics."""
+    if finish == "all steps done":
+        return "done"
+    if finish.startswith("simulation failed") or finish.startswith("cut off"):
+        return "simulation"
+    return finish.removeprefix("execution failed: ").split(" (")[0].split(":")[0]
+
+
+def execution_outcomes(setting: str) -> str:
+    """How the runs behind the calibration records' ``executes`` ended, and how many of the
+    finished ones reached their goal (the cache's final states judged again)."""
+    from knowno_drake.episode import goal_reached
+    from knowno_drake.execute import FinalState
+    from knowno_drake.scenarios.io import read_scenarios
+    from planners.actions import Action
+
+    scenarios = {t.id: t for t in read_scenarios(RECORDS / f"{setting}-scenarios.jsonl")}
+    kinds, reached = {}, 0
+    for line in (RECORDS / f"{setting}-cal.executions.jsonl").read_text().splitlines():
+        row = json.loads(line)
+        state = FinalState.from_dict(row["state"])
+        kind = failure_kind(state.finish)
+        kinds[kind] = kinds.get(kind, 0) + 1
+        actions = tuple(Action(tuple(a["objects"]), a["target"], a["arm"]) for a in row["actions"])
+        reached += kind == "done" and goal_reached(scenarios[row["id"]], actions, state)
+    n = sum(kinds.values())
+    parts = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items(), key=lambda kv: -kv[1]))
+    return f"Calibration executions ({n} distinct runs): {parts}; goal reached {reached} ({reached / n:.2f})."
+
+
 def physics_table(setting: str) -> str:
     cal_name, test_name, *_, cal, test, n_cal = inputs(setting)
     lines = [f"#### {setting}", "",
              f"Calibration `{cal_name}` (N = {n_cal}, each acceptable option executed), test "
              f"`{test_name}` ({len(test)} scenarios, physics); δ = {DELTA}. Calibration "
-             f"scenarios with an acceptable option that executes: {executable_share(cal)}.", "",
+             f"scenarios with an acceptable option that executes: {executable_share(cal)}. "
+             + execution_outcomes(setting), "",
              "| 1-ε | method | calibrated on | plan success | physical success | set size | "
              "help | physical target met |", "|---|---|---|---|---|---|---|---|"]
     notes = []
