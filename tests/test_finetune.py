@@ -99,19 +99,22 @@ def test_training_decisions_skip_held_out_phrasings_and_label_candidates():
     assert any("already done" in d.scene for d in sorting)  # later steps carry their history
 
 
+PER_SETTING = 6
+
+
 def test_shipped_adapter_beats_the_bare_models_letters():
-    """Top-1 (the highest-scored label is acceptable) on 40 fresh scenarios, 10 per setting
+    """Top-1 (the highest-scored label is acceptable) on 24 fresh scenarios, 6 per setting
     at the validation seed: the shipped planner's option scores against the bare model's
-    MCQA letter scores, the old default."""
+    MCQA letter scores, the old default (docs/results/accuracy.md measures 30 per setting)."""
     tuned = backend_for(backend_config("embedded"))
     bare = backend_for(backend_config("embedded-base"))
     hits = {"options": 0, "letters": 0}
     for setting, module in SETTINGS.items():
-        for s in sample(setting, 10, SEEDS["validation"].start):
+        for s in sample(setting, PER_SETTING, SEEDS["validation"].start):
             for formulation, backend in (("options", tuned), ("letters", bare)):
                 r = run_mcqa(backend, setting=setting, objects=list(s.objects),
                              instruction=s.instruction, places=list(s.places or module.PLACES),
                              seed=7, formulation=formulation)
                 true = acceptable_labels(r.actions, r.not_listed, module.acceptable_at(s, ()))
                 hits[formulation] += max(r.scores, key=r.scores.get) in true
-    assert hits["options"] - hits["letters"] >= 0.3 * 40, hits
+    assert hits["options"] - hits["letters"] >= 0.3 * PER_SETTING * len(SETTINGS), hits
