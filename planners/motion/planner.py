@@ -358,9 +358,9 @@ class MotionPlanner:
                 return q_grasp, side, pre, True
         raise _Failure("blocked", f"no collision-free grasp of {obj!r} for {robot}")
 
-    def _held(self, robot, state: MotionState, obj: str, grasp, q, side: bool) -> HeldObject:
-        """``obj`` held by ``robot`` at configuration ``q``: its box at its yaw in the tool frame."""
-        R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
+    @staticmethod
+    def _held(robot, state: MotionState, obj: str, grasp, R_EO: RotationMatrix, side: bool) -> HeldObject:
+        """``obj`` held by ``robot``, rotated ``R_EO`` in the tool frame: its box at its yaw there."""
         M = (RotationMatrix.MakeYRotation(np.pi / 2) @ R_EO if side else R_EO).matrix()
         return HeldObject(robot, tuple(state.size(obj)), offset=float(grasp[2] - state.position(obj)[2]),
                           yaw=float(np.arctan2(M[1, 0], M[0, 0])), round=obj in state.round, side=side)
@@ -379,9 +379,8 @@ class MotionPlanner:
                        EETarget(tuple(pre), rotation=tuple(R_grasp.matrix().ravel()), angle_tol=HOLD_TOL), False, stats,
                        near=q_grasp)
         q = self._straight(phases, "descend", free, robot, q, grasp, False)
-        held_obj = self._held(robot, state, obj, grasp, q, side)
         R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
-        held = free.with_held(held_obj)
+        held = free.with_held(self._held(robot, state, obj, grasp, R_EO, side))
         # The neighbours the object touches where it stands do not block its lift straight up.
         lifted = held.without({a if b.endswith("held_object") else b for a, b in held.colliding_pairs(q)
                                if a.endswith("held_object") or b.endswith("held_object")})
