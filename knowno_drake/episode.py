@@ -144,7 +144,7 @@ def knocked_over(name: str, o: ObjectState) -> bool:
 def _in_container(layout, place, name: str, o: ObjectState) -> bool:
     """Inside a bin's or drawer's walls and resting on its floor (held above it, or dropped
     beside it, is not in it)."""
-    floor = next(b for b in layout.fixtures if b.name == f"{place.name}/floor")
+    floor = next(b for b in layout.fixtures if b.name == f"{place.container or place.name}/floor")
     inner = np.asarray(floor.size[:2]) / 2 - 0.01  # the walls are 1 cm thick
     inside = np.all(np.abs(np.asarray(o.position[:2]) - floor.center[:2]) < inner)
     floor_top = floor.center[2] + floor.size[2] / 2
@@ -221,7 +221,7 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
             o = state.objects[n]
             if q.hold:
                 return _held_for(o, q, entry.get("arm"))
-            if any(b.name == f"{q.name}/floor" for b in layout.fixtures):
+            if any(b.name == f"{q.container or q.name}/floor" for b in layout.fixtures):
                 return _in_container(layout, q, n, o)
             return _on_surface(q, n, o)
         return all(any(ok(q, n) for q in places) for n in objs)

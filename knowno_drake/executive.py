@@ -2,8 +2,9 @@
 
 On each new :class:`~knowno_drake.planner_system.PlannedAction` it asks the station's motion
 planner for a plan from the measured joint positions and the observed objects, streams the
-phases' joint trajectories to ``{robot}.position``, drives ``{gripper}.command`` with each
-phase's gripper flag, and watches ``{gripper}.grasped``. It reports on ``execution_status``:
+phases' joint trajectories to ``{robot}.position``, each from its start time (the two arms'
+phases of a two-arm plan run at once), drives ``{gripper}.command`` with each phase's
+gripper flag, and watches ``{gripper}.grasped``. It reports on ``execution_status``:
 ``done`` after the last phase has settled, or ``failed`` with the reason (the planner's
 reason such as ``unreachable``, a rejected action, ``grasp failed`` or ``dropped object``).
 A failed plan is a report, never an exception.
@@ -55,7 +56,7 @@ class ExecState:
     phases: tuple[tuple[float, Phase], ...] = ()  # (start time, phase)
     end_time: float = 0.0
     hold: tuple[tuple[str, tuple[float, ...]], ...] = ()  # per robot, the last commanded q
-    grasp_seen: bool = False
+    grasp_seen: frozenset[str] = frozenset()  # the robots whose seal has formed
     status: ExecutionStatus | None = None
     plans: tuple[PlanLog, ...] = ()
 
@@ -159,11 +160,8 @@ class Executive(LeafSystem):
             detail = plan.solver_stats.get("detail")
             return replace(s, action_id=cmd.id, phases=(), hold=hold, plans=s.plans + (log,),
                            status=ExecutionStatus(cmd.id, "failed", plan.reason + (f" ({detail})" if detail else "")))
-        phases, start = [], t
-        for p in plan.trajectories:
-            phases.append((start, p))
-            start += p.trajectory.end_time()
-        return ExecState(action_id=cmd.id, phases=tuple(phases), end_time=start, hold=hold,
+        phases = tuple((t + p.start, p) for p in plan.trajectories)
+        return ExecState(action_id=cmd.id, phases=phases, end_time=t + plan.duration, hold=hold,
                          status=ExecutionStatus(cmd.id, "running"), plans=s.plans + (log,))
 
     def _holds(self, context) -> tuple:
@@ -173,11 +171,11 @@ class Executive(LeafSystem):
     def _watch(self, context, s: ExecState, t: float) -> ExecState:
         for r in self._robots:
             grasped = self._grasped[r.gripper].Eval(context)[0] > 0.5
-            if grasped and not s.grasp_seen:
-                s = replace(s, grasp_seen=True)
+            if grasped and r.name not in s.grasp_seen:
+                s = replace(s, grasp_seen=s.grasp_seen | {r.name})
             on_since = self._gripper_on_since(s, r.name, t)
             if on_since is not None and t - on_since > GRASP_CHECK_S and not grasped:
-                reason = "dropped object" if s.grasp_seen else "grasp failed"
+                reason = "dropped object" if r.name in s.grasp_seen else "grasp failed"
                 return self._stop(context, s, t, ExecutionStatus(s.action_id, "failed", reason))
         if t >= s.end_time + self._settle:
             return self._stop(context, s, t, ExecutionStatus(s.action_id, "done"))

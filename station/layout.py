@@ -75,6 +75,8 @@ def _bimanual() -> Layout:
     places = (
         Place("left bin", (0.3, 0.88, 0.01), release_height=0.2, side="left"),
         Place("right bin", (0.3, -0.88, 0.01), release_height=0.2, side="right"),
+        Place("bins", (0.3, 0.88, 0.01), release_height=0.2, side="left", container="left bin"),
+        Place("bins", (0.3, -0.88, 0.01), release_height=0.2, side="right", container="right bin"),
         Place("hand-over", (0.45, 0.62, 0.25), side="left", hold=True),
         Place("hand-over", (0.45, -0.62, 0.25), side="right", hold=True),
         Place("front of table", (0.65, 0.15, 0.0), side="left"),

@@ -12,8 +12,7 @@ Entry points::
 (7 for an iiwa, 6 for the UR5; a missing robot is at its home); ``object_poses`` maps names
 to the object's centre (xyz or a RigidTransform); ``object_sizes`` to full extents (m).
 
-Trajectory format (``PlanResult.trajectories``): a list of :class:`planner.Phase`, executed
-in order. Each phase has ``name`` (approach, descend, lift, transfer, place or settle
+Trajectory format (``PlanResult.trajectories``): a list of :class:`planner.Phase`. Each phase has ``name`` (approach, descend, lift, transfer, place or settle
 before a drop, retreat),
 ``robot`` (the model instance whose ``{robot}.position`` port it drives), ``trajectory`` (a
 Drake Trajectory of that robot's joint positions, plant joint order, time from 0 to
@@ -21,8 +20,10 @@ Drake Trajectory of that robot's joint positions, plant joint order, time from 0
 joints' velocity/acceleration limits, straight moves near the table also within an
 end-effector speed limit) and
 ``gripper`` (bool held during the phase: iiwa grasp closed, or ``suction.command`` on for the
-UR5). A phase starts where the previous one ended; switch the gripper between phases.
-Hand-over and pick-up plans end holding the object (last phase gripper True).
+UR5), and ``start`` (s from the plan's start). A robot's phase starts where its previous
+one ended; in a two-arm plan (two objects, no arm named: each arm takes one) both arms'
+phases run at once. Switch the gripper between phases. Hand-over and pick-up plans end
+holding the object (last phase gripper True).
 
 Every object of ``MotionState`` is an obstacle (a box of its extent at its pose); the moved
 object only from the descent on, when it is attached to the tool. Places on a surface or

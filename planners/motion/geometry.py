@@ -44,6 +44,8 @@ class Place:
     (0 places it down; bins and drawers drop from above their rim). ``side`` restricts the
     place to one arm ("hand-over" left/right, "front of table" left/right), else None.
     ``hold`` places (hand-overs, pick-up) end with the object held, not released.
+    ``container`` names the bin or drawer a drop lands in when it is not the place's own
+    name ("bins": each arm's own bin).
     """
 
     name: str
@@ -51,6 +53,7 @@ class Place:
     release_height: float = 0.0
     side: str | None = None
     hold: bool = False
+    container: str | None = None
 
 
 def open_box(name: str, *, center_xy: tuple[float, float], floor_z: float, outer: tuple[float, float],

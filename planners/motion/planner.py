@@ -17,13 +17,14 @@ from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from calibration.errors import InputError
 from planners.actions import Action
+from planners.motion.dual import plan_dual, verify_robots
 from planners.motion.geometry import Box, Place
 from planners.motion.ik import EETarget, solve_ik
-from planners.motion.scene import HeldObject, PlanningScene
+from planners.motion.scene import HELD_GEOMETRY, HeldObject, PlanningScene
 from planners.motion.segments import HOLD_TOL, straight_segment
 from planners.motion.timing import NEAR_TABLE_EE_SPEED, retime
 from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
-from planners.motion.verify import verify
+from planners.motion.verify import dense_samples, verify
 
 REASONS = ("ok", "unreachable", "ik_infeasible", "not_converged", "verification_failed", "blocked")
 PREGRASP = 0.12  # m above the grasp point
@@ -129,6 +130,11 @@ class Phase:
     gripper: bool
     held: HeldObject | None = None
     ee_path_length: float = 0.0
+    start: float = 0.0  # s from the plan's start (another robot's phase may run meanwhile)
+
+    @property
+    def end(self) -> float:
+        return self.start + self.trajectory.end_time()
 
 
 @dataclass
@@ -142,7 +148,7 @@ class PlanResult:
 
     @property
     def duration(self) -> float:
-        return sum(p.trajectory.end_time() for p in self.trajectories)
+        return max((p.end for p in self.trajectories), default=0.0)
 
     @property
     def ee_path_length(self) -> float:
@@ -158,6 +164,48 @@ class _Failure(Exception):
     def __init__(self, reason: str, detail: str):
         super().__init__(detail)
         self.reason = reason
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One motion a pick and place asks for: a free ``move`` to an :class:`EETarget`, a
+    ``straight`` segment to a point or a ``settle`` (holding still), in ``scene``;
+    ``near`` seeds a move's IK."""
+
+    kind: str
+    name: str
+    scene: PlanningScene
+    robot: str
+    goal: object = None
+    gripper: bool = False
+    near: np.ndarray | None = None
+
+
+class _Together:
+    """Trajectories of different robots (``parts``: joint slice, trajectory from t = 0)
+    played at once as one trajectory over the full position vector: each holds its end
+    once done, the other joints stay at ``q``."""
+
+    def __init__(self, parts, q):
+        self._parts, self._q = list(parts), np.asarray(q, dtype=float)
+
+    def rows(self) -> int:
+        return self._q.size
+
+    def start_time(self) -> float:
+        return 0.0
+
+    def end_time(self) -> float:
+        return max(traj.end_time() for _, traj in self._parts)
+
+    def value(self, t):
+        q = self._q.copy()
+        for sl, traj in self._parts:
+            q[sl] = traj.value(min(t, traj.end_time())).ravel()
+        return q.reshape(-1, 1)
+
+    def MakeDerivative(self):  # noqa: N802 (Drake's Trajectory name)
+        return _Together([(sl, traj.MakeDerivative()) for sl, traj in self._parts], np.zeros_like(self._q))
 
 
 def _robot_rows(traj, sl: slice):
@@ -276,6 +324,10 @@ class MotionPlanner:
         q = self.scene.full_q(state.q)
         state.validate()
         stats: dict = {"phases": []}
+        together = self._plan_together(action, state, q, stats)
+        if together is not None:
+            return PlanResult(True, "ok", together, time.perf_counter() - t0, stats,
+                              " and ".join(r.name for r in self.scene.robots))
         phases: list[Phase] = []
         robot = None
         try:
@@ -287,6 +339,8 @@ class MotionPlanner:
         except _Failure as f:
             stats["detail"] = str(f)
             return PlanResult(False, f.reason, [], time.perf_counter() - t0, stats, robot)
+        for before, p in zip(phases, phases[1:]):  # one after another
+            p.start = before.end
         return PlanResult(True, "ok", phases, time.perf_counter() - t0, stats, robot)
 
     def _end_q(self, q: np.ndarray, robot: str, phases: list[Phase]) -> np.ndarray:
@@ -295,27 +349,118 @@ class MotionPlanner:
         out[self.scene.slice(robot)] = last.value(last.end_time()).ravel()
         return out
 
-    def _plan_object(self, action, state, obj, q, stats):
-        """The robot, the phases, and the object's centre and yaw afterwards, of moving ``obj``."""
+    def _pick(self, action, state, obj, q, robot, spots: MotionState | None = None):
+        """``robot`` taking ``obj`` to the action's target: (its :meth:`_pick_and_place`
+        steps, the object's centre afterwards), the place a free spot among the objects of
+        ``spots`` (default ``state``); _Failure when the target is not on that arm's side
+        or out of its reach."""
         c, size = state.position(obj), state.size(obj)
         grasp = self.grasp_point(state, obj)
         grip = grasp[2] - (c[2] - size[2] / 2)  # the grasp's height above the object's bottom
+        place = self.resolve_target(action.target, spots or state, obj, self.scene.robot(robot).side)
+        goal = np.array(place.position) + [0, 0, place.release_height + grip]
+        if not self.reachable(robot, q, [grasp, grasp + [0, 0, PREGRASP], goal]):
+            raise _Failure("unreachable", f"{robot} cannot reach {obj!r} and {action.target!r}")
+        return self._pick_and_place(robot, q, state, obj, grasp, goal, place), np.array(place.position) + [0, 0, size[2] / 2]
+
+    def _plan_object(self, action, state, obj, q, stats):
+        """The robot, the phases, and the object's centre and yaw afterwards, of moving ``obj``."""
         failures = []
         for robot in self.candidate_robots(action):
-            side = self.scene.robot(robot).side
             try:
-                place = self.resolve_target(action.target, state, obj, side)
+                steps, placed = self._pick(action, state, obj, q, robot)
             except _Failure as f:
                 failures.append(f)
                 continue
-            goal = np.array(place.position) + [0, 0, place.release_height + grip]
-            if not self.reachable(robot, q, [grasp, grasp + [0, 0, PREGRASP], goal]):
-                failures.append(_Failure("unreachable", f"{robot} cannot reach {obj!r} and {action.target!r}"))
-                continue
-            phases, yaw = self._pick_and_place(robot, q, state, obj, grasp, goal, place, stats)
-            return robot, phases, np.array(place.position) + [0, 0, size[2] / 2], yaw
+            phases: list[Phase] = []
+            _, yaw = self._run(steps, q, phases, stats)
+            return robot, phases, placed, yaw
         reason = next((f.reason for f in failures if f.reason != "unreachable"), "unreachable")
         raise _Failure(reason, "; ".join(map(str, failures)) or "no robot")
+
+    # -- two arms at once -----------------------------------------------------------------
+    def _plan_together(self, action, state, q, stats) -> list[Phase] | None:
+        """Both arms at once when the action moves two objects and names no arm: each arm
+        takes one (either assignment), the steps of the two picks run side by side
+        (:meth:`_together`). None when the action is not such or no assignment works (why
+        is in ``stats["together"]``): then the objects are moved one after another."""
+        if len(action.objects) != 2 or action.arm is not None or len(self.scene.robots) != 2:
+            return None
+        robots, tried = [r.name for r in self.scene.robots], []
+        for objs in (action.objects, action.objects[::-1]):
+            try:
+                first, placed = self._pick(action, state, objs[0], q, robots[0])
+                # The second object's spot keeps clear of where the first one goes.
+                second, _ = self._pick(action, state, objs[1], q, robots[1],
+                                       spots=state.moved(objs[0], placed, state.yaw(objs[0])))
+                return self._together({robots[0]: first, robots[1]: second}, q, stats)
+            except _Failure as f:
+                tried.append(f"{robots[0]} {objs[0]!r}, {robots[1]} {objs[1]!r}: {f.reason} ({f})")
+        stats["together"] = "; ".join(tried)
+        return None
+
+    def _together(self, runs: dict, q: np.ndarray, stats) -> list[Phase]:
+        """The phases of the robots' steps (robot -> :meth:`_pick_and_place` generator) side
+        by side: each robot's k-th step starts with the other's, once both have finished
+        their (k-1)-th."""
+        phases, start = [], 0.0
+        steps = {r: next(g) for r, g in runs.items()}
+        while steps:
+            stage, q = self._stage(list(steps.values()), q, stats)
+            for p in stage:
+                p.start = start
+            start = max(p.end for p in stage)
+            phases += stage
+            for r in list(steps):
+                try:
+                    steps[r] = runs[r].send(q)
+                except StopIteration:
+                    del steps[r]
+        return phases
+
+    def _stage(self, steps: list[_Step], q: np.ndarray, stats) -> tuple[list[Phase], np.ndarray]:
+        """The phases of ``steps`` started together from ``q``, and the configuration after
+        them: two free moves are one motion of both arms (:func:`plan_dual`); other steps
+        are planned each on its own, then checked together densely."""
+        scene = self._joint_scene(steps)
+        if len(steps) == 2 and all(s.kind == "move" for s in steps):
+            return self._move_together(scene, steps, q, stats)
+        stage, out = [], q.copy()
+        for s in steps:
+            sl = self.scene.slice(s.robot)
+            out[sl] = self._solve(s, q, stage, stats)[sl]
+        if len(steps) == 2:
+            check = verify_robots(scene, [s.robot for s in steps],
+                                  _Together([(self.scene.slice(p.robot), p.trajectory) for p in stage], q))
+            if not check.ok:
+                raise _Failure("verification_failed", f"{steps[0].name} and {steps[1].name} together: {check.reason}")
+        return stage, out
+
+    def _move_together(self, scene, steps: list[_Step], q, stats) -> tuple[list[Phase], np.ndarray]:
+        """Two free moves as one 14-DoF motion: each arm's goal solved with the other at its
+        goal (the first with the second still where it is), then :func:`plan_dual`."""
+        goal = q.copy()
+        for s in steps:
+            sl = self.scene.slice(s.robot)
+            goal[sl] = self._goal(s.name, scene, s.robot, goal, s.goal, s.near)[sl]
+        res = plan_dual(scene, q, {s.robot: goal[self.scene.slice(s.robot)] for s in steps}, self.opts)
+        name = " and ".join(s.name for s in steps)
+        stats["phases"].append({"phase": name, "robots": [s.robot for s in steps], **res.stats})
+        if not res.success:
+            raise _Failure(res.reason, f"{name} together: {res.stats.get('detail', res.stats)}")
+        stage = [Phase(s.name, s.robot, _robot_rows(res.trajectory, self.scene.slice(s.robot)), s.gripper,
+                       scene.held_by(s.robot), float(dense_samples(scene, s.robot, res.trajectory)[2].sum()))
+                 for s in steps]
+        return stage, res.trajectory.value(res.trajectory.end_time()).ravel()
+
+    def _joint_scene(self, steps: list[_Step]) -> PlanningScene:
+        """The scene of steps taken together: the obstacles in each of theirs, every held object."""
+        if len(steps) == 1:
+            return steps[0].scene
+        names = set.intersection(*({b.name for b in s.scene.obstacles} for s in steps))
+        fixtures = {b.name for b in self.scene.obstacles}
+        extra = tuple(b for b in steps[0].scene.obstacles if b.name in names and b.name not in fixtures)
+        return self.scene.with_obstacles(extra).with_held(*(s.scene.held_by(s.robot) for s in steps))
 
     def _scenes(self, state: MotionState, obj: str, q) -> tuple[PlanningScene, PlanningScene]:
         """The scenes of one pick: ``approach`` (every object an obstacle) and ``free`` (all but
@@ -365,62 +510,84 @@ class MotionPlanner:
         return HeldObject(robot, tuple(state.size(obj)), offset=float(grasp[2] - state.position(obj)[2]),
                           yaw=float(np.arctan2(M[1, 0], M[0, 0])), round=obj in state.round, side=side)
 
-    def _pick_and_place(self, robot, q, state, obj, grasp, goal, place, stats) -> tuple[list[Phase], float]:
-        """The phases of one pick and place, and the object's yaw afterwards."""
+    def _pick_and_place(self, robot, q, state, obj, grasp, goal, place):
+        """The motions of one pick and place, as a generator: it yields each :class:`_Step`
+        and is sent the full configuration after it; it returns the object's yaw afterwards."""
         approach, free = self._scenes(state, obj, q)
         at_goal = solve_ik(self.scene, robot, EETarget(tuple(goal)), self._seeds(robot, q, goal), min_distance=None)
         q_grasp, at, pre, side = self._grasp(robot, q, grasp, at_goal, free, state, obj)
         near_goal = None if side else at_goal
         goal = goal + [0, 0, at[2] - grasp[2]]  # held higher up, put down as high
         grasp = at
-        phases: list[Phase] = []
         R_grasp = self.scene.ee_pose(robot, q_grasp).rotation()
-        q = self._move(phases, "approach", approach, robot, q,
-                       EETarget(tuple(pre), rotation=tuple(R_grasp.matrix().ravel()), angle_tol=HOLD_TOL), False, stats,
-                       near=q_grasp)
-        q = self._straight(phases, "descend", free, robot, q, grasp, False)
+        q = yield _Step("move", "approach", approach, robot,
+                        EETarget(tuple(pre), rotation=tuple(R_grasp.matrix().ravel()), angle_tol=HOLD_TOL), near=q_grasp)
+        q = yield _Step("straight", "descend", free, robot, grasp)
         R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
         held = free.with_held(self._held(robot, state, obj, grasp, R_EO, side))
         # The neighbours the object touches where it stands do not block its lift straight up.
-        lifted = held.without({a if b.endswith("held_object") else b for a, b in held.colliding_pairs(q)
-                               if a.endswith("held_object") or b.endswith("held_object")})
+        lifted = held.without({a if b.startswith(HELD_GEOMETRY) else b for a, b in held.colliding_pairs(q)
+                               if a.startswith(HELD_GEOMETRY) or b.startswith(HELD_GEOMETRY)})
         # Up, or for a side grasp (there may be something over it) back out the way it came, raised a little.
-        q = self._straight(phases, "lift", lifted, robot, q, pre + [0, 0, SIDE_LIFT] if side else grasp + [0, 0, LIFT],
-                           True)
-        if place.hold:
-            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal), tool_down=not side, upright=side),
-                           True, stats, near=near_goal)
-        elif place.release_height == 0.0:
-            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal + [0, 0, PREGRASP]), tool_down=not side,
-                                                                         upright=side), True, stats, near=near_goal)
-            q = self._straight(phases, "place", held, robot, q, goal, True)
-        else:
-            q = self._move(phases, "transfer", held, robot, q, EETarget(tuple(goal), tool_down=not side, upright=side),
-                           True, stats, near=near_goal)
-            q = self._settle(phases, held, robot, q)
+        q = yield _Step("straight", "lift", lifted, robot, pre + [0, 0, SIDE_LIFT] if side else grasp + [0, 0, LIFT],
+                        True)
+        above = place.release_height == 0.0 and not place.hold  # put down: first over the spot
+        q = yield _Step("move", "transfer", held, robot, EETarget(tuple(goal + [0, 0, PREGRASP * above]),
+                                                                  tool_down=not side, upright=side), True, near=near_goal)
+        if above:
+            q = yield _Step("straight", "place", held, robot, goal, True)
+        elif not place.hold:
+            q = yield _Step("settle", "settle", held, robot, gripper=True)
         yaw = float(RollPitchYaw(self.scene.ee_pose(robot, q).rotation() @ R_EO).yaw_angle())
         if not place.hold:
-            self._straight(phases, "retreat", free, robot, q, goal + [0, 0, 0.08], False)
-        return phases, yaw
+            yield _Step("straight", "retreat", free, robot, goal + [0, 0, 0.08])
+        return yaw
+
+    def _run(self, steps, q: np.ndarray, phases: list, stats) -> tuple[np.ndarray, object]:
+        """Carry out ``steps`` (a :meth:`_pick_and_place`) one motion after another from
+        ``q``: the configuration afterwards and the generator's return value."""
+        try:
+            step = next(steps)
+            while True:
+                q = self._solve(step, q, phases, stats)
+                step = steps.send(q)
+        except StopIteration as done:
+            return q, done.value
+
+    def _solve(self, step: "_Step", q: np.ndarray, phases: list, stats) -> np.ndarray:
+        """The motion ``step`` asks for, from ``q``, appended to ``phases``; the full
+        configuration after it."""
+        if step.kind == "move":
+            return self._move(phases, step.name, step.scene, step.robot, q, step.goal, step.gripper, stats,
+                              near=step.near)
+        if step.kind == "straight":
+            return self._straight(phases, step.name, step.scene, step.robot, q, step.goal, step.gripper)
+        return self._settle(phases, step.scene, step.robot, q)
 
     def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats, near=None) -> np.ndarray:
         """A free motion of ``robot`` from ``q`` to ``target`` (its IK seeded also by ``near``,
         a configuration close to the goal)."""
-        def ik(s):
-            seeds = ([near] if near is not None else []) + self._seeds(robot, q, target.position)
-            return solve_ik(s, robot, target, seeds, min_distance=self.opts.margin)
-        q_goal = ik(scene)
-        if q_goal is None:
-            blocked = scene.obstacles != self.scene.obstacles and ik(self.scene.with_held(scene.held)) is not None
-            raise _Failure("blocked" if blocked else "ik_infeasible",
-                           f"{name}: no collision-free IK for {robot} at {np.round(target.position, 3)}"
-                           + (" (objects in the way)" if blocked else ""))
+        q_goal = self._goal(name, scene, robot, q, target, near)
         res = optimize_motion(scene, robot, q, target, q_goal_guess=q_goal,
                               via=lambda: default_vias(scene, robot, q, q_goal), opts=self.opts)
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
             raise _Failure(res.reason, f"{name}: {res.stats}")
         return self._add(phases, name, scene, robot, res.trajectory, gripper)
+
+    def _goal(self, name, scene, robot, q, target: EETarget, near) -> np.ndarray:
+        """A collision-free configuration of ``robot`` at ``target`` (the others as in ``q``),
+        its IK seeded by ``near`` first; ``blocked`` when only the objects prevent one."""
+        def ik(s):
+            seeds = ([near] if near is not None else []) + self._seeds(robot, q, target.position)
+            return solve_ik(s, robot, target, seeds, min_distance=self.opts.margin)
+        q_goal = ik(scene)
+        if q_goal is None:
+            blocked = scene.obstacles != self.scene.obstacles and ik(self.scene.with_held(*scene.held)) is not None
+            raise _Failure("blocked" if blocked else "ik_infeasible",
+                           f"{name}: no collision-free IK for {robot} at {np.round(target.position, 3)}"
+                           + (" (objects in the way)" if blocked else ""))
+        return q_goal
 
     def _straight(self, phases, name, scene, robot, q, p, gripper) -> np.ndarray:
         path = straight_segment(scene, robot, q, p)
@@ -431,7 +598,7 @@ class MotionPlanner:
     def _settle(self, phases, scene, robot, q) -> np.ndarray:
         """Hold still before a drop, so that a swinging object is released where planned."""
         hold = PiecewisePolynomial.ZeroOrderHold([0.0, SETTLE_S], np.column_stack([q, q]))
-        phases.append(Phase("settle", robot, _robot_rows(hold, self.scene.slice(robot)), True, scene.held))
+        phases.append(Phase("settle", robot, _robot_rows(hold, self.scene.slice(robot)), True, scene.held_by(robot)))
         return q
 
     def _add(self, phases, name, scene, robot, path, gripper, ee_speed=None) -> np.ndarray:
@@ -440,7 +607,7 @@ class MotionPlanner:
         check = verify(scene, robot, traj)
         if not check.ok:
             raise _Failure("verification_failed", f"{name}: {check.reason}")
-        phases.append(Phase(name, robot, _robot_rows(traj, self.scene.slice(robot)), gripper, scene.held,
+        phases.append(Phase(name, robot, _robot_rows(traj, self.scene.slice(robot)), gripper, scene.held_by(robot),
                             check.ee_path_length))
         return traj.value(traj.end_time()).ravel()
 

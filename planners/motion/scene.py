@@ -24,6 +24,7 @@ from planners.motion.geometry import Box, Place, RobotMount
 EE_FRAME = {"iiwa": "iiwa_grasp", "ur5": "suction_tip"}
 BASE_LINK = {"iiwa": "iiwa_link_0", "ur5": "base_link"}
 HELD_SHRINK = 0.01  # m removed from a held object's height (resting on a surface is not collision)
+HELD_GEOMETRY = "held_object"  # the name of a held object's collision geometry, then its robot's
 
 
 @dataclass(frozen=True)
@@ -53,19 +54,20 @@ def _shape(size, round_: bool):
 
 
 class PlanningScene:
-    """Robots welded at their bases, obstacle boxes on the world, optionally one held object.
+    """Robots welded at their bases, obstacle boxes on the world, and the objects the robots
+    hold (at most one each).
 
     Positions are handled as one vector over all robots (plant order); :meth:`slice` gives a
     robot's block and :meth:`full_q` assembles it from a per-robot dict.
     """
 
     def __init__(self, robots: tuple[RobotMount, ...], obstacles: tuple[Box, ...],
-                 places: tuple[Place, ...] = (), held: HeldObject | None = None):
+                 places: tuple[Place, ...] = (), held: tuple[HeldObject, ...] = ()):
         self.robots = tuple(robots)
         self.obstacles = tuple(obstacles)
         self.places = tuple(places)
-        self.held = held
-        self._held_cache: dict[HeldObject, PlanningScene] = {}
+        self.held = tuple(held)
+        self._held_cache: dict[tuple[HeldObject, ...], PlanningScene] = {}
         builder = DiagramBuilder()
         self.plant, self.scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
         parser = Parser(self.plant)
@@ -81,11 +83,11 @@ class PlanningScene:
         for b in self.obstacles:
             X = RigidTransform(RollPitchYaw(0, 0, b.yaw), list(b.center))
             self.plant.RegisterCollisionGeometry(world, X, _shape(b.size, b.round), b.name, CoulombFriction(0.5, 0.5))
-        if held is not None:
-            size = [*held.size[:2], max(held.size[2] - HELD_SHRINK, 0.005)]
-            body = self.ee_frame(held.robot).body()
-            X = self.ee_frame(held.robot).GetFixedPoseInBodyFrame() @ held.pose_in_tool()
-            self.plant.RegisterCollisionGeometry(body, X, _shape(size, held.round), "held_object",
+        for h in self.held:
+            size = [*h.size[:2], max(h.size[2] - HELD_SHRINK, 0.005)]
+            body = self.ee_frame(h.robot).body()
+            X = self.ee_frame(h.robot).GetFixedPoseInBodyFrame() @ h.pose_in_tool()
+            self.plant.RegisterCollisionGeometry(body, X, _shape(size, h.round), f"{HELD_GEOMETRY} {h.robot}",
                                                  CoulombFriction(0.5, 0.5))
         self.plant.Finalize()
         self._filter_near_links()
@@ -200,23 +202,31 @@ class PlanningScene:
         insp = qo.inspector()
         return [(insp.GetName(p.id_A), insp.GetName(p.id_B)) for p in qo.ComputePointPairPenetration()]
 
-    def with_held(self, held: HeldObject | None) -> "PlanningScene":
-        """This scene with ``held`` attached (scenes are cached per held object)."""
-        if held is None:
+    def held_by(self, robot: str) -> HeldObject | None:
+        return next((h for h in self.held if h.robot == robot), None)
+
+    def with_held(self, *held: HeldObject | None) -> "PlanningScene":
+        """This scene with each of ``held`` attached, in place of what its robot held before
+        (None: nothing added; scenes are cached per set of held objects)."""
+        held = tuple(h for h in held if h is not None)
+        if not held:
             return self
-        if held.robot not in {r.name for r in self.robots}:
-            raise ValueError(f"held object on unknown robot {held.robot!r}")
-        if held not in self._held_cache:
-            self._held_cache[held] = PlanningScene(self.robots, self.obstacles, self.places, held)
-        return self._held_cache[held]
+        robots = {r.name for r in self.robots}
+        for h in held:
+            if h.robot not in robots:
+                raise ValueError(f"held object on unknown robot {h.robot!r}")
+        key = tuple(h for h in self.held if h.robot not in {n.robot for n in held}) + held
+        if key not in self._held_cache:
+            self._held_cache[key] = PlanningScene(self.robots, self.obstacles, self.places, key)
+        return self._held_cache[key]
 
     def without(self, names) -> "PlanningScene":
-        """This scene (same held object) without the obstacles named in ``names``."""
+        """This scene (same held objects) without the obstacles named in ``names``."""
         kept = tuple(b for b in self.obstacles if b.name not in set(names))
         return self if len(kept) == len(self.obstacles) else PlanningScene(self.robots, kept, self.places, self.held)
 
     def with_obstacles(self, extra: tuple[Box, ...]) -> "PlanningScene":
-        """This scene (same held object) with the boxes ``extra`` added as obstacles."""
+        """This scene (same held objects) with the boxes ``extra`` added as obstacles."""
         if not extra:
             return self
         return PlanningScene(self.robots, self.obstacles + tuple(extra), self.places, self.held)

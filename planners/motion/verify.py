@@ -72,8 +72,8 @@ def verify(scene: PlanningScene, robot: str, traj, q_fixed=None) -> Verification
 
 
 def verify_plan(scene: PlanningScene, phases, q_start: np.ndarray) -> list[Verification]:
-    """Re-verify every phase of a plan from the full start configuration ``q_start``, each
-    against the scene with that phase's held object."""
+    """Re-verify every phase of a one-arm-at-a-time plan from the full start configuration
+    ``q_start``, each against the scene with that phase's held object."""
     q = np.array(q_start, dtype=float)
     out = []
     for ph in phases:
