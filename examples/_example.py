@@ -11,14 +11,14 @@ from station.scenario import default_scenario, load_scenario
 from station.simulate import simulate
 
 
-def parse_args(station: str, doc: str) -> argparse.Namespace:
+def parse_args(station: str, doc: str, duration: float = 3.0) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=doc,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", metavar="FILE", nargs="+",
                         help="station config YAML, then overlays (default: the station's "
                         f"default config over station/scenarios/{station}.yaml)")
-    parser.add_argument("--duration", type=float, default=3.0, metavar="T",
-                        help="simulated seconds (default 3)")
+    parser.add_argument("--duration", type=float, default=duration, metavar="T",
+                        help=f"simulated seconds (default {duration:g})")
     parser.add_argument("--html", default=f"out/{station}.html", metavar="OUT",
                         help=f"where to write the Meshcat recording (default out/{station}.html)")
     return parser.parse_args()

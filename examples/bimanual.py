@@ -1,30 +1,38 @@
-"""Bimanual (two iiwa 7): build the station from its scenario YAML and drive both arms'
-position ports with joint trajectories in Meshcat.
+"""Bimanual (two iiwa 7): both arms at once. The executive plans "put the red block and the
+green block in the bins" (each arm takes one block to its own bin, past a bottle standing
+between them) and streams both arms' phases to their position ports at the same time.
 
 Run: python examples/bimanual.py [--duration T] [--scenario CONFIG.yaml ...]
 """
-import numpy as np
 from _example import build, parse_args, run
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.primitives import ConstantValueSource
 
-args = parse_args("bimanual", __doc__)
-station = build("bimanual", args, cameras=[])
+from planners.actions import Action
+from planners.motion.planner import planner_for
+from station.layout import planning_scene
+from station.scenario import ObjectConfig
+from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
+from knowno_drake.planner_system import PlannedAction
+
+OBJECTS = {"red block": (0.45, 0.3), "green block": (0.42, -0.32), "bottled water": (0.5, 0.0)}
+ACTION = Action(("red block", "green block"), "bins")
+
+args = parse_args("bimanual", __doc__, duration=6.0)
+station = build("bimanual", args, cameras=[],
+                objects=[ObjectConfig(name=n, position=xy) for n, xy in OBJECTS.items()])
 builder = DiagramBuilder()
 hw = builder.AddSystem(station.diagram)
-for arm, sign in (("iiwa_left", 1.0), ("iiwa_right", -1.0)):
-    home = station.home(arm)
-    wave = home + sign * np.array([0.6, 0.2, 0, 0.3, 0, 0, 0])
-    traj = PiecewisePolynomial.CubicShapePreserving(
-        [0.0, 1.5, 3.0], np.column_stack([home, wave, home]), zero_end_point_derivatives=True)
-    source = builder.AddSystem(TrajectorySource(traj))
-    builder.Connect(source.get_output_port(), hw.GetInputPort(f"{arm}.position"))
-for tool in station.grippers.values():
-    off = builder.AddSystem(ConstantVectorSource([0.0]))
-    builder.Connect(off.get_output_port(), hw.GetInputPort(f"{tool}.command"))
+executive = builder.AddSystem(Executive(planner_for("bimanual", planning_scene("bimanual")),
+                                        [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
+                                        object_sizes(o.name for o in station.config.objects)))
+action = builder.AddSystem(ConstantValueSource(AbstractValue.Make(PlannedAction(1, 0, ACTION, None, False))))
+builder.Connect(action.get_output_port(), executive.GetInputPort("action"))
+connect_to_station(builder, hw, executive, station)
 simulator = run(station, builder.Build(), args)
-state = hw.GetOutputPort("iiwa_left.state_estimated").Eval(
-    station.diagram.GetMyContextFromRoot(simulator.get_context()))
-print(f"left arm {np.abs(state[:7] - station.home('iiwa_left')).max():.4f} rad from home "
-      f"at t = {args.duration:g} s")
+state = executive.exec_state(executive.GetMyContextFromRoot(simulator.get_context()))
+for log in state.plans:
+    print(f"plan: {log.reason} for {log.robot} in {log.solve_time_s:.1f} s, {log.duration_s:.1f} s of motion")
+print(f"execution: {state.status.state if state.status else 'not started'}"
+      f"{' (' + state.status.reason + ')' if state.status and state.status.reason else ''}")
