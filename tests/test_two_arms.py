@@ -35,13 +35,13 @@ def test_two_picks_run_at_once_and_succeed_in_physics(planner):
     starts = {(p.name, p.robot): p.start for p in plan.trajectories}
     assert starts["approach", "iiwa_left"] == starts["approach", "iiwa_right"] == 0.0
     assert starts["transfer", "iiwa_left"] == starts["transfer", "iiwa_right"] > 0.0
-    # The control: the same two picks one after another take far longer.
-    alone = [planner.plan(Action((o,), ACTION.target), _state(OBJECTS)).duration for o in ACTION.objects]
-    assert plan.duration < 0.7 * sum(alone)
+    # The control: the same phases one after another take far longer.
+    one_by_one = sum(p.trajectory.end_time() for p in plan.trajectories)
+    assert plan.duration < 0.6 * one_by_one
 
     station, state, ctx, start = run_action("bimanual", OBJECTS, ACTION)
     assert state.status.state == "done", state.status.reason
-    assert ctx.get_time() < sum(alone)  # done in less simulated time than the picks one by one take
+    assert ctx.get_time() < one_by_one  # done in less simulated time than the phases one by one take
     final = snapshot(station, ctx, "all steps done")
     entry = {"object": list(ACTION.objects), "target": ACTION.target}
     assert state_satisfies(final, entry)
