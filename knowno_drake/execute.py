@@ -1,8 +1,9 @@
 """Physics of given actions, without the LLM: scenario + actions -> the final physical state.
 
-:func:`execute` builds the scenario's station, feeds the actions one after another to the
+:func:`run_actions` builds a station, feeds the actions one after another to the
 executive (motion planning, trajectory streaming, suction) and simulates until the last
-one is done or one fails. It returns a :class:`FinalState` snapshot (object poses and held
+one is done or one fails; :func:`execute` does so for a scenario and returns a
+:class:`FinalState` snapshot (object poses and held
 objects), which :func:`knowno_drake.episode.state_satisfies` judges without the plant, so
 a stored snapshot can be re-judged. :class:`ExecutionCache` runs each distinct
 (scenario, actions, seed) once, journalled on disk (resumable), on any executor.
@@ -118,31 +119,54 @@ class ActionReplay(LeafSystem):
         return EventStatus.Succeeded()
 
 
-def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
-    """Carry out ``actions`` in ``scenario``'s station (objects placed with ``seed``): the
-    final state and the timings."""
+@dataclass
+class Run:
+    """A station that carried out actions: the built station, the simulation's root
+    context, why it finished ("all steps done" or the failure), the executive's plan logs,
+    the objects' start positions and the timings (planning, simulated and wall-clock s)."""
+
+    station: object
+    context: object
+    finish: str
+    plans: tuple
+    start: dict
+    timings: dict
+
+    def final_state(self) -> FinalState:
+        return snapshot(self.station, self.context, self.finish)
+
+    def moved(self, name: str) -> float:
+        """How far object ``name`` ended from where it started (m)."""
+        now = self.station.object_pose(self.context, name).translation()
+        return float(sum((a - b) ** 2 for a, b in zip(now, self.start[name])) ** 0.5)
+
+
+def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
+    """Carry out ``actions`` one after another in the station of ``config`` (a
+    :class:`station.scenario.StationConfig`) with ``planner`` (default: the station's
+    :func:`~planners.motion.planner.planner_for`), until the last is done or one fails."""
     from planners.motion.planner import planner_for
     from station.builder import build_station
     from station.layout import planning_scene
-    from knowno_drake.episode import station_config
     from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
 
     if not actions:
         raise InputError("nothing to execute: no actions", field="actions")
     t0 = time.perf_counter()
-    station = build_station(station_config(scenario, seed=seed))
+    station = build_station(config)
     name = station.config.station
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)
     replay = b.AddSystem(ActionReplay(actions))
-    executive = b.AddSystem(Executive(planner_for(name, planning_scene(name)),
+    executive = b.AddSystem(Executive(planner or planner_for(name, planning_scene(name)),
                                       [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
-                                      object_sizes(scenario.objects)))
+                                      object_sizes(o.name for o in station.config.objects)))
     b.Connect(replay.GetOutputPort("action"), executive.GetInputPort("action"))
     b.Connect(executive.GetOutputPort("execution_status"), replay.GetInputPort("execution_status"))
     connect_to_station(b, sd, executive, station)
     simulator = Simulator(b.Build())
     context = simulator.get_mutable_context()
+    start = {n: tuple(station.object_pose(context, n).translation()) for n in station.object_bodies}
     rc = replay.GetMyContextFromRoot(context)
     limit = SIM_S_PER_ACTION * len(actions)
     failure = None
@@ -156,7 +180,16 @@ def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[Final
     plans = executive.exec_state(executive.GetMyContextFromRoot(context)).plans
     timings = {"plan_s": sum(p.solve_time_s for p in plans), "sim_time_s": context.get_time(),
                "total_s": time.perf_counter() - t0}
-    return snapshot(station, context, finish), timings
+    return Run(station, context, finish, plans, start, timings)
+
+
+def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
+    """Carry out ``actions`` in ``scenario``'s station (objects placed with ``seed``): the
+    final state and the timings."""
+    from knowno_drake.episode import station_config
+
+    run = run_actions(station_config(scenario, seed=seed), actions)
+    return run.final_state(), run.timings
 
 
 def action_key(action: Action) -> dict:

@@ -221,9 +221,10 @@ class MotionPlanner:
 
     gripper_name = "grasp"
 
-    def __init__(self, scene: PlanningScene, opts: TrajOptOptions = TrajOptOptions()):
+    def __init__(self, scene: PlanningScene, opts: TrajOptOptions = TrajOptOptions(), *, together: bool = True):
         self.scene = scene
         self.opts = opts
+        self.together = together  # two arms may move at once (:meth:`_plan_together`)
 
     # -- what subclasses define -----------------------------------------------------------
     def grasp_point(self, state: MotionState, obj: str) -> np.ndarray:
@@ -384,7 +385,7 @@ class MotionPlanner:
         takes one (either assignment), the steps of the two picks run side by side
         (:meth:`_together`). None when the action is not such or no assignment works (why
         is in ``stats["together"]``): then the objects are moved one after another."""
-        if len(action.objects) != 2 or action.arm is not None or len(self.scene.robots) != 2:
+        if not self.together or len(action.objects) != 2 or action.arm is not None or len(self.scene.robots) != 2:
             return None
         robots, tried = [r.name for r in self.scene.robots], []
         for objs in (action.objects, action.objects[::-1]):
@@ -662,6 +663,7 @@ class SuctionPlanner(MotionPlanner):
         return [r.name for r in self.scene.robots]
 
 
-def planner_for(station_name: str, scene: PlanningScene) -> MotionPlanner:
-    """The planner of a station: ``bimanual`` → :class:`BimanualPlanner`, else suction."""
-    return BimanualPlanner(scene) if station_name == "bimanual" else SuctionPlanner(scene)
+def planner_for(station_name: str, scene: PlanningScene, **options) -> MotionPlanner:
+    """The planner of a station: ``bimanual`` → :class:`BimanualPlanner`, else suction
+    (``options``: :class:`MotionPlanner`'s keywords)."""
+    return (BimanualPlanner if station_name == "bimanual" else SuctionPlanner)(scene, **options)
