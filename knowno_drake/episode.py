@@ -25,6 +25,7 @@ from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
+from planners.motion.geometry import WALL
 from planners.motion.planner import RELATION_ALONG, RELATIONS, planner_for, relation_holds
 from station.builder import Station, build_station
 from station.layout import planning_scene
@@ -145,7 +146,7 @@ def _in_container(layout, place, name: str, o: ObjectState) -> bool:
     """Inside a bin's or drawer's walls and resting on its floor (held above it, or dropped
     beside it, is not in it)."""
     floor = next(b for b in layout.fixtures if b.name == f"{place.container or place.name}/floor")
-    inner = np.asarray(floor.size[:2]) / 2 - 0.01  # the walls are 1 cm thick
+    inner = np.asarray(floor.size[:2]) / 2 - WALL
     inside = np.all(np.abs(np.asarray(o.position[:2]) - floor.center[:2]) < inner)
     floor_top = floor.center[2] + floor.size[2] / 2
     return bool(inside and o.held_by is None and _bottom(name, o) <= floor_top + REST_TOL)

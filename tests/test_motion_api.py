@@ -176,3 +176,17 @@ def test_a_tall_object_under_a_board_is_grasped_from_the_side(bimanual):
     assert all(v.ok for v in verify_plan(scene, result.trajectories, bimanual.scene.full_q({})))
     low = MotionState({}, state.object_poses, {**sizes, "Coke can": (0.066, 0.066, 0.05)}, round=state.round)
     assert not bimanual.plan(Action(("Coke can",), "left bin", "left"), low).success  # not tall: top-down only
+
+
+def test_two_objects_dropped_in_one_bin_land_side_by_side_inside_it(bimanual):
+    state = MotionState({}, {"red block": (0.5, 0.3, 0.02), "green block": (0.45, 0.2, 0.02)},
+                        {"red block": (0.04, 0.04, 0.04), "green block": (0.04, 0.04, 0.04)})
+    result = bimanual.plan(Action(("red block", "green block"), "left bin", "left"), state)
+    assert result.success, result.solver_stats
+    scene = bimanual.scene
+    drops = [scene.ee_pose(p.robot, scene.full_q({p.robot: p.trajectory.value(p.trajectory.end_time()).ravel()}))
+             .translation()[:2] for p in result.trajectories if p.name == "transfer"]
+    floor = next(b for b in scene.obstacles if b.name == "left bin/floor")
+    inner = np.asarray(floor.size[:2]) / 2 - 0.01 - 0.02  # the walls, half a block
+    assert all(np.all(np.abs(d - floor.center[:2]) < inner) for d in drops)
+    assert np.linalg.norm(drops[0] - drops[1]) > 0.04 * np.sqrt(2) + SPOT_GAP  # not on top of each other

@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 Vec3 = tuple[float, float, float]
+WALL = 0.01  # m: the thickness of a bin's or drawer's walls and floor
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ class Place:
 
 
 def open_box(name: str, *, center_xy: tuple[float, float], floor_z: float, outer: tuple[float, float],
-             height: float, wall: float = 0.01, rgba=(0.3, 0.5, 0.3, 1.0)) -> tuple[Box, ...]:
+             height: float, wall: float = WALL, rgba=(0.3, 0.5, 0.3, 1.0)) -> tuple[Box, ...]:
     """The five boxes (floor and four walls) of an open-top container (bin, drawer tray)."""
     cx, cy = center_xy
     lx, ly = outer

@@ -18,7 +18,7 @@ from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 from calibration.errors import InputError
 from planners.actions import Action
 from planners.motion.dual import plan_dual, verify_robots
-from planners.motion.geometry import Box, Place
+from planners.motion.geometry import WALL, Box, Place
 from planners.motion.ik import EETarget, solve_ik
 from planners.motion.scene import HELD_GEOMETRY, HeldObject, PlanningScene
 from planners.motion.segments import HOLD_TOL, straight_segment
@@ -253,8 +253,10 @@ class MotionPlanner:
             if not match:
                 raise _Failure("unreachable", f"{target!r} is not on the {side} arm's side")
             place = match[0]
-            if place.hold or place.release_height > 0:
+            if place.hold:
                 return place
+            if place.release_height > 0:
+                return self._free_spot(place, state, moved, self._drop_spots(place, state, moved))
             spots = [np.asarray(place.position[:2]) + SPOT_STEP * np.array(ij) for ij in [(0, 0)] + _ring(1) + _ring(2)]
             return self._free_spot(place, state, moved, spots)
         for rel, (dx, dy) in RELATIONS.items():
@@ -282,12 +284,31 @@ class MotionPlanner:
         raise InputError(f"unknown target {target!r}; known places and objects: {known}", field="target")
 
     @staticmethod
-    def _free_spot(place: Place, state: MotionState, moved: str, spots) -> Place:
+    def _radius(state: MotionState, name: str) -> float:
+        """The radius of a circle covering ``name``'s footprint at any yaw."""
+        half = state.size(name)[:2] / 2
+        return float(half[0]) if name in state.round else float(np.hypot(*half))
+
+    def _drop_spots(self, place: Place, state: MotionState, moved: str) -> list[np.ndarray]:
+        """Where over a bin's or drawer's floor ``moved`` may be dropped: the centre first,
+        then a grid SPOT_STEP apart, nearest first, wherever its footprint stays SPOT_GAP
+        inside the walls (so a second object dropped there lands beside the first, not on it)."""
+        centre = np.asarray(place.position[:2])
+        floor = next((b for b in self.scene.obstacles if b.name == f"{place.container or place.name}/floor"), None)
+        if floor is None:
+            return [centre]
+        reach = np.asarray(floor.size[:2]) / 2 - WALL - SPOT_GAP - self._radius(state, moved)
+        k = max(int(np.floor(reach.max() / SPOT_STEP)), 0)
+        grid = sorted(((i, j) for i in range(-k, k + 1) for j in range(-k, k + 1)), key=lambda ij: np.hypot(*ij))
+        spots = [centre + SPOT_STEP * np.array(ij) for ij in grid]
+        return [p for p in spots if np.all(np.abs(p - floor.center[:2]) <= reach)] or [centre]
+
+    @classmethod
+    def _free_spot(cls, place: Place, state: MotionState, moved: str, spots) -> Place:
         """``place`` at the first of the xy ``spots`` where ``moved``'s footprint (a circle
         covering it at any yaw it is put down at) keeps SPOT_GAP from every other object's;
         ``blocked`` when none is free."""
-        half = state.size(moved)[:2] / 2
-        radius = half[0] if moved in state.round else float(np.hypot(*half))
+        radius = cls._radius(state, moved)
         for p in spots:
             if all(state.clearance(n, p, radius) >= SPOT_GAP for n in state.object_poses if n != moved):
                 return Place(place.name, (float(p[0]), float(p[1]), place.position[2]), place.release_height,
