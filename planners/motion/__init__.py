@@ -21,8 +21,8 @@ joints' velocity/acceleration limits, straight moves near the table also within 
 end-effector speed limit) and
 ``gripper`` (bool held during the phase: iiwa grasp closed, or ``suction.command`` on for the
 UR5), and ``start`` (s from the plan's start). A robot's phase starts where its previous
-one ended; in a two-arm plan (two objects, no arm named: each arm takes one) both arms'
-phases run at once. Switch the gripper between phases. Hand-over and pick-up plans end
+one ended; in a two-arm plan (two objects, no arm named: each arm takes one; or an object
+handed from arm to arm) both arms' phases run at once. Switch the gripper between phases. Hand-over and pick-up plans end
 holding the object (last phase gripper True).
 
 Every object of ``MotionState`` is an obstacle (a box of its extent at its pose); the moved

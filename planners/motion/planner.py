@@ -47,6 +47,8 @@ GRASP_CLEARANCE = 0.005  # m kept from everything at a grasp (its fingertips are
 FINGER_GAP = 0.11  # m between the iiwa hand's rigid fingers
 SIDE_BELOW_TOP = 0.03  # m under an object's top where a side grasp holds it (the arm stays off the table)
 SIDE_LIFT = 0.02  # m an object grasped from the side is raised while backing out
+HANDS_APART = 0.12  # m between two hands' grasps on one object (their palms are 5 cm thick)
+HANDOVER_END = 0.015  # m from an object's end to a hand-over grasp
 
 
 @dataclass(frozen=True)
@@ -353,22 +355,24 @@ class MotionPlanner:
         phases: list[Phase] = []
         robot = None
         try:
-            for obj in action.objects:
+            for obj in action.objects:  # one after another
                 robot, new, placed, yaw = self._plan_object(action, state, obj, q, stats)
+                after = max((p.end for p in phases), default=0.0)
+                for p in new:
+                    p.start += after
                 phases += new
-                q = self._end_q(q, robot, new)
+                q = self._end_q(q, new)
                 state = state.moved(obj, placed, yaw)
         except _Failure as f:
             stats["detail"] = str(f)
             return PlanResult(False, f.reason, [], time.perf_counter() - t0, stats, robot)
-        for before, p in zip(phases, phases[1:]):  # one after another
-            p.start = before.end
         return PlanResult(True, "ok", phases, time.perf_counter() - t0, stats, robot)
 
-    def _end_q(self, q: np.ndarray, robot: str, phases: list[Phase]) -> np.ndarray:
+    def _end_q(self, q: np.ndarray, phases: list[Phase]) -> np.ndarray:
+        """``q`` with each robot of ``phases`` where its last phase ends."""
         out = q.copy()
-        last = phases[-1].trajectory
-        out[self.scene.slice(robot)] = last.value(last.end_time()).ravel()
+        for p in sorted(phases, key=lambda p: p.end):
+            out[self.scene.slice(p.robot)] = p.trajectory.value(p.trajectory.end_time()).ravel()
         return out
 
     def _pick(self, action, state, obj, q, robot, spots: MotionState | None = None):
@@ -397,8 +401,99 @@ class MotionPlanner:
             phases: list[Phase] = []
             _, yaw = self._run(steps, q, phases, stats)
             return robot, phases, placed, yaw
+        if failures and all(f.reason == "unreachable" for f in failures) and action.arm is None:
+            handed = self._hand_over(action, state, obj, q, stats)
+            if handed is not None:
+                return handed
         reason = next((f.reason for f in failures if f.reason != "unreachable"), "unreachable")
         raise _Failure(reason, "; ".join(map(str, failures)) or "no robot")
+
+    # -- arm to arm -----------------------------------------------------------------------
+    handover_point: tuple[float, float, float] | None = None  # where one arm hands to another
+
+    def _hand_over(self, action, state, obj, q, stats):
+        """No arm alone reaches both ``obj`` and the target: one arm that reaches the object
+        takes it by one end and carries it to ``handover_point`` while the other comes to
+        meet it (one 14-DoF motion), the other takes it by the other end, the first lets go,
+        and the second puts it at the target. Only for an object long enough for two hands
+        (HANDS_APART between the grasps, HANDOVER_END from each end). (robot, phases,
+        centre, yaw) as :meth:`_plan_object`, or None when no hand-over is possible (why
+        is in ``stats["hand_over"]``)."""
+        size = state.size(obj)
+        reach = max(size[:2]) / 2 - HANDOVER_END
+        if self.handover_point is None or len(self.scene.robots) != 2 or obj in state.round or 2 * reach < HANDS_APART:
+            stats["hand_over"] = f"{obj!r} cannot be handed from arm to arm here"
+            return None
+        yaw = state.yaw(obj) + (np.pi / 2 if size[1] > size[0] else 0.0)
+        axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        grasp = self.grasp_point(state, obj)
+        tried = []
+        for giver, receiver in ((r.name, o.name) for r in self.scene.robots for o in self.scene.robots if r != o):
+            ends = [e for e in (grasp + reach * axis, grasp - reach * axis)
+                    if self.reachable(giver, q, [e, e + [0, 0, PREGRASP]])]
+            try:
+                place = self.resolve_target(action.target, state, obj, self.scene.robot(receiver).side)
+                grip = grasp[2] - (state.position(obj)[2] - size[2] / 2)  # the receiver holds it as high
+                goal = np.array(place.position) + [0, 0, place.release_height + grip]
+                if not ends or not self.reachable(receiver, q, [goal]):
+                    raise _Failure("unreachable", f"{giver} reaches neither end of {obj!r}" if not ends else
+                                   f"{receiver} cannot reach {action.target!r}")
+                phases = self._pass(giver, receiver, q, state, obj, ends[0], goal, place, stats)
+            except _Failure as f:
+                tried.append(f"{giver} to {receiver}: {f.reason} ({f})")
+                continue
+            return f"{giver} and {receiver}", phases, np.array(place.position) + [0, 0, size[2] / 2], \
+                float(state.yaw(obj))
+        stats["hand_over"] = "; ".join(tried)
+        return None
+
+    def _pass(self, giver, receiver, q, state, obj, end, goal, place, stats) -> list[Phase]:
+        """The phases of :meth:`_hand_over`: ``giver`` takes ``obj`` at ``end``, ``receiver``
+        puts it at ``place`` (its tool at ``goal`` there)."""
+        approach, free = self._scenes(state, obj, q)
+        q_grasp, at, pre, side = self._grasp(giver, q, end, None, free, state, obj)
+        if side:
+            raise _Failure("blocked", f"{obj!r} can be taken only from the side")
+        phases: list[Phase] = []
+
+        def stage(*steps):  # steps started together after the phases so far; the configuration after them
+            nonlocal q
+            start = max((p.end for p in phases), default=0.0)
+            new, q = self._stage(list(steps), q, stats)
+            for p in new:
+                p.start = start
+            phases.extend(new)
+            return q
+
+        held, _ = self._drive(self._take(giver, state, obj, q_grasp, at, pre, False, approach, free), stage)
+        X_EO = held.held_by(giver).pose_in_tool()
+        # At the hand-over the object lies along the line between the arms' bases, the giver's end toward it.
+        toward = np.subtract(self.scene.robot(giver).base_xyz, self.scene.robot(receiver).base_xyz)
+        X_WE = self.scene.ee_pose(giver, q)
+        to_grasp = X_WE.rotation() @ -X_EO.translation()  # from the object's centre to the giver's tool
+        turn = RotationMatrix.MakeZRotation(np.arctan2(toward[1], toward[0]) - np.arctan2(to_grasp[1], to_grasp[0]))
+        d, point = turn @ to_grasp, np.asarray(self.handover_point, dtype=float)
+        give = EETarget(tuple(point + d), rotation=tuple((turn @ X_WE.rotation()).matrix().ravel()), angle_tol=HOLD_TOL)
+        q_give = self._goal("hand-over", held, giver, q, give, None)
+        take_at = point + [-d[0], -d[1], d[2]]
+        across = np.cross([0.0, 0.0, 1.0], d)
+        across /= np.linalg.norm(across)
+        q_take = next((q for q in (solve_ik(held, receiver, EETarget(tuple(take_at), finger_axis=tuple(a)),
+                                            self._seeds(receiver, q_give, take_at), min_distance=GRASP_CLEARANCE)
+                                   for a in (across, -across)) if q is not None), None)
+        if q_take is None:
+            raise _Failure("blocked", f"{receiver} cannot take {obj!r} at the hand-over")
+        R_take = tuple(self.scene.ee_pose(receiver, q_take).rotation().matrix().ravel())
+        stage(_Step("move", "hand-over", held, giver, give, True, near=q_give),
+              _Step("move", "meet", held, receiver, EETarget(tuple(take_at + [0, 0, PREGRASP]), rotation=R_take,
+                                                            angle_tol=HOLD_TOL), near=q_take))
+        stage(_Step("straight", "descend", held, receiver, take_at))
+        stage(_Step("settle", "take", held, receiver, gripper=True))
+        X_EO_r = self.scene.ee_pose(receiver, q).inverse() @ self.scene.ee_pose(giver, q) @ X_EO
+        taken = free.with_held(self._held(receiver, state, obj, X_EO_r, False))
+        stage(_Step("straight", "let go", taken, giver, self.scene.ee_pose(giver, q).translation() + [0, 0, LIFT]))
+        self._drive(self._put(receiver, taken, free, goal, place, False, None, X_EO_r.rotation()), stage)
+        return phases
 
     # -- two arms at once -----------------------------------------------------------------
     def _plan_together(self, action, state, q, stats) -> list[Phase] | None:
@@ -526,11 +621,14 @@ class MotionPlanner:
         raise _Failure("blocked", f"no collision-free grasp of {obj!r} for {robot}")
 
     @staticmethod
-    def _held(robot, state: MotionState, obj: str, grasp, R_EO: RotationMatrix, side: bool) -> HeldObject:
-        """``obj`` held by ``robot``, rotated ``R_EO`` in the tool frame: its box at its yaw there."""
-        M = (RotationMatrix.MakeYRotation(np.pi / 2) @ R_EO if side else R_EO).matrix()
-        return HeldObject(robot, tuple(state.size(obj)), offset=float(grasp[2] - state.position(obj)[2]),
-                          yaw=float(np.arctan2(M[1, 0], M[0, 0])), round=obj in state.round, side=side)
+    def _held(robot, state: MotionState, obj: str, X_EO: RigidTransform, side: bool) -> HeldObject:
+        """``obj`` held by ``robot`` at the pose ``X_EO`` in the tool frame: its box (or
+        cylinder) at its yaw there."""
+        p = X_EO.translation()
+        M = (RotationMatrix.MakeYRotation(np.pi / 2) @ X_EO.rotation() if side else X_EO.rotation()).matrix()
+        return HeldObject(robot, tuple(state.size(obj)), offset=float(p[0] if side else p[2]),
+                          yaw=float(np.arctan2(M[1, 0], M[0, 0])), round=obj in state.round, side=side,
+                          shift=(0.0, 0.0) if side else (float(p[0]), float(p[1])))
 
     def _pick_and_place(self, robot, q, state, obj, grasp, goal, place):
         """The motions of one pick and place, as a generator: it yields each :class:`_Step`
@@ -538,21 +636,30 @@ class MotionPlanner:
         approach, free = self._scenes(state, obj, q)
         at_goal = solve_ik(self.scene, robot, EETarget(tuple(goal)), self._seeds(robot, q, goal), min_distance=None)
         q_grasp, at, pre, side = self._grasp(robot, q, grasp, at_goal, free, state, obj)
-        near_goal = None if side else at_goal
         goal = goal + [0, 0, at[2] - grasp[2]]  # held higher up, put down as high
-        grasp = at
+        held, R_EO = yield from self._take(robot, state, obj, q_grasp, at, pre, side, approach, free)
+        return (yield from self._put(robot, held, free, goal, place, side, None if side else at_goal, R_EO))
+
+    def _take(self, robot, state, obj, q_grasp, grasp, pre, side, approach: PlanningScene, free: PlanningScene):
+        """Approach, descend to ``q_grasp`` and lift: the steps, then the scene with ``obj``
+        held and its rotation in the tool frame."""
         R_grasp = self.scene.ee_pose(robot, q_grasp).rotation()
         q = yield _Step("move", "approach", approach, robot,
                         EETarget(tuple(pre), rotation=tuple(R_grasp.matrix().ravel()), angle_tol=HOLD_TOL), near=q_grasp)
         q = yield _Step("straight", "descend", free, robot, grasp)
-        R_EO = self.scene.ee_pose(robot, q).rotation().inverse() @ RotationMatrix.MakeZRotation(state.yaw(obj))
-        held = free.with_held(self._held(robot, state, obj, grasp, R_EO, side))
+        X_EO = self.scene.ee_pose(robot, q).inverse() @ RigidTransform(RotationMatrix.MakeZRotation(state.yaw(obj)),
+                                                                       state.position(obj))
+        held = free.with_held(self._held(robot, state, obj, X_EO, side))
         # The neighbours the object touches where it stands do not block its lift straight up.
         lifted = held.without({a if b.startswith(HELD_GEOMETRY) else b for a, b in held.colliding_pairs(q)
                                if a.startswith(HELD_GEOMETRY) or b.startswith(HELD_GEOMETRY)})
         # Up, or for a side grasp (there may be something over it) back out the way it came, raised a little.
-        q = yield _Step("straight", "lift", lifted, robot, pre + [0, 0, SIDE_LIFT] if side else grasp + [0, 0, LIFT],
-                        True)
+        yield _Step("straight", "lift", lifted, robot, pre + [0, 0, SIDE_LIFT] if side else grasp + [0, 0, LIFT], True)
+        return held, X_EO.rotation()
+
+    def _put(self, robot, held: PlanningScene, free: PlanningScene, goal, place, side, near_goal, R_EO):
+        """Carry the held object to ``goal`` (the tool's position there) and put it down,
+        drop it or hold it out as ``place`` asks, then retreat: the steps, then its yaw."""
         above = place.release_height == 0.0 and not place.hold  # put down: first over the spot
         q = yield _Step("move", "transfer", held, robot, EETarget(tuple(goal + [0, 0, PREGRASP * above]),
                                                                   tool_down=not side, upright=side), True, near=near_goal)
@@ -568,13 +675,25 @@ class MotionPlanner:
     def _run(self, steps, q: np.ndarray, phases: list, stats) -> tuple[np.ndarray, object]:
         """Carry out ``steps`` (a :meth:`_pick_and_place`) one motion after another from
         ``q``: the configuration afterwards and the generator's return value."""
+        def answer(step):
+            nonlocal q
+            start = max((p.end for p in phases), default=0.0)
+            q = self._solve(step, q, phases, stats)
+            phases[-1].start = start
+            return q
+        value = self._drive(steps, answer)
+        return q, value
+
+    @staticmethod
+    def _drive(steps, answer):
+        """Send each :class:`_Step` that the generator ``steps`` yields ``answer(step)`` (the
+        configuration after it); the generator's return value."""
         try:
             step = next(steps)
             while True:
-                q = self._solve(step, q, phases, stats)
-                step = steps.send(q)
+                step = steps.send(answer(step))
         except StopIteration as done:
-            return q, done.value
+            return done.value
 
     def _solve(self, step: "_Step", q: np.ndarray, phases: list, stats) -> np.ndarray:
         """The motion ``step`` asks for, from ``q``, appended to ``phases``; the full
@@ -584,7 +703,7 @@ class MotionPlanner:
                               near=step.near)
         if step.kind == "straight":
             return self._straight(phases, step.name, step.scene, step.robot, q, step.goal, step.gripper)
-        return self._settle(phases, step.scene, step.robot, q)
+        return self._settle(phases, step.name, step.scene, step.robot, q)
 
     def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats, near=None) -> np.ndarray:
         """A free motion of ``robot`` from ``q`` to ``target`` (its IK seeded also by ``near``,
@@ -617,10 +736,11 @@ class MotionPlanner:
             raise _Failure("ik_infeasible", f"{name}: straight segment of {robot} to {np.round(p, 3)} has no IK")
         return self._add(phases, name, scene, robot, path, gripper, ee_speed=NEAR_TABLE_EE_SPEED)
 
-    def _settle(self, phases, scene, robot, q) -> np.ndarray:
-        """Hold still before a drop, so that a swinging object is released where planned."""
+    def _settle(self, phases, name, scene, robot, q) -> np.ndarray:
+        """Hold still, gripper on: before a drop, so that a swinging object is released where
+        planned, or while the other hand takes hold of it."""
         hold = PiecewisePolynomial.ZeroOrderHold([0.0, SETTLE_S], np.column_stack([q, q]))
-        phases.append(Phase("settle", robot, _robot_rows(hold, self.scene.slice(robot)), True, scene.held_by(robot)))
+        phases.append(Phase(name, robot, _robot_rows(hold, self.scene.slice(robot)), True, scene.held_by(robot)))
         return q
 
     def _add(self, phases, name, scene, robot, path, gripper, ee_speed=None) -> np.ndarray:
@@ -636,6 +756,8 @@ class MotionPlanner:
 
 class BimanualPlanner(MotionPlanner):
     """Two iiwa7 arms with rigid hands: top-down grasps at mid-height of the object."""
+
+    handover_point = (0.5, 0.0, 0.3)  # over the middle of the table, between the arms
 
     def grasp_point(self, state, obj):
         c, size = state.position(obj), state.size(obj)

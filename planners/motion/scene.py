@@ -30,9 +30,10 @@ HELD_GEOMETRY = "held_object"  # the name of a held object's collision geometry,
 @dataclass(frozen=True)
 class HeldObject:
     """An object of full ``size`` held by ``robot`` (``round``: a cylinder). Held from above,
-    its centre sits ``offset`` m along the EE z axis and its x axis at ``yaw`` about that
-    axis from the EE x axis; held from the ``side``, its centre sits ``offset`` along the
-    EE x axis (which points down) and ``yaw`` turns it about its own vertical axis."""
+    its centre sits ``offset`` m along the EE z axis (and ``shift`` along its x and y: held
+    off-centre) and its x axis at ``yaw`` about that axis from the EE x axis; held from the
+    ``side``, its centre sits ``offset`` along the EE x axis (which points down) and ``yaw``
+    turns it about its own vertical axis."""
 
     robot: str
     size: tuple[float, float, float]
@@ -40,12 +41,13 @@ class HeldObject:
     yaw: float = 0.0
     round: bool = False
     side: bool = False
+    shift: tuple[float, float] = (0.0, 0.0)
 
     def pose_in_tool(self) -> RigidTransform:
         if self.side:
             return RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2) @ RotationMatrix.MakeZRotation(self.yaw),
                                   [self.offset, 0.0, 0.0])
-        return RigidTransform(RotationMatrix.MakeZRotation(self.yaw), [0.0, 0.0, self.offset])
+        return RigidTransform(RotationMatrix.MakeZRotation(self.yaw), [*self.shift, self.offset])
 
 
 def _shape(size, round_: bool):
