@@ -1,19 +1,22 @@
-"""Two picks at once against one after another, in physics: same scenes, same action, same judge.
+"""Both arms at once in physics: two picks at once against one after another, and hand-overs.
 
-Each scene of the bimanual station has a block on each arm's side and one or two tall
-objects (a bottle, cans) standing between them. The action is
+``bins``: each scene of the bimanual station has a block on each arm's side and one or two
+tall objects (a bottle, cans) standing between them. The action is
 ``Action((left block, right block), "bins")``: "put the blocks in the bins", each arm's own
 bin. Contenders: ``together`` (the planner's default: each arm takes one block, both move
 at once) and ``one_by_one`` (the same planner with ``together=False``: one arm after the
-other). Both run in the real station (physics, suction) through the executive and are
-judged alike: success when the execution is done, both blocks lie in a bin
-(``knowno_drake.episode.state_satisfies``) and no other object moved more than 1 cm.
+other), on the same scenes. ``handover``: the banana at a random pose on one arm's half, a
+block on the other's, and the action "put the banana in the other arm's bin", which no arm
+alone can do: the planner hands it from arm to arm (one contender: nothing else does it).
 
-Medians over the scenes: ``plan_s`` (the executive's planning call), ``duration_s`` (the
-plan's motion) and ``sim_s`` (simulated time until done, in 0.25 s chunks, 0.5 s of
+Every run goes through the executive in the real station (physics, suction) and is judged
+alike: success when the execution is done, the moved objects lie in a bin
+(``knowno_drake.episode.state_satisfies``) and no other object moved more than 1 cm.
+Medians over the solved scenes: ``plan_s`` (the executive's planning call), ``duration_s``
+(the plan's motion) and ``sim_s`` (simulated time until done, in 0.25 s chunks, 0.5 s of
 settling included); ``duration_ratio`` is the median of together / one_by_one over the
-scenes both solved. Prints one line, ``two_arms[bins]: n=... together_success=... ...``, and
-writes it to --out.
+scenes both solved. Prints one line per family, ``two_arms[bins]: n=... together_success=...``,
+and writes them to --out.
 """
 from __future__ import annotations
 
@@ -37,68 +40,89 @@ MOVED_TOL = 0.01  # m another object may move
 CONTENDERS = {"together": True, "one_by_one": False}
 
 
-def draw(n: int, seed: int) -> list[dict[str, tuple[float, float]]]:
-    """``n`` scenes (object -> world xy): a block on each side, 1-2 tall objects between."""
-    rng = np.random.default_rng(seed)
-    scenes = []
+def _xy(rng, side: float) -> tuple[float, float]:
+    """A spot on the half of the table of ``side`` (+1 left, -1 right) that arm reaches."""
+    return float(rng.uniform(0.42, 0.58)), side * float(rng.uniform(0.2, 0.35))
+
+
+def draw_bins(n: int, rng) -> list[tuple[dict, Action]]:
+    """``n`` scenes (object -> {position, yaw}) and their action: a block on each side, 1-2
+    tall objects between them."""
+    out = []
     for _ in range(n):
-        left, right = rng.choice(BLOCKS, 2, replace=False)
-        scene = {str(left): (rng.uniform(0.42, 0.58), rng.uniform(0.2, 0.35)),
-                 str(right): (rng.uniform(0.42, 0.58), -rng.uniform(0.2, 0.35))}
+        left, right = (str(b) for b in rng.choice(BLOCKS, 2, replace=False))
+        scene = {left: _xy(rng, 1), right: _xy(rng, -1)}
         tall = rng.choice(TALL, int(rng.integers(1, 3)), replace=False)
         for k, name in enumerate(tall):  # side by side across the middle strip
             scene[str(name)] = (rng.uniform(0.42, 0.6), (k - (len(tall) - 1) / 2) * 0.14 + rng.uniform(-0.02, 0.02))
-        scenes.append({k: (round(float(x), 3), round(float(y), 3)) for k, (x, y) in scene.items()})
-    return scenes
+        out.append(({k: {"position": [round(float(x), 3), round(float(y), 3)]} for k, (x, y) in scene.items()},
+                    Action((left, right), "bins")))
+    return out
 
 
-def run(scene: dict, together: bool) -> dict:
+def draw_handover(n: int, rng) -> list[tuple[dict, Action]]:
+    """``n`` scenes: the banana at a random yaw on one half, a block on the other, and the
+    action that sends the banana to the other half's bin."""
+    out = []
+    for _ in range(n):
+        side = float(rng.choice([1.0, -1.0]))
+        scene = {"banana": {"position": [round(v, 3) for v in _xy(rng, side)], "yaw": round(float(rng.uniform(-np.pi, np.pi)), 3)},
+                 str(rng.choice(BLOCKS)): {"position": [round(v, 3) for v in _xy(rng, -side)]}}
+        out.append((scene, Action(("banana",), "right bin" if side > 0 else "left bin")))
+    return out
+
+
+def run(scene: dict, action: Action, together: bool = True) -> dict:
     """One contender on one scene: judged success and its timings."""
-    blocks = tuple(n for n in scene if n in BLOCKS)
     config = parse_scenario({"station": "bimanual", "cameras": [],
-                             "objects": [{"name": n, "position": list(xy)} for n, xy in scene.items()]})
-    out = run_actions(config, [Action(blocks, "bins")],
-                      planner=planner_for("bimanual", planning_scene("bimanual"), together=together))
+                             "objects": [{"name": n, **placed} for n, placed in scene.items()]})
+    out = run_actions(config, [action], planner=planner_for("bimanual", planning_scene("bimanual"), together=together))
     ok = (out.finish == "all steps done"
-          and state_satisfies(out.final_state(), {"object": list(blocks), "target": "bins"})
-          and all(out.moved(n) < MOVED_TOL for n in scene if n not in blocks))
+          and state_satisfies(out.final_state(), {"object": list(action.objects), "target": action.target})
+          and all(out.moved(n) < MOVED_TOL for n in scene if n not in action.objects))
     plan = out.plans[-1]
     return {"ok": ok, "plan_s": plan.solve_time_s, "duration_s": plan.duration_s,
             "sim_s": out.timings["sim_time_s"]}
 
 
-def summary(n: int, results: dict[str, list[dict]]) -> str:
-    parts = [f"two_arms[bins]: n={n}"]
-    for name, rows in results.items():
-        solved = [r for r in rows if r["ok"]]
-        med = {k: float(np.median([r[k] for r in solved])) if solved else float("nan")
-               for k in ("plan_s", "duration_s", "sim_s")}
-        parts.append(f"{name}_success={len(solved) / n:.2f} {name}_plan_s={med['plan_s']:.2f} "
-                     f"{name}_duration_s={med['duration_s']:.2f} {name}_sim_s={med['sim_s']:.2f}")
+def figures(rows: list[dict], n: int, prefix: str = "") -> str:
+    """Success over ``n`` scenes and the medians over the solved ones."""
+    solved = [r for r in rows if r["ok"]]
+    med = {k: float(np.median([r[k] for r in solved])) if solved else float("nan") for k in ("plan_s", "duration_s", "sim_s")}
+    return (f"{prefix}success={len(solved) / n:.2f} {prefix}plan_s={med['plan_s']:.2f} "
+            f"{prefix}duration_s={med['duration_s']:.2f} {prefix}sim_s={med['sim_s']:.2f}")
+
+
+def bins_line(n: int, results: dict[str, list[dict]]) -> str:
     both = [a["duration_s"] / b["duration_s"] for a, b in zip(results["together"], results["one_by_one"])
             if a["ok"] and b["ok"]]
-    parts.append(f"duration_ratio={float(np.median(both)) if both else float('nan'):.2f}")
-    return " ".join(parts)
+    return " ".join([f"two_arms[bins]: n={n}", *(figures(rows, n, f"{name}_") for name, rows in results.items()),
+                     f"duration_ratio={float(np.median(both)) if both else float('nan'):.2f}"])
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0, help="seed of the scene draw")
-    ap.add_argument("--n", type=int, default=10, help="scenes")
+    ap.add_argument("--n", type=int, default=10, help="scenes per family")
     ap.add_argument("--out", type=Path, default=Path("docs/results/bench-two-arms.txt"), help="summary file")
     args = ap.parse_args(argv)
-    scenes = draw(args.n, args.seed)
+    rng = np.random.default_rng(args.seed)
+    bins, handovers = draw_bins(args.n, rng), draw_handover(args.n, rng)
     results: dict[str, list[dict]] = {name: [] for name in CONTENDERS}
-    with progress_bar("two_arms[bins]", args.n * len(CONTENDERS)) as advance:
-        for scene in scenes:
+    handed = []
+    with progress_bar("two_arms", args.n * (len(CONTENDERS) + 1)) as advance:
+        for scene, action in bins:
             for name, together in CONTENDERS.items():
-                results[name].append(run(scene, together))
+                results[name].append(run(scene, action, together))
                 advance()
-    line = summary(args.n, results)
-    print(line, flush=True)
+        for scene, action in handovers:
+            handed.append(run(scene, action))
+            advance()
+    lines = [bins_line(args.n, results), f"two_arms[handover]: n={args.n} {figures(handed, args.n)}"]
+    print("\n".join(lines), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out) as f:
-        f.write(f"# benchmarks/two_arms.py --seed {args.seed} --n {args.n}\n{line}\n")
+        f.write(f"# benchmarks/two_arms.py --seed {args.seed} --n {args.n}\n" + "\n".join(lines) + "\n")
     return 0
 
 
