@@ -7,7 +7,8 @@ bin. Contenders: ``together`` (the planner's default: each arm takes one block, 
 at once) and ``one_by_one`` (the same planner with ``together=False``: one arm after the
 other), on the same scenes. ``handover``: the banana at a random pose on one arm's half, a
 block on the other's, and the action "put the banana in the other arm's bin", which no arm
-alone can do: the planner hands it from arm to arm (one contender: nothing else does it).
+alone can do: the planner hands it from arm to arm (one contender: nothing else does it;
+``handed_over`` is the share of plans that used both arms).
 
 Every run goes through the executive in the real station (physics, suction) and is judged
 alike: success when the execution is done, the moved objects lie in a bin
@@ -40,9 +41,10 @@ MOVED_TOL = 0.01  # m another object may move
 CONTENDERS = {"together": True, "one_by_one": False}
 
 
-def _xy(rng, side: float) -> tuple[float, float]:
-    """A spot on the half of the table of ``side`` (+1 left, -1 right) that arm reaches."""
-    return float(rng.uniform(0.42, 0.58)), side * float(rng.uniform(0.2, 0.35))
+def _xy(rng, side: float, across=(0.2, 0.35)) -> tuple[float, float]:
+    """A spot on the half of the table of ``side`` (+1 left, -1 right) that arm reaches,
+    ``across`` m from the middle."""
+    return float(rng.uniform(0.42, 0.58)), side * float(rng.uniform(*across))
 
 
 def draw_bins(n: int, rng) -> list[tuple[dict, Action]]:
@@ -66,7 +68,8 @@ def draw_handover(n: int, rng) -> list[tuple[dict, Action]]:
     out = []
     for _ in range(n):
         side = float(rng.choice([1.0, -1.0]))
-        scene = {"banana": {"position": [round(v, 3) for v in _xy(rng, side)], "yaw": round(float(rng.uniform(-np.pi, np.pi)), 3)},
+        banana = _xy(rng, side, across=(0.28, 0.38))  # out of the other arm's reach
+        scene = {"banana": {"position": [round(v, 3) for v in banana], "yaw": round(float(rng.uniform(-np.pi, np.pi)), 3)},
                  str(rng.choice(BLOCKS)): {"position": [round(v, 3) for v in _xy(rng, -side)]}}
         out.append((scene, Action(("banana",), "right bin" if side > 0 else "left bin")))
     return out
@@ -82,7 +85,7 @@ def run(scene: dict, action: Action, together: bool = True) -> dict:
           and all(out.moved(n) < MOVED_TOL for n in scene if n not in action.objects))
     plan = out.plans[-1]
     return {"ok": ok, "plan_s": plan.solve_time_s, "duration_s": plan.duration_s,
-            "sim_s": out.timings["sim_time_s"]}
+            "sim_s": out.timings["sim_time_s"], "both_arms": " and " in (plan.robot or "")}
 
 
 def figures(rows: list[dict], n: int, prefix: str = "") -> str:
@@ -118,7 +121,8 @@ def main(argv=None) -> int:
         for scene, action in handovers:
             handed.append(run(scene, action))
             advance()
-    lines = [bins_line(args.n, results), f"two_arms[handover]: n={args.n} {figures(handed, args.n)}"]
+    lines = [bins_line(args.n, results), f"two_arms[handover]: n={args.n} {figures(handed, args.n)} "
+                                         f"handed_over={sum(r['both_arms'] for r in handed) / args.n:.2f}"]
     print("\n".join(lines), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out) as f:
