@@ -46,7 +46,7 @@ from planners.motion.dual import goal_configuration, handover_targets, optimize_
 from planners.motion.geometry import Box
 from planners.motion.ik import EETarget
 from planners.motion.planner import BimanualPlanner
-from planners.motion.scene import PlanningScene
+from planners.motion.scene import HeldObject, PlanningScene
 from planners.motion.timing import retime
 from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import dense_samples
@@ -107,7 +107,7 @@ def _draw_dual(family: str, rng, scene: PlanningScene, planner: BimanualPlanner)
     if family == "handover":
         giver, receiver = BOTH if rng.random() < 0.5 else BOTH[::-1]
         size = (0.05, 0.05, float(rng.uniform(0.08, 0.12)))
-        held = planner.held(giver, np.array(size))
+        held = HeldObject(giver, size)  # grasped at mid-height: its centre at the tool frame
         point = np.array([rng.uniform(0.45, 0.6), rng.uniform(-0.08, 0.08), rng.uniform(0.25, 0.4)])
         extra = _boxes_clutter(rng, a[BOTH.index(giver)], point)
     else:
