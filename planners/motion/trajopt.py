@@ -15,11 +15,14 @@ from planners.motion.scene import PlanningScene
 from planners.motion.verify import Verification, verify
 
 _SOLVER = SnoptSolver()
+FEASIBILITY_TOL = 1e-5  # on every constraint of an iterate stopped by the iteration cap
+RELAXED_ITERATIONS = 300  # SNOPT's cap on the relaxed solve (no collision constraints: cheap iterations)
 
 
 @dataclass(frozen=True)
 class TrajOptOptions:
-    """Knobs of one optimization: control points, collision samples and clearance (m)."""
+    """Knobs of one optimization: control points, collision samples, clearance (m) and SNOPT's
+    major-iteration cap per solve."""
 
     num_control_points: int = 10
     collision_samples: int = 20
@@ -28,6 +31,7 @@ class TrajOptOptions:
     duration: tuple[float, float] = (0.2, 10.0)
     duration_weight: float = 1.0
     path_length_weight: float = 1.0
+    major_iterations: int = 40
 
 
 @dataclass
@@ -88,16 +92,19 @@ def straight_guess(q_points: list[np.ndarray], opts: TrajOptOptions) -> BsplineT
     return BsplineTrajectory(basis, [ctrl[:, [i]] for i in range(ctrl.shape[1])])
 
 
-def _solve(kto, prog):
-    # The costs only shape a motion verified afterwards: a loose optimality tolerance and an
-    # iteration cap keep SNOPT from polishing (feasibility stays tight).
+def _solve(prog, opts):
+    """SNOPT's result and whether its point is feasible. The costs only shape a motion that
+    is verified afterwards, so a loose optimality tolerance and a low iteration cap keep
+    SNOPT from polishing: an iterate stopped by the cap counts when it satisfies every
+    constraint (SNOPT is usually feasible long before it is optimal)."""
     options = SolverOptions()
     for key, value in (("Major optimality tolerance", 1e-3), ("Major feasibility tolerance", 1e-6),
-                       ("Major iterations limit", 300)):
+                       ("Major iterations limit", opts.major_iterations)):
         options.SetOption(_SOLVER.solver_id(), key, value)
     result = _SOLVER.Solve(prog, None, options)
-    info = int(result.get_solver_details().info)
-    return result, info
+    feasible = result.is_success() or prog.CheckSatisfied(prog.GetAllConstraints(), result.GetSolution(),
+                                                          FEASIBILITY_TOL)
+    return result, feasible
 
 
 def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q_goal_guess: np.ndarray,
@@ -118,44 +125,67 @@ def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_
     its solution passes dense verification it is the answer, else it warm-starts the full
     problem with minimum-distance constraints. Then the ``via`` initialisations (lists of
     intermediate configurations, or a callable returning them, called only when needed)
-    are tried in turn. The first verified solution wins.
+    are tried in turn. Each solve stops at ``opts.major_iterations``; one still infeasible
+    there is continued for four times as many: the relaxed warm start at once, the vias
+    after all of them have had their first solve. The first verified solution wins.
     """
     stats = {"solves": 0, "snopt_info": [], "relaxed_ok": False}
     last = "not_converged"
-    def guesses():
-        yield [q0, q_goal_guess]
-        yield from ([q0, *v, q_goal_guess] for v in (via() if callable(via) else via))
 
-    for k, points in enumerate(guesses()):
-        guess = straight_guess(points, opts)
-        if k == 0:
-            kto, prog = _problem(scene, goals, q0, opts, collision=False, guess=guess)
-            result, info = _solve(kto, prog)
-            stats["solves"] += 1
-            stats["snopt_info"].append(info)
-            if result.is_success():
-                traj = kto.ReconstructTrajectory(result)
-                verdict = check(traj)
-                if verdict.ok:
-                    stats["relaxed_ok"] = True
-                    return MotionResult(True, "ok", traj, verdict, stats)
-                guess = result_guess(kto, result)
+    def solve(o, collision, guess):
+        kto, prog = _problem(scene, goals, q0, o, collision=collision, guess=guess)
+        result, feasible = _solve(prog, o)
+        stats["solves"] += 1
+        stats["snopt_info"].append(int(result.get_solver_details().info))
+        return kto, result, feasible
+
+    def constrained(o, guess):
+        """The verified motion from ``guess``, or None and the iterate to continue (None: give up)."""
+        nonlocal last
         # A solution that cuts a corner between collision samples is refined once with
         # twice the samples and clearance, warm-started from itself.
-        for o in (opts, replace(opts, collision_samples=2 * opts.collision_samples, margin=2 * opts.margin)):
-            kto, prog = _problem(scene, goals, q0, o, collision=True, guess=guess)
-            result, info = _solve(kto, prog)
-            stats["solves"] += 1
-            stats["snopt_info"].append(info)
-            if not result.is_success():
-                break
+        for stage in (o, replace(o, collision_samples=2 * o.collision_samples, margin=2 * o.margin)):
+            kto, result, feasible = solve(stage, True, guess)
+            guess = result_guess(kto, result)
+            if not feasible:
+                return None, guess if stage is o else None
             traj = kto.ReconstructTrajectory(result)
             verdict = check(traj)
             if verdict.ok:
-                return MotionResult(True, "ok", traj, verdict, stats)
+                return MotionResult(True, "ok", traj, verdict, stats), None
             last = "verification_failed"
             stats["verification"] = verdict.reason
-            guess = result_guess(kto, result)
+        return None, None
+
+    guess = straight_guess([q0, q_goal_guess], opts)
+    kto, result, feasible = solve(replace(opts, major_iterations=RELAXED_ITERATIONS), False, guess)
+    if feasible:
+        traj = kto.ReconstructTrajectory(result)
+        verdict = check(traj)
+        if verdict.ok:
+            stats["relaxed_ok"] = True
+            return MotionResult(True, "ok", traj, verdict, stats)
+        guess = result_guess(kto, result)
+
+    def initial():
+        yield guess
+        yield from (straight_guess([q0, *v, q_goal_guess], opts) for v in (via() if callable(via) else via))
+
+    longer = replace(opts, major_iterations=4 * opts.major_iterations)
+    stuck = []
+    for k, g in enumerate(initial()):
+        res, rest = constrained(opts, g)
+        if res is None and rest is not None:
+            if k == 0:  # the warm start from the relaxed solution is the likeliest: continued at once
+                res, _ = constrained(longer, rest)
+            else:
+                stuck.append(rest)
+        if res is not None:
+            return res
+    for g in stuck:
+        res, _ = constrained(longer, g)
+        if res is not None:
+            return res
     return MotionResult(False, last, None, None, stats)
 
 
