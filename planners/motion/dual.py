@@ -70,10 +70,12 @@ def _vias(scene: PlanningScene, robots, q0: np.ndarray, q1: np.ndarray) -> list[
 def optimize_dual(scene: PlanningScene, q0: np.ndarray, q1: np.ndarray, robots=None,
                   opts: TrajOptOptions = TrajOptOptions()):
     """The concurrent path of ``robots`` (default: all) from ``q0`` to ``q1`` (full position
-    vectors), verified densely; a :class:`planners.motion.trajopt.MotionResult`."""
+    vectors), verified densely; a :class:`planners.motion.trajopt.MotionResult`. Carrying a
+    held object (a hand-over), the raised initialisation goes first: the object is lifted
+    over what stands in its way."""
     robots = tuple(robots or (r.name for r in scene.robots))
     return optimize_goals(scene, q0, {r: q1 for r in robots}, q_goal_guess=q1,
-                          via=lambda: _vias(scene, robots, q0, q1), opts=opts,
+                          via=lambda: _vias(scene, robots, q0, q1), opts=opts, via_first=scene.held is not None,
                           check=lambda traj: verify_robots(scene, robots, traj))
 
 

@@ -2,6 +2,7 @@
 B-spline, solved by SNOPT) with a relaxed warm start and several initialisations."""
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -116,7 +117,7 @@ def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q
 
 
 def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_guess: np.ndarray, check,
-                   via=(), opts: TrajOptOptions = TrajOptOptions()) -> MotionResult:
+                   via=(), opts: TrajOptOptions = TrajOptOptions(), via_first: bool = False) -> MotionResult:
     """Optimize one motion of all the robots of ``goals`` at once (robot -> :class:`EETarget`
     or full position vector whose block is its goal) from ``q0``; ``check(traj)`` is the
     dense verification of a candidate (a :class:`Verification`).
@@ -127,7 +128,8 @@ def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_
     intermediate configurations, or a callable returning them, called only when needed)
     are tried in turn. Each solve stops at ``opts.major_iterations``; one still infeasible
     there is continued for four times as many: the relaxed warm start at once, the vias
-    after all of them have had their first solve. The first verified solution wins.
+    after all of them have had their first solve. With ``via_first`` the first via is
+    tried before the relaxed warm start. The first verified solution wins.
     """
     stats = {"solves": 0, "snopt_info": [], "relaxed_ok": False}
     last = "not_converged"
@@ -168,15 +170,18 @@ def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_
         guess = result_guess(kto, result)
 
     def initial():
+        vias = (straight_guess([q0, *v, q_goal_guess], opts) for v in (via() if callable(via) else via))
+        if via_first:
+            yield from itertools.islice(vias, 1)
         yield guess
-        yield from (straight_guess([q0, *v, q_goal_guess], opts) for v in (via() if callable(via) else via))
+        yield from vias
 
     longer = replace(opts, major_iterations=4 * opts.major_iterations)
     stuck = []
-    for k, g in enumerate(initial()):
+    for g in initial():
         res, rest = constrained(opts, g)
         if res is None and rest is not None:
-            if k == 0:  # the warm start from the relaxed solution is the likeliest: continued at once
+            if g is guess:  # the warm start from the relaxed solution is the likeliest: continued at once
                 res, _ = constrained(longer, rest)
             else:
                 stuck.append(rest)
