@@ -1,6 +1,8 @@
-"""Fill the README's motion benchmark table (between ``<!-- motion:begin -->`` and
-``<!-- motion:end -->``) from docs/results/bench-motion.txt (benchmarks/motion.py output),
-with each of the issue's aims checked against the figures."""
+"""Fill the README's motion benchmark tables: between ``<!-- motion:begin -->`` and
+``<!-- motion:end -->`` from docs/results/bench-motion.txt (benchmarks/motion.py output),
+with each of the issue's aims checked against the figures, and between
+``<!-- two-arms:begin -->`` and ``<!-- two-arms:end -->`` from
+docs/results/bench-two-arms.txt (benchmarks/two_arms.py output)."""
 from __future__ import annotations
 
 import argparse
@@ -11,22 +13,21 @@ from calibration.atomic import atomic_write
 from calibration.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
-BEGIN, END = "<!-- motion:begin -->", "<!-- motion:end -->"
 CONTENDERS = (("SQP", ""), ("RRTConnect+simplify", "ompl_rrtc_"), ("BIT*", "ompl_bitstar_"))
 COLUMNS = ("success", "median_s", "p95_s", "path_len", "jerk", "duration_s", "clearance_min")
 MEDIAN_AIM_S = {"handover": 0.6, "twopicks": 0.6}  # the 14-DoF families; 0.3 s for one arm
 
 
-def parse(text: str, path: Path) -> tuple[str, dict[str, dict[str, float]]]:
-    """The header line and, per family, the key=value figures of its summary line."""
+def parse(text: str, path: Path, name: str = "motion") -> tuple[str, dict[str, dict[str, float]]]:
+    """The header line and, per family, the key=value figures of its ``name[family]:`` line."""
     header, rows = "", {}
     for i, line in enumerate(text.splitlines(), 1):
         if line.startswith("#"):
             header = line.lstrip("# ")
             continue
-        m = re.fullmatch(r"motion\[(\w+)\]: (.*)", line.strip())
+        m = re.fullmatch(name + r"\[(\w+)\]: (.*)", line.strip())
         if not m:
-            raise InputError(f"not a motion summary line: {line[:60]!r}", path=str(path), line=i)
+            raise InputError(f"not a {name} summary line: {line[:60]!r}", path=str(path), line=i)
         rows[m.group(1)] = {k: float(v) for k, v in (kv.split("=") for kv in m.group(2).split())}
     return header, rows
 
@@ -54,19 +55,45 @@ def table(header: str, rows: dict[str, dict[str, float]]) -> str:
     return "\n".join(out)
 
 
+def two_arms_table(header: str, rows: dict[str, dict[str, float]]) -> str:
+    out = [f"Produced by `docs/results/motion_table.py` from `docs/results/bench-two-arms.txt` ({header}).", "",
+           "| family | n | plan | success | plan_s | duration_s | sim_s |", "|---|---|---|---|---|---|---|"]
+    for family, r in rows.items():
+        for name in ("together", "one_by_one", ""):
+            pre = f"{name}_" if name else ""
+            if pre + "success" in r:
+                label = {"together": "both arms at once", "one_by_one": "one arm after the other",
+                         "": f"arm to arm (handed over in {r.get('handed_over', 0):.0%})"}[name]
+                out.append(f"| {family} | {r['n']:.0f} | {label} | " +
+                           " | ".join(f"{r[pre + c]:g}" for c in ("success", "plan_s", "duration_s", "sim_s")) + " |")
+    if "duration_ratio" in rows.get("bins", {}):
+        out += ["", f"Both arms at once take {rows['bins']['duration_ratio']:g} of the motion time of one arm "
+                    "after the other (median over the scenes both solved)."]
+    return "\n".join(out)
+
+
+def fill(readme: str, marker: str, body: str, path: Path) -> str:
+    """``readme`` with ``body`` between ``<!-- marker:begin -->`` and ``<!-- marker:end -->``."""
+    begin, end = f"<!-- {marker}:begin -->", f"<!-- {marker}:end -->"
+    if begin not in readme or end not in readme:
+        raise InputError(f"no {begin} ... {end} markers", path=str(path))
+    head, rest = readme.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{body}\n{end}{tail}"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bench", type=Path, default=ROOT / "docs/results/bench-motion.txt", help="benchmark output")
+    ap.add_argument("--two-arms", type=Path, default=ROOT / "docs/results/bench-two-arms.txt",
+                    help="benchmarks/two_arms.py output")
     ap.add_argument("--readme", type=Path, default=ROOT / "README.md", help="README to fill")
     args = ap.parse_args(argv)
-    header, rows = parse(args.bench.read_text(), args.bench)
-    readme = args.readme.read_text()
-    if BEGIN not in readme or END not in readme:
-        raise InputError(f"no {BEGIN} ... {END} markers", path=str(args.readme))
-    head, rest = readme.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
+    readme = fill(args.readme.read_text(), "motion", table(*parse(args.bench.read_text(), args.bench)), args.readme)
+    readme = fill(readme, "two-arms", two_arms_table(*parse(args.two_arms.read_text(), args.two_arms, "two_arms")),
+                  args.readme)
     with atomic_write(args.readme) as f:
-        f.write(f"{head}{BEGIN}\n{table(header, rows)}\n{END}{tail}")
+        f.write(readme)
     return 0
 
 
