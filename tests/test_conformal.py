@@ -97,7 +97,9 @@ def test_claim1_sequence_set_equals_product_of_step_sets():
         assert in_sequence_set == in_product
 
 
-@settings(max_examples=25, deadline=None)
+# The two statistical tests below draw fixed examples (derandomize): each passes a bound
+# with 3 standard errors of slack, which some seed of a fresh draw per run would cross by chance.
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(eps=st.sampled_from([0.05, 0.1, 0.2, 0.3]), seed=st.integers(0, 10_000))
 def test_marginal_coverage_holds_on_average(eps, seed):
     probs, true = synthetic_scores(20_000, 5, seed=seed)
@@ -113,7 +115,7 @@ def test_marginal_coverage_holds_on_average(eps, seed):
     assert np.mean(coverage) >= 1 - eps - slack
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=10, deadline=None, derandomize=True)
 @given(eps=st.sampled_from([0.1, 0.2]), delta=st.sampled_from([0.05, 0.2]), seed=st.integers(0, 10_000))
 def test_dataset_conditional_coverage_fails_at_most_delta_of_the_time(eps, delta, seed):
     probs, true = synthetic_scores(40_000, 5, seed=seed)
