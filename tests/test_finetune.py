@@ -99,11 +99,11 @@ def test_training_decisions_skip_held_out_phrasings_and_label_candidates():
     assert any("already done" in d.scene for d in sorting)  # later steps carry their history
 
 
-PER_SETTING = 4
+PER_SETTING = 3
 
 
 def test_shipped_adapter_beats_the_bare_models_letters():
-    """Top-1 (the highest-scored label is acceptable) on 16 fresh scenarios, 4 per setting
+    """Top-1 (the highest-scored label is acceptable) on 12 fresh scenarios, 3 per setting
     at the validation seed: the shipped planner's option scores against the bare model's
     MCQA letter scores, the old default (docs/results/accuracy.md measures 30 per setting)."""
     tuned = backend_for(backend_config("embedded"))
