@@ -380,14 +380,24 @@ class MotionPlanner:
         steps, the object's centre afterwards), the place a free spot among the objects of
         ``spots`` (default ``state``); _Failure when the target is not on that arm's side
         or out of its reach."""
-        c, size = state.position(obj), state.size(obj)
         grasp = self.grasp_point(state, obj)
-        grip = grasp[2] - (c[2] - size[2] / 2)  # the grasp's height above the object's bottom
         place = self.resolve_target(action.target, spots or state, obj, self.scene.robot(robot).side)
-        goal = np.array(place.position) + [0, 0, place.release_height + grip]
+        goal = self._tool_goal(place, state, obj, grasp)
         if not self.reachable(robot, q, [grasp, grasp + [0, 0, PREGRASP], goal]):
             raise _Failure("unreachable", f"{robot} cannot reach {obj!r} and {action.target!r}")
-        return self._pick_and_place(robot, q, state, obj, grasp, goal, place), np.array(place.position) + [0, 0, size[2] / 2]
+        return self._pick_and_place(robot, q, state, obj, grasp, goal, place), self._placed(place, state, obj)
+
+    @staticmethod
+    def _tool_goal(place: Place, state: MotionState, obj: str, grasp) -> np.ndarray:
+        """Where the tool goes to release ``obj`` at ``place`` (or hold it there), holding it
+        as high above its bottom as at ``grasp``."""
+        grip = grasp[2] - (state.position(obj)[2] - state.size(obj)[2] / 2)
+        return np.array(place.position) + [0, 0, place.release_height + grip]
+
+    @staticmethod
+    def _placed(place: Place, state: MotionState, obj: str) -> np.ndarray:
+        """``obj``'s centre once put at ``place``."""
+        return np.array(place.position) + [0, 0, state.size(obj)[2] / 2]
 
     def _plan_object(self, action, state, obj, q, stats):
         """The robot, the phases, and the object's centre and yaw afterwards, of moving ``obj``."""
@@ -399,7 +409,7 @@ class MotionPlanner:
                 failures.append(f)
                 continue
             phases: list[Phase] = []
-            _, yaw = self._run(steps, q, phases, stats)
+            yaw = self._drive(steps, lambda step: self._append(phases, [step], q, stats))
             return robot, phases, placed, yaw
         if failures and all(f.reason == "unreachable" for f in failures) and action.arm is None:
             handed = self._hand_over(action, state, obj, q, stats)
@@ -433,39 +443,32 @@ class MotionPlanner:
                     if self.reachable(giver, q, [e, e + [0, 0, PREGRASP]])]
             try:
                 place = self.resolve_target(action.target, state, obj, self.scene.robot(receiver).side)
-                grip = grasp[2] - (state.position(obj)[2] - size[2] / 2)  # the receiver holds it as high
-                goal = np.array(place.position) + [0, 0, place.release_height + grip]
+                goal = self._tool_goal(place, state, obj, grasp)  # the receiver holds it as high
                 if not ends or not self.reachable(receiver, q, [goal]):
                     raise _Failure("unreachable", f"{giver} reaches neither end of {obj!r}" if not ends else
                                    f"{receiver} cannot reach {action.target!r}")
-                phases = self._pass(giver, receiver, q, state, obj, ends[0], goal, place, stats)
+                phases, yaw = self._pass(giver, receiver, q, state, obj, ends[0], goal, place, stats)
             except _Failure as f:
                 tried.append(f"{giver} to {receiver}: {f.reason} ({f})")
                 continue
-            return f"{giver} and {receiver}", phases, np.array(place.position) + [0, 0, size[2] / 2], \
-                float(state.yaw(obj))
+            return f"{giver} and {receiver}", phases, self._placed(place, state, obj), yaw
         stats["hand_over"] = "; ".join(tried)
         return None
 
-    def _pass(self, giver, receiver, q, state, obj, end, goal, place, stats) -> list[Phase]:
-        """The phases of :meth:`_hand_over`: ``giver`` takes ``obj`` at ``end``, ``receiver``
-        puts it at ``place`` (its tool at ``goal`` there)."""
-        approach, free = self._scenes(state, obj, q)
-        q_grasp, at, pre, side = self._grasp(giver, q, end, None, free, state, obj)
+    def _pass(self, giver, receiver, q0, state, obj, end, goal, place, stats) -> tuple[list[Phase], float]:
+        """The phases of :meth:`_hand_over` and the object's yaw afterwards: ``giver`` takes
+        ``obj`` at ``end``, ``receiver`` puts it at ``place`` (its tool at ``goal`` there)."""
+        approach, free = self._scenes(state, obj, q0)
+        q_grasp, at, pre, side = self._grasp(giver, q0, end, None, free, state, obj)
         if side:
             raise _Failure("blocked", f"{obj!r} can be taken only from the side")
         phases: list[Phase] = []
 
-        def stage(*steps):  # steps started together after the phases so far; the configuration after them
-            nonlocal q
-            start = max((p.end for p in phases), default=0.0)
-            new, q = self._stage(list(steps), q, stats)
-            for p in new:
-                p.start = start
-            phases.extend(new)
-            return q
+        def stage(*steps):
+            return self._append(phases, steps, q0, stats)
 
         held, _ = self._drive(self._take(giver, state, obj, q_grasp, at, pre, False, approach, free), stage)
+        q = self._end_q(q0, phases)
         X_EO = held.held_by(giver).pose_in_tool()
         # At the hand-over the object lies along the line between the arms' bases, the giver's end toward it.
         toward = np.subtract(self.scene.robot(giver).base_xyz, self.scene.robot(receiver).base_xyz)
@@ -488,12 +491,12 @@ class MotionPlanner:
               _Step("move", "meet", held, receiver, EETarget(tuple(take_at + [0, 0, PREGRASP]), rotation=R_take,
                                                             angle_tol=HOLD_TOL), near=q_take))
         stage(_Step("straight", "descend", held, receiver, take_at))
-        stage(_Step("settle", "take", held, receiver, gripper=True))
+        q = stage(_Step("settle", "take", held, receiver, gripper=True))
         X_EO_r = self.scene.ee_pose(receiver, q).inverse() @ self.scene.ee_pose(giver, q) @ X_EO
         taken = free.with_held(self._held(receiver, state, obj, X_EO_r, False))
         stage(_Step("straight", "let go", taken, giver, self.scene.ee_pose(giver, q).translation() + [0, 0, LIFT]))
-        self._drive(self._put(receiver, taken, free, goal, place, False, None, X_EO_r.rotation()), stage)
-        return phases
+        yaw = self._drive(self._put(receiver, taken, free, goal, place, False, None, X_EO_r.rotation()), stage)
+        return phases, yaw
 
     # -- two arms at once -----------------------------------------------------------------
     def _plan_together(self, action, state, q, stats) -> list[Phase] | None:
@@ -516,18 +519,14 @@ class MotionPlanner:
         stats["together"] = "; ".join(tried)
         return None
 
-    def _together(self, runs: dict, q: np.ndarray, stats) -> list[Phase]:
+    def _together(self, runs: dict, q0: np.ndarray, stats) -> list[Phase]:
         """The phases of the robots' steps (robot -> :meth:`_pick_and_place` generator) side
         by side: each robot's k-th step starts with the other's, once both have finished
         their (k-1)-th."""
-        phases, start = [], 0.0
+        phases: list[Phase] = []
         steps = {r: next(g) for r, g in runs.items()}
         while steps:
-            stage, q = self._stage(list(steps.values()), q, stats)
-            for p in stage:
-                p.start = start
-            start = max(p.end for p in stage)
-            phases += stage
+            q = self._append(phases, list(steps.values()), q0, stats)
             for r in list(steps):
                 try:
                     steps[r] = runs[r].send(q)
@@ -672,17 +671,15 @@ class MotionPlanner:
             yield _Step("straight", "retreat", free, robot, goal + [0, 0, 0.08])
         return yaw
 
-    def _run(self, steps, q: np.ndarray, phases: list, stats) -> tuple[np.ndarray, object]:
-        """Carry out ``steps`` (a :meth:`_pick_and_place`) one motion after another from
-        ``q``: the configuration afterwards and the generator's return value."""
-        def answer(step):
-            nonlocal q
-            start = max((p.end for p in phases), default=0.0)
-            q = self._solve(step, q, phases, stats)
-            phases[-1].start = start
-            return q
-        value = self._drive(steps, answer)
-        return q, value
+    def _append(self, phases: list[Phase], steps, q0: np.ndarray, stats) -> np.ndarray:
+        """Plan ``steps`` started together once every phase of ``phases`` has ended (each robot
+        where its phases leave it, from ``q0``), append them; the configuration after them."""
+        start = max((p.end for p in phases), default=0.0)
+        new, q = self._stage(list(steps), self._end_q(q0, phases), stats)
+        for p in new:
+            p.start = start
+        phases.extend(new)
+        return q
 
     @staticmethod
     def _drive(steps, answer):
