@@ -10,10 +10,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
 from planners.actions import Action
-from planners.motion.planner import planner_for
-from station.layout import planning_scene
 from station.scenario import ObjectConfig
-from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
+from knowno_drake.executive import connect_to_station, executive_for
 from knowno_drake.planner_system import PlannedAction
 
 OBJECTS = {"red block": (0.45, 0.3), "green block": (0.42, -0.32), "bottled water": (0.5, 0.0)}
@@ -24,9 +22,7 @@ station = build("bimanual", args, cameras=[],
                 objects=[ObjectConfig(name=n, position=xy) for n, xy in OBJECTS.items()])
 builder = DiagramBuilder()
 hw = builder.AddSystem(station.diagram)
-executive = builder.AddSystem(Executive(planner_for("bimanual", planning_scene("bimanual")),
-                                        [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
-                                        object_sizes(o.name for o in station.config.objects)))
+executive = builder.AddSystem(executive_for(station))
 action = builder.AddSystem(ConstantValueSource(AbstractValue.Make(PlannedAction(1, 0, ACTION, None, False))))
 builder.Connect(action.get_output_port(), executive.GetInputPort("action"))
 connect_to_station(builder, hw, executive, station)

@@ -19,16 +19,14 @@ from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.demo import load_calibration
 from knowno_drake.episode import backend_mcqa, state_satisfies, station_config
 from knowno_drake.execute import snapshot
-from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
+from knowno_drake.executive import connect_to_station, executive_for
 from knowno_drake.human import SimulatedHuman
 from knowno_drake.meshcat_human import HelpPage, MeshcatHuman
 from knowno_drake.planner_system import KnowNoPlanner, PlannerConfig
 from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
 from planners.llm.questions import help_question
-from planners.motion.planner import planner_for
 from station.builder import build_station
-from station.layout import planning_scene
 
 # The scene: objects at (across, away) table positions, the instruction, what is acceptable.
 scenario = Task(
@@ -49,9 +47,7 @@ st = builder.AddSystem(station.diagram)
 planner = builder.AddSystem(KnowNoPlanner(PlannerConfig(
     setting=scenario.setting, artifact=artifact, mcqa=backend_mcqa(backend), question=help_question,
     places=setting.PLACES, seed=SEED)))
-executive = builder.AddSystem(Executive(
-    planner_for("bimanual", planning_scene("bimanual")),
-    [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots], object_sizes(scenario.objects)))
+executive = builder.AddSystem(executive_for(station))
 if "--web" in sys.argv:
     page = HelpPage(meshcat)
     print(f"answer the robot at {page.url}")

@@ -26,13 +26,12 @@ from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
 from planners.motion.geometry import WALL
-from planners.motion.planner import RELATION_ALONG, RELATIONS, planner_for, relation_holds
+from planners.motion.planner import RELATION_ALONG, RELATIONS, relation_holds
 from station.builder import Station, build_station
-from station.layout import planning_scene
 from station.layout import station as station_layout
 from station.objects import get_object
 from station.scenario import RandomPlacement, parse_scenario
-from knowno_drake.executive import Executive, PlanLog, Robot, connect_to_station, object_sizes
+from knowno_drake.executive import PlanLog, connect_to_station, executive_for
 from knowno_drake.execute import FinalState, ObjectState, snapshot
 from knowno_drake.human import HumanSystem, SimulatedHuman, acceptable_labels, is_acceptable
 from knowno_drake.planner_system import (Decision, HelpQuery, HumanResponse, KnowNoPlanner,
@@ -288,16 +287,13 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
     if meshcat is not None:
         meshcat.Delete()
     station = build_station(station_config(scenario, seed=seed), meshcat=meshcat)
-    name = station.config.station
     human = human or SimulatedHuman(lambda done: setting.acceptable_at(scenario, done))
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)
     planner = b.AddSystem(KnowNoPlanner(PlannerConfig(
         setting=scenario.setting, artifact=artifact, mcqa=mcqa, question=question,
         places=tuple(scenario.places or setting.PLACES), max_steps=max(setting.STEPS, 1), seed=seed)))
-    executive = b.AddSystem(Executive(planner_for(name, planning_scene(name)),
-                                      [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
-                                      object_sizes(scenario.objects)))
+    executive = b.AddSystem(executive_for(station))
     b.AddSystem(human)
     instruction = b.AddSystem(ConstantValueSource(AbstractValue.Make(scenario.instruction)))
     _wire(b, sd, planner, executive, human, instruction, station)

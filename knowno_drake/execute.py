@@ -145,22 +145,17 @@ def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
     """Carry out ``actions`` one after another in the station of ``config`` (a
     :class:`station.scenario.StationConfig`) with ``planner`` (default: the station's
     :func:`~planners.motion.planner.planner_for`), until the last is done or one fails."""
-    from planners.motion.planner import planner_for
     from station.builder import build_station
-    from station.layout import planning_scene
-    from knowno_drake.executive import Executive, Robot, connect_to_station, object_sizes
+    from knowno_drake.executive import connect_to_station, executive_for
 
     if not actions:
         raise InputError("nothing to execute: no actions", field="actions")
     t0 = time.perf_counter()
     station = build_station(config)
-    name = station.config.station
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)
     replay = b.AddSystem(ActionReplay(actions))
-    executive = b.AddSystem(Executive(planner or planner_for(name, planning_scene(name)),
-                                      [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
-                                      object_sizes(o.name for o in station.config.objects)))
+    executive = b.AddSystem(executive_for(station, planner))
     b.Connect(replay.GetOutputPort("action"), executive.GetInputPort("action"))
     b.Connect(executive.GetOutputPort("execution_status"), replay.GetInputPort("execution_status"))
     connect_to_station(b, sd, executive, station)

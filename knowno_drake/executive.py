@@ -21,7 +21,8 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from calibration.errors import InputError
 from planners.actions import Observation
-from planners.motion.planner import MotionPlanner, MotionState, Phase
+from planners.motion.planner import MotionPlanner, MotionState, Phase, planner_for
+from station.layout import planning_scene
 from station.objects import get_object
 from knowno_drake.planner_system import ExecutionStatus, PlannedAction
 
@@ -214,6 +215,15 @@ class _Constant:
 def object_sizes(names) -> dict[str, tuple[float, float, float]]:
     """Full extents (x, y, z) of the station's objects, as the motion planner wants them."""
     return {n: _full_extent(get_object(n)) for n in names}
+
+
+def executive_for(station, planner: MotionPlanner | None = None) -> Executive:
+    """The executive of a built station: its arms, its objects' sizes, and ``planner``
+    (default: the station's own, :func:`~planners.motion.planner.planner_for`)."""
+    name = station.config.station
+    return Executive(planner or planner_for(name, planning_scene(name)),
+                     [Robot(r.name, r.home, station.grippers[r.name]) for r in station.robots],
+                     object_sizes(o.name for o in station.config.objects))
 
 
 def connect_to_station(builder, station_system, executive: Executive, station) -> None:
