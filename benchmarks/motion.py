@@ -51,6 +51,7 @@ from planners.motion.timing import retime
 from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import dense_samples
 from station.layout import planning_scene
+from knowno_drake.commands import args as args_
 from knowno_drake.progress import progress_bar
 
 ROBOT = "iiwa_left"
@@ -324,8 +325,8 @@ def merged(out: Path, lines: list[str]) -> list[str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seed", type=int, default=0, help="seed of the problem draw")
-    ap.add_argument("--n", type=int, default=10, help="problems per family")
+    ap.add_argument("--seed", type=args_.seed, default=0, help="seed of the problem draw")
+    ap.add_argument("--n", type=args_.scenario_count, default=10, help="problems per family")
     ap.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="families to run")
     ap.add_argument("--out", type=Path, default=Path("docs/results/bench-motion.txt"), help="summary file")
     ap.add_argument("--freeze", type=Path, help="also write the one-arm problems with SQP's bounds (JSON)")

@@ -33,6 +33,7 @@ from station.layout import planning_scene
 from station.scenario import parse_scenario
 from knowno_drake.episode import state_satisfies
 from knowno_drake.execute import run_actions
+from knowno_drake.commands import args as args_
 from knowno_drake.progress import progress_bar
 
 BLOCKS = ("red block", "green block", "yellow block")
@@ -105,8 +106,8 @@ def bins_line(n: int, results: dict[str, list[dict]]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seed", type=int, default=0, help="seed of the scene draw")
-    ap.add_argument("--n", type=int, default=10, help="scenes per family")
+    ap.add_argument("--seed", type=args_.seed, default=0, help="seed of the scene draw")
+    ap.add_argument("--n", type=args_.scenario_count, default=10, help="scenes per family")
     ap.add_argument("--out", type=Path, default=Path("docs/results/bench-two-arms.txt"), help="summary file")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)

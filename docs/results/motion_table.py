@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from pathlib import Path
 
-from calibration.atomic import atomic_write
+from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -89,9 +90,14 @@ def main(argv=None) -> int:
                     help="benchmarks/two_arms.py output")
     ap.add_argument("--readme", type=Path, default=ROOT / "README.md", help="README to fill")
     args = ap.parse_args(argv)
-    readme = fill(args.readme.read_text(), "motion", table(*parse(args.bench.read_text(), args.bench)), args.readme)
-    readme = fill(readme, "two-arms", two_arms_table(*parse(args.two_arms.read_text(), args.two_arms, "two_arms")),
-                  args.readme)
+    try:
+        readme = fill(read_text(args.readme, "README"), "motion",
+                      table(*parse(read_text(args.bench, "benchmark output"), args.bench)), args.readme)
+        readme = fill(readme, "two-arms", two_arms_table(*parse(read_text(args.two_arms, "benchmark output"),
+                                                                args.two_arms, "two_arms")), args.readme)
+    except InputError as e:
+        print(f"motion_table: {e}", file=sys.stderr)
+        return 2
     with atomic_write(args.readme) as f:
         f.write(readme)
     return 0
