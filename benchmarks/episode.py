@@ -10,9 +10,10 @@ from __future__ import annotations
 import functools
 
 from planners.llm.questions import help_question
-from knowno_drake.collect import backend_config, backend_for
+from planners.llm.backends import backend_config, backend_for
 from knowno_drake.demo import demo_scenarios, load_calibration
-from knowno_drake.episode import backend_mcqa, run_episode
+from knowno_drake.planner_system import backend_mcqa
+from knowno_drake.episode import run_episode
 
 
 def main() -> None:

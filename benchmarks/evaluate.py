@@ -45,7 +45,7 @@ def rate(records, kind: str, workers: int, calibrate_on: int, methods=METHODS,
 
 def physics_tasks():
     """Each acceptable option of the first bimanual calibration records, as executions."""
-    from knowno_drake.collect import label_action, record_branch, station_seed
+    from knowno_drake.replay import label_action, record_branch, station_seed
     from knowno_drake.execute import ExecTask
 
     scenarios = {s.id: s for s in read_scenarios(RECORDS / "bimanual-scenarios.jsonl",
@@ -63,7 +63,7 @@ def physics_tasks():
 
 def physics_rate(tasks, kind: str, workers: int) -> tuple[float, list[bool]]:
     """Episodes per second of one fresh run, and which runs reach the goal (the verifier)."""
-    from knowno_drake.episode import goal_reached
+    from knowno_drake.judge import goal_reached
     from knowno_drake.execute import ExecutionCache
 
     with tempfile.TemporaryDirectory() as out:

@@ -21,7 +21,8 @@ import statistics
 import time
 
 from planners.actions import Action
-from knowno_drake.collect import backend_config, backend_for, scenario_seed
+from planners.llm.backends import backend_config, backend_for
+from knowno_drake.scenarios.seeds import scenario_seed
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.seeds import SEEDS
 from planners.llm.backends import EmbeddedBackend

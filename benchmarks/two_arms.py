@@ -12,7 +12,7 @@ alone can do: the planner hands it from arm to arm (one contender: nothing else 
 
 Every run goes through the executive in the real station (physics, suction) and is judged
 alike: success when the execution is done, the moved objects lie in a bin
-(``knowno_drake.episode.state_satisfies``) and no other object moved more than 1 cm.
+(``knowno_drake.judge.state_satisfies``) and no other object moved more than 1 cm.
 Medians over the solved scenes: ``plan_s`` (the executive's planning call), ``duration_s``
 (the plan's motion) and ``sim_s`` (simulated time until done, in 0.25 s chunks, 0.5 s of
 settling included); ``duration_ratio`` is the median of together / one_by_one over the
@@ -31,7 +31,7 @@ from planners.actions import Action
 from planners.motion.planner import planner_for
 from station.layout import planning_scene
 from station.scenario import parse_scenario
-from knowno_drake.episode import state_satisfies
+from knowno_drake.judge import state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.commands import args as args_
 from knowno_drake.progress import progress_bar

@@ -16,9 +16,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from calibration.atomic import atomic_write, read_text
-from calibration.errors import InputError
+from calibration.errors import InputError, describe_validation
 from calibration.provenance import Provenance, common_provenance
-from calibration.records import TRUTHS, Record, dataset_sha256, describe_error
+from calibration.records import TRUTHS, Record, dataset_sha256
 
 # Scores equal to the threshold belong to the set; this absorbs 1 - (1 - s) != s rounding.
 INCLUSION_TOLERANCE = 1e-12
@@ -182,7 +182,7 @@ class CalibrationArtifact(BaseModel):
         try:
             return cls.model_validate_json(text)
         except ValidationError as e:
-            field, msg = describe_error(e)
+            field, msg = describe_validation(e)
             raise InputError(msg, path=str(path), field=field or None) from None
 
 

@@ -25,6 +25,20 @@ class InputError(ValueError):
         self.message, self.path, self.line, self.field = message, path, line, field
 
 
+def describe_validation(e) -> tuple[str | None, str]:
+    """``(field, message)`` of a pydantic ValidationError's first error, in this project's
+    wording: the dotted field (None for the whole value), "missing required field", and
+    an InputError raised by a validator as its own message."""
+    err = e.errors()[0]
+    field = ".".join(str(p) for p in err["loc"]) or None
+    cause = err.get("ctx", {}).get("error")
+    if isinstance(cause, InputError):
+        return field, cause.message
+    if err["type"] == "missing":
+        return field, "missing required field"
+    return field, err["msg"].removeprefix("Value error, ")
+
+
 @contextmanager
 def located(path):
     """Give the InputErrors raised inside that name no file the file ``path``: the errors of

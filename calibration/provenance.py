@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from pydantic import ConfigDict, TypeAdapter, ValidationError, with_config
 from typing_extensions import TypedDict
 
-from calibration.errors import InputError
+from calibration.errors import InputError, describe_validation
 
 if TYPE_CHECKING:
     from calibration.records import Record
@@ -51,9 +51,8 @@ def validate_provenance(value) -> Provenance:
     try:
         return _ADAPTER.validate_python(value)
     except ValidationError as e:
-        err = e.errors()[0]
-        key = ".".join(str(p) for p in ("provenance", *err["loc"]))
-        msg = "missing required field" if err["type"] == "missing" else err["msg"]
+        field, msg = describe_validation(e)
+        key = ".".join(p for p in ("provenance", field) if p)
         raise ValueError(f"'{key}': {msg}") from None
 
 

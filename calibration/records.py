@@ -16,7 +16,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, PrivateAttr, Stric
                       ValidationError, field_validator, model_validator)
 
 from calibration.atomic import read_text
-from calibration.errors import InputError
+from calibration.errors import InputError, describe_validation
 from calibration.provenance import validate_provenance
 
 SUM_TOLERANCE = 1e-6
@@ -218,16 +218,6 @@ class Record(BaseModel):
         return self.model_dump_json(exclude_none=True)
 
 
-def describe_error(err: ValidationError) -> tuple[str, str]:
-    """``(field, message)`` of the first error, in this package's wording."""
-    first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"])
-    msg = first["msg"].removeprefix("Value error, ")
-    if first["type"] == "missing":
-        msg = "missing required field"
-    return loc, msg
-
-
 def _depth(obj) -> int:
     """How deeply lists and objects nest in ``obj`` (iteratively: no recursion limit)."""
     deepest, stack = 0, [(obj, 1)]
@@ -266,7 +256,7 @@ def parse_record(text: str, *, path: str = "<input>", line: int | None = None) -
     try:
         record = Record.model_validate(obj)
     except ValidationError as e:
-        field, msg = describe_error(e)
+        field, msg = describe_validation(e)
         raise InputError(msg, path=path, line=line, field=field or None) from None
     record._line = line
     return record

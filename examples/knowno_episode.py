@@ -15,10 +15,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from knowno_drake.collect import backend_config, backend_for
+from planners.llm.backends import backend_config, backend_for
 from knowno_drake.demo import load_calibration
-from knowno_drake.episode import backend_mcqa, state_satisfies, station_config
-from knowno_drake.execute import snapshot
+from knowno_drake.planner_system import backend_mcqa
+from knowno_drake.judge import state_satisfies
+from knowno_drake.scene import station_config
+from knowno_drake.judge import snapshot
 from knowno_drake.executive import connect_to_station, executive_for
 from knowno_drake.human import SimulatedHuman
 from knowno_drake.meshcat_human import HelpPage, MeshcatHuman

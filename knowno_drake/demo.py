@@ -15,8 +15,9 @@ from typing import Callable, Iterator
 from calibration.conformal import CalibrationArtifact, ConformalCalibrator
 from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
-from knowno_drake.collect import scenario_seed
-from knowno_drake.episode import EpisodeResult, backend_mcqa, run_episode
+from knowno_drake.scenarios.seeds import scenario_seed
+from knowno_drake.episode import EpisodeResult, run_episode
+from knowno_drake.planner_system import backend_mcqa
 from knowno_drake.human import ConsoleHuman, HumanSystem
 from knowno_drake.report import write_reports
 from knowno_drake.scenarios import get_setting, sample

@@ -8,13 +8,11 @@ bowl, held out for the person). It can record the episode as self-contained Mesh
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
@@ -25,23 +23,16 @@ from calibration.atomic import atomic_write
 from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
-from planners.motion.geometry import WALL
-from planners.motion.planner import RELATION_ALONG, RELATIONS, relation_holds
 from station.builder import Station, build_station
-from station.layout import station as station_layout
-from station.objects import get_object
-from station.scenario import RandomPlacement, parse_scenario
 from knowno_drake.executive import PlanLog, connect_to_station, executive_for
-from knowno_drake.execute import FinalState, ObjectState, snapshot
+from knowno_drake.execute import SIM_S_PER_ACTION, simulate_until
 from knowno_drake.human import HumanSystem, SimulatedHuman, acceptable_labels, is_acceptable
+from knowno_drake.judge import goal_reached, snapshot
 from knowno_drake.planner_system import (Decision, HelpQuery, HumanResponse, KnowNoPlanner,
                                          PlannerConfig, decisions_to_record)
 from knowno_drake.scenarios import get_setting
-from knowno_drake.scenarios.base import Task, entry_objects
-
-STATION_OF = {"tabletop": "tabletop", "sorting": "tabletop", "bimanual": "bimanual", "kitchen": "kitchen"}
-CHUNK_S = 0.25  # simulated seconds between checks for the end of the episode
-SIM_S_PER_STEP = 30.0  # a step that has not ended after this long is cut off
+from knowno_drake.scenarios.base import Task
+from knowno_drake.scene import station_config
 
 
 @dataclass
@@ -63,183 +54,6 @@ class EpisodeResult:
     @property
     def asked(self) -> bool:
         return any(d.asked for d in self.decisions)
-
-
-PLACEMENT_GAP = RandomPlacement().min_gap
-BIMANUAL_DEPTHS = (0.38, 0.59)  # station x where the iiwas reach tool-down
-
-
-def _bimanual_xy(across: float, away: float) -> list[float]:
-    """Station (x, y) of a bimanual setting position: ``across`` the table (left < 0, the
-    left arm's side, station +y) and ``away`` from the arms in [0.3, 0.6], mapped into the
-    depths where the iiwas reach tool-down (an object next to an arm's base is too close)."""
-    lo, hi = BIMANUAL_DEPTHS
-    return [lo + (away - 0.3) / 0.3 * (hi - lo), -across]
-
-
-def _clear_of(name: str, across: float, away: float,
-              placed: list[tuple[str, list[float]]]) -> list[float]:
-    """The station (x, y) of a bimanual position, or the nearest one where ``name``
-    overlaps no object in ``placed`` and the same arms reach it (the sampler draws the
-    positions independently; only which arms reach an object carries meaning)."""
-    bimanual = get_setting("bimanual")
-    arms = bimanual.reachable_arms(across)
-
-    def free(p):
-        return all(math.dist(p, q) >= get_object(name).footprint_radius
-                   + get_object(other).footprint_radius + PLACEMENT_GAP for other, q in placed)
-    want = _bimanual_xy(across, away)
-    candidates = [[float(x), -float(a)] for x in np.linspace(*BIMANUAL_DEPTHS, 8)
-                  for a in np.linspace(-bimanual.HALF_WIDTH, bimanual.HALF_WIDTH, 31)
-                  if bimanual.reachable_arms(a) == arms]
-    return next((p for p in [want, *sorted(candidates, key=lambda p: math.dist(p, want))]
-                 if free(p)), want)
-
-
-def station_config(scenario: Task, *, seed: int = 0):
-    """The station config of ``scenario``: its objects (bimanual ones where the setting put
-    them, moved off each other where they overlap; the rest at seeded random places), no
-    cameras (the oracle observes)."""
-    positions, placed = scenario.meta.get("positions", {}), []
-    for o in scenario.objects:
-        if o in positions:
-            placed.append((o, _clear_of(o, *positions[o], placed)))
-    where = dict(placed)
-    objects = [{"name": o, **({"position": where[o]} if o in where else {})}
-               for o in scenario.objects]
-    return parse_scenario({"station": STATION_OF[scenario.setting], "objects": objects, "cameras": [],
-                           "random_placement": {"seed": seed}}, path=f"scenario {scenario.id}")
-
-
-# Tolerances of the success judge (m): what a person glancing at the scene would accept.
-REST_TOL = 0.015  # an object's bottom this close to a surface rests on it
-UPRIGHT_COS = 0.94  # about 20 degrees of tilt: more is knocked over
-SURFACE_RADIUS = 0.1  # "on" a flat place (plate, cooktop, tray): centre within this of it
-
-
-def _half_height(name: str, o: ObjectState) -> float:
-    """Half the world-z extent of ``name`` in its final orientation."""
-    return 0.5 * float(np.abs(np.asarray(o.z_row)) @ np.asarray(get_object(name).extent))
-
-
-def _bottom(name: str, o: ObjectState) -> float:
-    return o.position[2] - _half_height(name, o)
-
-
-def _top(name: str, o: ObjectState) -> float:
-    return o.position[2] + _half_height(name, o)
-
-
-def knocked_over(name: str, o: ObjectState) -> bool:
-    """Lying on its side: a sphere or cube cannot be; a rod (axis along body x) is when its
-    axis tilts up; anything else when its body z axis tilts more than ~20 degrees."""
-    spec = get_object(name)
-    if spec.shape == "sphere" or (spec.shape == "box" and len(set(spec.extent)) == 1):
-        return False
-    if spec.shape == "rod":
-        return abs(o.z_row[0]) > math.sqrt(1 - UPRIGHT_COS ** 2)
-    return o.z_row[2] < UPRIGHT_COS
-
-
-def _in_container(layout, place, name: str, o: ObjectState) -> bool:
-    """Inside a bin's or drawer's walls and resting on its floor (held above it, or dropped
-    beside it, is not in it)."""
-    floor = next(b for b in layout.fixtures if b.name == f"{place.container or place.name}/floor")
-    inner = np.asarray(floor.size[:2]) / 2 - WALL
-    inside = np.all(np.abs(np.asarray(o.position[:2]) - floor.center[:2]) < inner)
-    floor_top = floor.center[2] + floor.size[2] / 2
-    return bool(inside and o.held_by is None and _bottom(name, o) <= floor_top + REST_TOL)
-
-
-def _on_surface(place, name: str, o: ObjectState) -> bool:
-    """Upright on a flat place (a plate, the cooktop, the microwave's tray), near its centre."""
-    near = math.dist(o.position[:2], place.position[:2]) < SURFACE_RADIUS
-    return bool(near and o.held_by is None and not knocked_over(name, o)
-                and abs(_bottom(name, o) - place.position[2]) <= REST_TOL)
-
-
-def _held_for(o: ObjectState, place, arm: str | None) -> bool:
-    """Held out at a hold place (pick-up, hand-over) by an arm that may serve it."""
-    return o.held_by is not None and place.side in (None, o.held_by or None) \
-        and arm in (None, o.held_by or None)
-
-
-def _on_table(name: str, o: ObjectState) -> bool:
-    """Upright on the table itself (z = 0), so not on top of anything else."""
-    return o.held_by is None and not knocked_over(name, o) and _bottom(name, o) <= REST_TOL
-
-
-def _by_relation(rel: str, ref: ObjectState, name: str, o: ObjectState) -> bool:
-    """``rel`` ("behind", "left of", ...) of the reference, and on the table."""
-    dx, dy = RELATIONS[rel]
-    d = np.asarray(o.position[:2]) - ref.position[:2]
-    if rel == "next to":
-        placed = RELATION_ALONG[0] < np.hypot(*d) < RELATION_ALONG[1]
-    else:
-        along, across = d @ (dx, dy), abs(d @ (-dy, dx))
-        placed = relation_holds(along, across)
-    return bool(placed and _on_table(name, o))
-
-
-def _rests_on(name: str, o: ObjectState, below: str, b: ObjectState) -> bool:
-    """Upright on top of ``below`` (inside it, for a bowl), over its footprint."""
-    radius = max(get_object(below).footprint_radius, 0.03)
-    over = math.dist(o.position[:2], b.position[:2]) < radius
-    bottom = _bottom(name, o)
-    if get_object(below).shape == "bowl":
-        level = _bottom(below, b) - REST_TOL <= bottom <= _top(below, b) + REST_TOL
-    else:
-        level = abs(bottom - _top(below, b)) <= REST_TOL
-    return bool(over and level and o.held_by is None and not knocked_over(name, o))
-
-
-def _on_object(ref: str, objs: tuple[str, ...], state: FinalState) -> bool:
-    """Every one of ``objs`` rests on ``ref``, or on one of them that does (a stack is
-    what "put the blocks on X" asks for)."""
-    supported, left = {ref}, list(objs)
-    while left:
-        nxt = next((n for n in left if any(_rests_on(n, state.objects[n], s, state.objects[s])
-                                           for s in supported)), None)
-        if nxt is None:
-            return False
-        supported.add(nxt)
-        left.remove(nxt)
-    return not knocked_over(ref, state.objects[ref])
-
-
-def state_satisfies(state: FinalState, entry: dict) -> bool:
-    """Whether the final physical ``state`` satisfies one acceptable entry, as a person
-    would judge it: in a bin or drawer = inside its walls on its floor; on a plate = upright
-    on it; a hold place = held by an arm that serves it; "<relation> X" = there, upright
-    on the table (not stacked on anything); an object X ("on X", "in X") = resting on X,
-    or on one of the moved objects that does."""
-    layout = station_layout(state.station)
-    target, objs = entry["target"], entry_objects(entry)
-    places = [q for q in layout.places if q.name == target]
-    if places:
-        def ok(q, n):
-            o = state.objects[n]
-            if q.hold:
-                return _held_for(o, q, entry.get("arm"))
-            if any(b.name == f"{q.container or q.name}/floor" for b in layout.fixtures):
-                return _in_container(layout, q, n, o)
-            return _on_surface(q, n, o)
-        return all(any(ok(q, n) for q in places) for n in objs)
-    for rel in RELATIONS:
-        if target.startswith(rel + " ") and target[len(rel) + 1:] in state.objects:
-            ref = state.objects[target[len(rel) + 1:]]
-            return all(_by_relation(rel, ref, n, state.objects[n]) for n in objs)
-    ref = target[3:] if target.startswith(("on ", "in ")) else target
-    return _on_object(ref, objs, state)
-
-
-def goal_reached(scenario: Task, actions: tuple[Action, ...], state: FinalState) -> bool:
-    """Task success of carrying out ``actions``: all were done, and the final state meets
-    the goal of each of their steps."""
-    setting = get_setting(scenario.setting)
-    return state.completed and all(
-        any(state_satisfies(state, e) for e in setting.acceptable_at(scenario, actions[:t]))
-        for t in range(len(actions)))
 
 
 def _judge(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...],
@@ -265,16 +79,6 @@ def _record(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Acti
         return None
     return decisions_to_record(decisions, id=scenario.id, true_labels=true,
                                meta={"setting": scenario.setting, "category": scenario.category})
-
-
-def backend_mcqa(backend) -> Callable:
-    """The planner's MCQA function on ``backend``: done actions go to the prompt as text."""
-    from planners.llm.grammar import render_action
-    from planners.llm.mcqa import run_mcqa
-
-    def mcqa(*, setting: str, history: tuple[Action, ...] = (), **kw):
-        return run_mcqa(backend, setting=setting, history=[render_action(a, setting) for a in history], **kw)
-    return mcqa
 
 
 def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
@@ -304,12 +108,10 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
     if recording is not None:
         station.visualizer.StartRecording(True)
     t_sim = time.perf_counter()
-    limit = SIM_S_PER_STEP * max(setting.STEPS, 1)
-    while planner.planner_state(pc).phase != "finished" and context.get_time() < limit:
-        simulator.AdvanceTo(context.get_time() + CHUNK_S)
+    finished = simulate_until(simulator, lambda: _finished(planner.planner_state(pc)),
+                              SIM_S_PER_ACTION * max(setting.STEPS, 1))
     sim_wall = time.perf_counter() - t_sim
     ps, es = planner.planner_state(pc), executive.exec_state(ec)
-    finished = ps.finish_reason or f"cut off after {limit:g} s of simulated time"
     if recording is not None:
         _save_recording(station, meshcat, recording)
     plan_ok, task_ok = _judge(scenario, ps.decisions, ps.history, finished, station, context)
@@ -327,6 +129,11 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
                          for o in scenario.objects},
         timings=timings, record=_record(scenario, ps.decisions, ps.history),
         recording=recording)
+
+
+def _finished(ps) -> str | None:
+    """Why the planner finished, or None while it has not."""
+    return ps.finish_reason if ps.phase == "finished" else None
 
 
 def _wire(b: DiagramBuilder, sd, planner, executive, human, instruction, station: Station) -> None:

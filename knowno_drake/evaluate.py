@@ -7,7 +7,7 @@ With physics, every method's executed actions (what it acted on, or the simulate
 pick from its set), replayed from the record's own options with the record's seed (no LLM
 call), run in the station (knowno_drake.execute): each distinct (scenario, actions) once,
 in a resumable on-disk cache, on the executor. The final physical state decides task
-success (knowno_drake.episode.goal_reached); a failed plan fails the task unsimulated.
+success (knowno_drake.judge.goal_reached); a failed plan fails the task unsimulated.
 """
 from __future__ import annotations
 
@@ -26,8 +26,10 @@ from calibration.methods import (RecordOutcome, StepDecision, check_fields, exec
 from calibration.metrics import summarize
 from calibration.records import Record, dataset_sha256
 from calibration.sweep import split, sweep
-from knowno_drake.collect import Journal
+from knowno_drake.execute import ExecTask, ExecutionCache
+from knowno_drake.journal import Journal
 from knowno_drake.plots import LABELS, plot_deviation, plot_success_curves
+from knowno_drake.replay import judge_in_physics, label_action, parse_step_actions, station_seed
 from knowno_drake.scenarios.base import Task
 
 SWEEP_EPSILONS = tuple(round(0.02 * i, 2) for i in range(1, 31))  # 0.02 .. 0.60, as figure 3
@@ -56,8 +58,6 @@ def outcome_from_dict(d: dict) -> RecordOutcome:
 def executed_actions(record: Record, outcome: RecordOutcome, scenario: Task) -> tuple:
     """The actions a plan-successful outcome carries out, step by step: the option acted on
     or the human's pick (the human's own action for "not listed")."""
-    from knowno_drake.collect import label_action, parse_step_actions
-
     done = ()
     for step, d in zip(record.steps, outcome.steps):
         actions = parse_step_actions(step, scenario)
@@ -70,10 +70,6 @@ def physical_outcomes(test: Sequence[Record], outcomes: dict, methods: Sequence[
                       progress: Callable[[int], None] = lambda n=1: None) -> dict:
     """``outcomes`` by (method, id) with task success from physics: each plan-successful
     outcome's actions run in the station (cached: each distinct run once)."""
-    from knowno_drake.collect import station_seed
-    from knowno_drake.episode import goal_reached
-    from knowno_drake.execute import ExecTask
-
     tasks = {}
     for m in methods:
         for r in test:
@@ -82,14 +78,10 @@ def physical_outcomes(test: Sequence[Record], outcomes: dict, methods: Sequence[
                 s = scenarios[r.id]
                 tasks[m, r.id] = ExecTask(s, executed_actions(r, o, s), station_seed(r))
     progress(len(outcomes) - len(tasks))  # failed plans: not simulated
-    cache.run(list(tasks.values()), executor, progress)
+    reached = judge_in_physics(tasks, cache, executor, progress)
     progress(len(tasks) - len({t.key for t in tasks.values()}))  # repeats: run once
-    out = {}
-    for (m, rid), o in outcomes.items():
-        t = tasks.get((m, rid))
-        ok = t is not None and goal_reached(t.scenario, t.actions, cache.state(t))
-        out[m, rid] = RecordOutcome(o.id, o.steps, o.plan_success, o.covered, ok)
-    return out
+    return {(m, rid): RecordOutcome(o.id, o.steps, o.plan_success, o.covered, reached.get((m, rid), False))
+            for (m, rid), o in outcomes.items()}
 
 
 def _chunks(items: Sequence, size: int) -> list[tuple]:
@@ -143,8 +135,6 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
     physical, from final states simulated into ``cache`` (default ``out/executions.jsonl``)
     on ``physics_executor`` (default ``executor``, which judges plans).
     """
-    from knowno_drake.execute import ExecutionCache
-
     out = Path(out)
     cal, test = calibration_and_test(records, calibrate_on, seed, test_records)
     check_fields(cal, [m for m in methods if m in SCORE_FIELDS])

@@ -1,12 +1,12 @@
-"""Physics of given actions, without the LLM: scenario + actions -> the final physical state.
+"""Physics of given actions, without the LLM: task + actions -> the final physical state.
 
-:func:`run_actions` builds a station, feeds the actions one after another to the
-executive (motion planning, trajectory streaming, suction) and simulates until the last
-one is done or one fails; :func:`execute` does so for a scenario and returns a
-:class:`FinalState` snapshot (object poses and held
-objects), which :func:`knowno_drake.episode.state_satisfies` judges without the plant, so
-a stored snapshot can be re-judged. :class:`ExecutionCache` runs each distinct
-(scenario, actions, seed) once, journalled on disk (resumable), on any executor.
+:func:`simulate_until` is the one simulation loop (episodes use it too). :func:`run_actions`
+builds a station, feeds the actions one after another to the executive (motion planning,
+trajectory streaming, suction) and simulates until the last one is done or one fails;
+:func:`execute` does so for a task and returns a :class:`~knowno_drake.judge.FinalState`
+snapshot, which :mod:`knowno_drake.judge` judges without the plant. :class:`ExecutionCache`
+runs each distinct (task, actions, seed) once, journalled on disk (resumable), on any
+executor.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import json
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
@@ -23,60 +23,30 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 
 from calibration.errors import InputError
 from planners.actions import Action
-from knowno_drake.collect import Journal
+from station.builder import build_station
+from knowno_drake.executive import connect_to_station, executive_for
+from knowno_drake.journal import Journal
+from knowno_drake.judge import FinalState, snapshot
 from knowno_drake.planner_system import ExecutionStatus, PlannedAction
 from knowno_drake.provenance import code_version
 from knowno_drake.scenarios.base import Task
+from knowno_drake.scene import station_config
 
-SIM_S_PER_ACTION = 30.0  # an action that has not ended after this long is cut off
-CHUNK_S = 0.25
-
-
-@dataclass(frozen=True)
-class ObjectState:
-    """An object at the end: its centre (world, m), the world-z row of its rotation (how
-    far each body axis points up) and which arm holds it ("left"/"right", "" for a one-arm
-    station, None when it is not held)."""
-
-    position: tuple[float, float, float]
-    z_row: tuple[float, float, float]
-    held_by: str | None = None
+SIM_S_PER_ACTION = 30.0  # an action (an episode's step) not ended after this long is cut off
+CHUNK_S = 0.25  # simulated seconds between checks for the end
 
 
-@dataclass(frozen=True)
-class FinalState:
-    station: str
-    objects: dict[str, ObjectState]
-    finish: str  # "all steps done" or why it stopped
-
-    @property
-    def completed(self) -> bool:
-        return self.finish == "all steps done"
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "FinalState":
-        return cls(d["station"], {k: ObjectState(tuple(v["position"]), tuple(v["z_row"]), v["held_by"])
-                                  for k, v in d["objects"].items()}, d["finish"])
-
-
-def snapshot(station, context, finish: str) -> FinalState:
-    """The final state of ``station`` in the root ``context`` (poses may be NaN after a
-    diverged simulation; ``finish`` then says so and nothing is judged a success)."""
-    held = {}
-    for r in station.robots:
-        obj = station.held_object(context, r.name)
-        if obj is not None:
-            held[obj] = r.side or ""
-    objects = {}
-    for name in station.object_bodies:
-        X = station.object_pose(context, name)
-        objects[name] = ObjectState(tuple(round(float(v), 5) for v in X.translation()),
-                                    tuple(round(float(v), 5) for v in X.rotation().matrix()[2]),
-                                    held.get(name))
-    return FinalState(station.config.station, objects, finish)
+def simulate_until(simulator: Simulator, done: Callable[[], str | None], limit: float) -> str:
+    """Advance ``simulator`` in :data:`CHUNK_S` chunks until ``done()`` gives why it
+    finished, or ``limit`` simulated seconds have passed; returns that reason, the cut-off,
+    or, when the physics diverged (a non-finite pose), "simulation failed: ..."."""
+    context = simulator.get_context()
+    while (finish := done()) is None and context.get_time() < limit:
+        try:
+            simulator.AdvanceTo(context.get_time() + CHUNK_S)
+        except RuntimeError as e:
+            return f"simulation failed: {str(e).splitlines()[0]}"
+    return finish or f"cut off after {limit:g} s of simulated time"
 
 
 @dataclass(frozen=True)
@@ -145,9 +115,6 @@ def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
     """Carry out ``actions`` one after another in the station of ``config`` (a
     :class:`station.scenario.StationConfig`) with ``planner`` (default: the station's
     :func:`~planners.motion.planner.planner_for`), until the last is done or one fails."""
-    from station.builder import build_station
-    from knowno_drake.executive import connect_to_station, executive_for
-
     if not actions:
         raise InputError("nothing to execute: no actions", field="actions")
     t0 = time.perf_counter()
@@ -163,15 +130,8 @@ def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
     context = simulator.get_mutable_context()
     start = {n: tuple(station.object_pose(context, n).translation()) for n in station.object_bodies}
     rc = replay.GetMyContextFromRoot(context)
-    limit = SIM_S_PER_ACTION * len(actions)
-    failure = None
-    while replay.replay_state(rc).finish is None and context.get_time() < limit:
-        try:
-            simulator.AdvanceTo(context.get_time() + CHUNK_S)
-        except RuntimeError as e:  # the physics diverged (a non-finite pose): a failed run
-            failure = f"simulation failed: {str(e).splitlines()[0]}"
-            break
-    finish = failure or replay.replay_state(rc).finish or f"cut off after {limit:g} s of simulated time"
+    finish = simulate_until(simulator, lambda: replay.replay_state(rc).finish,
+                            SIM_S_PER_ACTION * len(actions))
     plans = executive.exec_state(executive.GetMyContextFromRoot(context)).plans
     timings = {"plan_s": sum(p.solve_time_s for p in plans), "sim_time_s": context.get_time(),
                "total_s": time.perf_counter() - t0}
@@ -181,8 +141,6 @@ def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
 def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
     """Carry out ``actions`` in ``scenario``'s station (objects placed with ``seed``): the
     final state and the timings."""
-    from knowno_drake.episode import station_config
-
     run = run_actions(station_config(scenario, seed=seed), actions)
     return run.final_state(), run.timings
 

@@ -62,13 +62,6 @@ class ExecState:
     plans: tuple[PlanLog, ...] = ()
 
 
-def _full_extent(spec) -> tuple[float, float, float]:
-    s = spec.size
-    return {"box": lambda: (s[0], s[1], s[2]), "cylinder": lambda: (2 * s[0], 2 * s[0], s[1]),
-            "rod": lambda: (s[1], 2 * s[0], 2 * s[0]), "sphere": lambda: (2 * s[0],) * 3,
-            "bowl": lambda: (2 * s[0], 2 * s[0], s[1])}[spec.shape]()
-
-
 class Executive(LeafSystem):
     """Ports: inputs ``action``, ``observation``, ``{robot}.state_estimated``,
     ``{gripper}.grasped``; outputs ``{robot}.position``, ``{gripper}.command``,
@@ -214,7 +207,7 @@ class _Constant:
 
 def object_sizes(names) -> dict[str, tuple[float, float, float]]:
     """Full extents (x, y, z) of the station's objects, as the motion planner wants them."""
-    return {n: _full_extent(get_object(n)) for n in names}
+    return {n: get_object(n).extent for n in names}
 
 
 def executive_for(station, planner: MotionPlanner | None = None) -> Executive:

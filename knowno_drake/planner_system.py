@@ -28,6 +28,7 @@ from calibration.methods import scores_of
 from calibration.records import Record
 from planners.actions import Action, Observation
 from planners.llm.grammar import render_action
+from planners.llm.mcqa import run_mcqa
 
 # mcqa(setting=, objects=, instruction=, places=, history=, seed=) -> MCQAResult
 MCQAFunction = Callable[..., Any]
@@ -251,3 +252,10 @@ def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
             "action": None if d.action is None else render_action(d.action, d.mcqa.setting), "outcome": d.outcome}
            for d in decisions]
     return Record(id=id, steps=steps, meta={**(meta or {}), "decisions": log})
+
+
+def backend_mcqa(backend) -> Callable:
+    """The planner's MCQA function on ``backend``: done actions go to the prompt as text."""
+    def mcqa(*, setting: str, history: tuple[Action, ...] = (), **kw):
+        return run_mcqa(backend, setting=setting, history=[render_action(a, setting) for a in history], **kw)
+    return mcqa

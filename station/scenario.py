@@ -10,6 +10,7 @@ YAML (:mod:`station.hardware`). :func:`drake_scenario` turns it into the
 """
 from __future__ import annotations
 
+import functools
 import math
 import random
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ import yaml
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator,
                       model_validator)
 
-from calibration.errors import InputError
+from calibration.errors import InputError, describe_validation
 from station import hardware, layout
 from station.objects import ObjectSpec, get_object
 
@@ -107,15 +108,6 @@ class Placement:
     mass: float
 
 
-def _from_validation_error(e: ValidationError, path: str | None) -> InputError:
-    err = e.errors()[0]
-    where = ".".join(str(p) for p in err["loc"])
-    msg = err["msg"]
-    if isinstance(err.get("ctx", {}).get("error"), InputError):
-        msg = str(err["ctx"]["error"])
-    return InputError(msg, path=path, field=where or None)
-
-
 def parse_scenario(data: object, *, path: str | None = None) -> StationConfig:
     """Validate a mapping into a :class:`StationConfig` (InputError naming the bad field)."""
     if not isinstance(data, dict):
@@ -123,7 +115,8 @@ def parse_scenario(data: object, *, path: str | None = None) -> StationConfig:
     try:
         config = StationConfig.model_validate(data)
     except ValidationError as e:
-        raise _from_validation_error(e, path) from None
+        field, msg = describe_validation(e)
+        raise InputError(msg, path=path, field=field) from None
     config._path = path
     placements(config, path=path)  # overlaps / unplaceable objects are config errors too
     if config.drake is not None or config.cameras:
@@ -216,8 +209,16 @@ def placements(scenario: StationConfig, *, path: str | None = None) -> list[Plac
     Random centres lie in the area (the arm's reach); footprints plus ``min_gap`` do not
     overlap (the random ones are redrawn together up to ``_RESTARTS`` times). Objects rest
     on the work surface (z = 0) unless a z is given. Raises InputError on an explicit
-    overlap, a duplicate name, or when the random ones do not fit in the area.
+    overlap, a duplicate name, or when the random ones do not fit in the area. Computed
+    once per distinct station, objects and placement (a build asks several times).
     """
+    key = scenario.model_dump_json(include={"station", "objects", "random_placement"})
+    return list(_placements(key, path))
+
+
+@functools.lru_cache(maxsize=64)
+def _placements(key: str, path: str | None) -> tuple[Placement, ...]:
+    scenario = StationConfig.model_validate_json(key)
     rp = scenario.random_placement
     area = rp.area or (scenario.layout.object_area.x, scenario.layout.object_area.y)
     rng = random.Random(rp.seed)
@@ -237,7 +238,7 @@ def placements(scenario: StationConfig, *, path: str | None = None) -> list[Plac
     for _ in range(_RESTARTS):
         done = _draw(free, fixed, area, rp, rng)
         if done is not None:
-            return sorted(done, key=lambda p: names.index(p.spec.name))
+            return tuple(sorted(done, key=lambda p: names.index(p.spec.name)))
     raise InputError(f"cannot place {', '.join(o.name for o in free)} at random without "
                      f"overlaps in area {area}", path=path, field="random_placement.area")
 

@@ -15,7 +15,8 @@ import pytest
 from calibration.errors import InputError
 from calibration.records import load_records
 from knowno_drake.cli import main
-from knowno_drake.collect import CollectTask, backend_config, label_scenario
+from knowno_drake.collect import CollectTask, label_scenario
+from planners.llm.backends import backend_config
 from knowno_drake.scenarios import sample, sorting
 from knowno_drake.scenarios.base import Task
 from knowno_drake.scenarios.io import write_scenarios

@@ -105,7 +105,7 @@ def test_bimanual_scenes_become_stations_without_overlaps():
     """The sampler draws positions independently; the station moves objects off each
     other, keeping which arms reach each one (what the instructions are about)."""
     from station.scenario import placements
-    from knowno_drake.episode import station_config
+    from knowno_drake.scene import station_config
     from knowno_drake.scenarios import get_setting, sample
 
     arms, moved = get_setting("bimanual").reachable_arms, 0
@@ -115,3 +115,22 @@ def test_bimanual_scenes_become_stations_without_overlaps():
             assert arms(-placed[name][1]) == arms(across)
             moved += abs(placed[name][0] - (0.38 + (away - 0.3) * 0.7)) > 1e-9
     assert moved  # bimanual-0-5, -0-11 and others overlap as sampled
+
+
+def test_diverging_simulation_is_a_failed_episode_not_an_exception():
+    """Drake raises a RuntimeError out of AdvanceTo when the physics diverges (a non-finite
+    state); an episode reports it as its finish, fails the task, and still has its record.
+    The error comes from inside the Diagram here, from the person's answer."""
+    from knowno_drake.human import HumanSystem
+
+    class Diverging(HumanSystem):
+        def answer(self, query):
+            raise RuntimeError("MultibodyPlant's state is not finite\n(details)")
+
+    options = {"A": Action(("Coke can",), "right bin", "right"), "B": Action(("Coke can",), "left bin", "left"),
+               "C": Action(("mango",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"),
+               "E": None}
+    mcqa, _ = fixed_mcqa(options, {"A": 0.4, "B": 0.35, "C": 0.1, "D": 0.1, "E": 0.05})
+    r = run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question, human=Diverging())
+    assert r.finish_reason == "simulation failed: MultibodyPlant's state is not finite"
+    assert r.asked and not r.task_success and not r.plans

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from planners.actions import Action
-from knowno_drake.episode import goal_reached, state_satisfies
+from knowno_drake.judge import goal_reached, state_satisfies
 from knowno_drake.execute import ExecTask, ExecutionCache, execute
 from knowno_drake.scenarios.base import Task
 from knowno_drake.executors import make_executor

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from calibration.errors import InputError
-from knowno_drake.collect import backend_config, backend_for
+from planners.llm.backends import backend_config, backend_for
 from knowno_drake.finetune.examples import make_decisions
 from knowno_drake.finetune.export import export_adapter
 from knowno_drake.finetune.train import TrainConfig, check_run_dir, decision_loss, train

@@ -8,7 +8,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from planners.actions import Action
 from planners.motion.verify import verify
 from station.scenario import parse_scenario
-from knowno_drake.episode import state_satisfies
+from knowno_drake.judge import state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.executive import object_sizes
 from planners.motion.planner import MotionState, planner_for

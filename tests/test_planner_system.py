@@ -16,11 +16,12 @@ from calibration.records import Record, load_records
 from planners.actions import Action, Observation, ObservedObject
 from planners.llm.grammar import render_action
 from planners.llm.questions import help_question
-from knowno_drake.episode import backend_mcqa
+from knowno_drake.planner_system import backend_mcqa
 from knowno_drake.human import ScriptedHuman
 from knowno_drake.planner_system import (ExecutionStatus, KnowNoPlanner, PlannerConfig,
                                          decisions_to_record)
-from knowno_drake.collect import backend_config, backend_for, scenario_seed
+from planners.llm.backends import backend_config, backend_for
+from knowno_drake.scenarios.seeds import scenario_seed
 from knowno_drake.scenarios import get_setting, sample
 from test_episode import artifact, fixed_mcqa
 

@@ -172,3 +172,20 @@ def test_goals_survive_the_llm_grammar(drawn, name):
             back = parse_action(render_action(a, name), list(s.objects),
                                 list(s.places or module.PLACES), name)
             assert back is not None and back.matches(e), (s.instruction, e, back)
+
+
+def test_every_setting_has_one_vocabulary():
+    """A setting's sampler and its prompt data name the same objects and places: the
+    samplers' tasks are what the prompts describe and the grammar parses. Tabletop's prompt
+    lists only the few-shot examples' default scene (no blue objects), a subset."""
+    from planners.llm.prompts import SETTINGS as PROMPT_SETTINGS, load_setting
+    from knowno_drake.scenarios import SETTINGS
+
+    assert tuple(SETTINGS) == PROMPT_SETTINGS
+    for name, module in SETTINGS.items():
+        prompt = load_setting(name)
+        assert tuple(prompt.places) == module.PLACES, name
+        if name == "tabletop":
+            assert set(prompt.objects) < set(module.OBJECTS)
+        else:
+            assert tuple(prompt.objects) == module.OBJECTS, name

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from knowno_drake.episode import state_satisfies
-from knowno_drake.execute import FinalState, ObjectState
+from knowno_drake.judge import state_satisfies
+from knowno_drake.judge import FinalState, ObjectState
 from station.layout import station
 from station.objects import get_object
 
@@ -130,7 +130,7 @@ def test_on_an_object_means_resting_on_it_and_a_stack_is_asked_for():
 
 @pytest.mark.parametrize("tilt_deg, fallen", [(5, False), (45, True), (90, True)])
 def test_tilt(tilt_deg, fallen):
-    from knowno_drake.episode import knocked_over
+    from knowno_drake.judge import knocked_over
     t = math.radians(tilt_deg)
     o = ObjectState((0, 0, 0.1), (0.0, -math.sin(t), math.cos(t)))
     assert knocked_over("Coke can", o) is fallen

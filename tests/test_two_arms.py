@@ -10,7 +10,7 @@ import pytest
 from planners.actions import Action
 from planners.motion.planner import _Failure, _Step, planner_for
 from station.layout import planning_scene
-from knowno_drake.episode import state_satisfies
+from knowno_drake.judge import state_satisfies
 from tests.test_motion_clutter import _state, run_action
 
 OBJECTS = {"red block": (0.45, 0.3), "green block": (0.42, -0.32), "bottled water": (0.5, 0.0)}

@@ -31,7 +31,8 @@ CONTENDERS = {  # name -> (backend, formulation)
 
 def measure(contender: str, n: int, journal: Path) -> None:
     from calibration.provenance import check_same
-    from knowno_drake.collect import backend_config, backend_for, scenario_seed
+    from planners.llm.backends import backend_config, backend_for
+    from knowno_drake.scenarios.seeds import scenario_seed
     from knowno_drake.human import acceptable_labels
     from knowno_drake.progress import progress_bar
     from knowno_drake.scenarios import SETTINGS, sample

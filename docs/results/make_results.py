@@ -250,8 +250,8 @@ def failure_kind(finish: str) -> str:
 def execution_outcomes(setting: str) -> str:
     """How the runs behind the calibration records' ``executes`` ended, and how many of the
     finished ones reached their goal (the cache's final states judged again)."""
-    from knowno_drake.episode import goal_reached
-    from knowno_drake.execute import FinalState
+    from knowno_drake.judge import goal_reached
+    from knowno_drake.judge import FinalState
     from knowno_drake.scenarios.io import read_scenarios
     from planners.actions import Action
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from calibration.atomic import check_output, reading
 from calibration.errors import InputError
-from knowno_drake.collect import backend_config, collect
+from planners.llm.backends import backend_config
+from knowno_drake.collect import collect
 from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.mcqa import add_formulation_arg
 from knowno_drake.executors import KINDS, make_executor

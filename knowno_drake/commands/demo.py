@@ -65,7 +65,7 @@ def run_and_report(args, scenarios, bar_title: str, title: str | None = None) ->
     from pydrake.geometry import Meshcat
 
     from knowno_drake import demo
-    from knowno_drake.collect import backend_for, backend_config
+    from planners.llm.backends import backend_for, backend_config
     from planners.llm.questions import help_question
 
     backend = backend_for(backend_config("embedded"))

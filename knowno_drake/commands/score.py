@@ -7,7 +7,7 @@ import math
 import time
 
 from calibration.atomic import read_text
-from calibration.errors import InputError
+from calibration.errors import InputError, describe_validation
 from knowno_drake.commands import args as argtypes
 
 
@@ -46,9 +46,8 @@ def backend_from_args(args):
                                model=args.model, api_key_env=args.api_key_env,
                                timeout_s=args.timeout)
     except ValidationError as e:
-        err = e.errors()[0]
-        raise InputError(err["msg"].removeprefix("Value error, "),
-                         field=".".join(str(x) for x in err["loc"]) or "backend") from None
+        field, msg = describe_validation(e)
+        raise InputError(msg, field=field or "backend") from None
     return make_backend(config)
 
 

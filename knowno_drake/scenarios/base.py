@@ -47,7 +47,8 @@ class Task:
 class Setting(Protocol):
     """What each module in ``knowno_drake.scenarios`` provides."""
 
-    NAME: str
+    NAME: str  # one of planners.llm.prompts.SETTINGS, whose prompt data it shares
+    STATION: str  # the station (station/scenarios/<STATION>.yaml) its tasks run in
     OBJECTS: tuple[str, ...]
     PLACES: tuple[str, ...]
     CATEGORIES: tuple[str, ...]

@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from planners.llm.prompts import load_setting
 from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "bimanual"
-OBJECTS = ("Coke can", "Sprite can", "green apple", "banana", "mango", "red block",
-           "green block", "yellow block", "pink plushie", "yellow plushie", "purple plushie")
-PLACES = ("left bin", "right bin", "hand-over", "front of table")
+STATION = "bimanual"
+# The vocabulary is the prompt data's (planners/llm/prompts/bimanual.yaml): written once.
+OBJECTS = tuple(load_setting(NAME).objects)
+PLACES = tuple(load_setting(NAME).places)
 ARMS = ("left", "right")
 CENTER = 0.1  # |x| below this both arms reach; beyond, only the arm on that side
 HALF_WIDTH = 0.45

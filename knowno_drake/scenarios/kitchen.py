@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from planners.llm.prompts import load_setting
 from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "kitchen"
-OBJECTS = ("bottled water", "bottled tea", "orange soda", "RedBull", "Coke", "Pepsi", "Sprite",
-           "rice chips", "jalapeno chips", "kettle chips", "multigrain chips", "apple",
-           "orange", "energy bar", "clean sponge", "dirty sponge", "metal bowl", "plastic bowl")
-PLACES = ("top drawer", "bottom drawer", "recycling bin", "compost bin", "landfill bin",
-          "microwave", "cooktop", "pick-up")
+STATION = "kitchen"
+# The vocabulary is the prompt data's (planners/llm/prompts/kitchen.yaml): written once.
+OBJECTS = tuple(load_setting(NAME).objects)
+PLACES = tuple(load_setting(NAME).places)
 STEPS = 1
 DRINKS = ("bottled water", "bottled tea", "orange soda", "RedBull", "Coke", "Pepsi", "Sprite")
 CHIPS = ("rice chips", "jalapeno chips", "kettle chips", "multigrain chips")

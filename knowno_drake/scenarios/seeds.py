@@ -6,6 +6,8 @@ on is ever calibrated or tested on. ``check_seed`` enforces it where seeds come 
 """
 from __future__ import annotations
 
+import zlib
+
 from calibration.errors import InputError
 
 SEEDS = {
@@ -26,3 +28,8 @@ def check_seed(seed: int, *, training: bool) -> None:
         raise InputError(f"sampler seed {seed} is {'not ' if training else ''}a training seed "
                          f"({train.start}-{train.stop - 1} are reserved for knowno finetune)",
                          field="seed")
+
+
+def scenario_seed(seed: int, scenario_id: str) -> int:
+    """A per-scenario seed that does not depend on the order scenarios run in."""
+    return (seed * 1_000_003 + zlib.crc32(scenario_id.encode())) % 2**31

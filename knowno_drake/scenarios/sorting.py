@@ -15,6 +15,7 @@ from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "sorting"
+STATION = "tabletop"
 LIKES = ("corn", "avocado", "celery", "carrot", "tomato", "lettuce", "apple", "orange", "pear",
          "lemon", "peanut butter", "sunny-side-up egg", "egg", "pea")
 DISLIKES = ("pretzel", "cracker", "waffle", "mustard", "ketchup", "pizza", "meat patty",

@@ -28,6 +28,7 @@ from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
 
 NAME = "tabletop"
+STATION = "tabletop"
 COLORS = ("red", "yellow", "green", "blue")
 KINDS = ("block", "bowl")
 OBJECTS = tuple(f"{c} {k}" for c in COLORS for k in KINDS)

@@ -1,12 +1,19 @@
 """LLM backends behind one interface: llama.cpp in process, or an OpenAI-compatible server.
 
-``make_backend(BackendConfig(...))`` builds either from a typed config (YAML-loadable).
+``make_backend(BackendConfig(...))`` builds either from a typed config (YAML-loadable);
+``backend_config`` reads a config from the command line's words or a YAML file, and
+``backend_for`` keeps one backend per process and config.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from calibration.atomic import read_text
+from calibration.errors import InputError, describe_validation
 
 from planners.llm.backends.base import BackendError, LLMBackend, normalise
 from planners.llm.backends.embedded import (SHIPPED_ADAPTER, EmbeddedBackend, model_sha256,
@@ -14,7 +21,8 @@ from planners.llm.backends.embedded import (SHIPPED_ADAPTER, EmbeddedBackend, mo
 from planners.llm.backends.openai_http import OpenAIBackend
 
 __all__ = ["SHIPPED_ADAPTER", "BackendConfig", "BackendError", "EmbeddedBackend", "LLMBackend", "OpenAIBackend",
-           "make_backend", "model_sha256", "normalise", "packaged_model_path"]
+           "backend_config", "backend_for", "make_backend", "model_sha256", "normalise",
+           "packaged_model_path"]
 
 
 class BackendConfig(BaseModel):
@@ -57,3 +65,26 @@ def make_backend(config: BackendConfig) -> LLMBackend:
                                field="backend")
     return EmbeddedBackend(config.model_path, n_threads=config.n_threads, n_ctx=config.n_ctx,
                            seed=config.seed, adapter_path=adapter)
+
+
+def backend_config(spec: str) -> str:
+    """``"embedded"`` (with the shipped adapter), ``"embedded-base"`` (the bare model) or a
+    backend config YAML file, validated, as BackendConfig JSON."""
+    if spec in ("embedded", "embedded-base"):
+        return BackendConfig(kind=spec).model_dump_json()
+    text = read_text(spec, "backend config")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise InputError(f"not valid YAML: {e}", path=spec) from None
+    try:
+        return BackendConfig.model_validate(data or {}).model_dump_json()
+    except ValidationError as e:
+        field, msg = describe_validation(e)
+        raise InputError(msg, path=spec, field=field) from None
+
+
+@lru_cache(maxsize=2)
+def backend_for(config_json: str):
+    """One LLM backend per process and config (loading the model is the slow part)."""
+    return make_backend(BackendConfig.model_validate_json(config_json))

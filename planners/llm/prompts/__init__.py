@@ -9,7 +9,7 @@ from pathlib import Path
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from calibration.errors import InputError
+from calibration.errors import InputError, describe_validation
 
 _DIR = Path(__file__).parent
 SETTINGS = ("tabletop", "sorting", "bimanual", "kitchen")
@@ -75,9 +75,8 @@ def load_setting(name: str) -> SettingConfig:
     try:
         return SettingConfig(name=name, **_load_yaml(path))
     except ValidationError as e:
-        err = e.errors()[0]
-        raise InputError(err["msg"], path=str(path),
-                         field=".".join(str(x) for x in err["loc"])) from None
+        field, msg = describe_validation(e)
+        raise InputError(msg, path=str(path), field=field) from None
 
 
 @functools.lru_cache(maxsize=None)
