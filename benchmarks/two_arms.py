@@ -82,7 +82,7 @@ def run(scene: dict, action: Action, together: bool = True) -> dict:
                              "objects": [{"name": n, **placed} for n, placed in scene.items()]})
     out = run_actions(config, [action], planner=planner_for("bimanual", planning_scene("bimanual"), together=together))
     ok = (out.finish == "all steps done"
-          and state_satisfies(out.final_state(), {"object": list(action.objects), "target": action.target})
+          and state_satisfies(out.final_state(), action.to_entry())
           and all(out.moved(n) < MOVED_TOL for n in scene if n not in action.objects))
     plan = out.plans[-1]
     return {"ok": ok, "plan_s": plan.solve_time_s, "duration_s": plan.duration_s,

@@ -145,10 +145,6 @@ def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[Final
     return run.final_state(), run.timings
 
 
-def action_key(action: Action) -> dict:
-    return {"objects": list(action.objects), "target": action.target, "arm": action.arm}
-
-
 @dataclass(frozen=True)
 class ExecTask:
     """One distinct execution: picklable for executors."""
@@ -160,7 +156,7 @@ class ExecTask:
     @property
     def key(self) -> str:
         text = json.dumps({"scenario": self.scenario.to_dict(), "seed": self.seed,
-                           "actions": [action_key(a) for a in self.actions]}, sort_keys=True)
+                           "actions": [a.to_dict() for a in self.actions]}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -168,7 +164,7 @@ def run_task(task: ExecTask) -> dict:
     """A journal line's content for ``task`` (top level: runs in worker processes)."""
     state, timings = execute(task.scenario, task.actions, task.seed)
     return {"key": task.key, "id": task.scenario.id, "seed": task.seed,
-            "actions": [action_key(a) for a in task.actions], "state": state.to_dict(),
+            "actions": [a.to_dict() for a in task.actions], "state": state.to_dict(),
             "timings": timings, "code": code_version()}
 
 

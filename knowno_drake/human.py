@@ -23,13 +23,6 @@ from knowno_drake.planner_system import HelpQuery, HumanResponse
 TYPED_MAX = 200  # characters of a typed action
 
 
-def entry_action(entry: dict) -> Action:
-    """The action an ``acceptable`` entry of a scenario file describes."""
-    objs = entry["object"]
-    return Action(objects=(objs,) if isinstance(objs, str) else tuple(objs),
-                  target=entry["target"], arm=entry.get("arm"))
-
-
 def is_acceptable(action: Action | None, acceptable: Sequence[dict]) -> bool:
     return action is not None and any(action.matches(e) for e in acceptable)
 
@@ -48,7 +41,7 @@ def simulated_choice(query: HelpQuery, acceptable: Sequence[dict]) -> HumanRespo
     for label in query.ranked:
         if label in true:
             if label == query.not_listed:
-                return HumanResponse(query.id, label=label, action=entry_action(acceptable[0]))
+                return HumanResponse(query.id, label=label, action=Action.from_entry(acceptable[0]))
             return HumanResponse(query.id, label=label)
     return HumanResponse(query.id, halt=True)
 

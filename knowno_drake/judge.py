@@ -11,13 +11,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from planners.actions import Action
+from planners.actions import RELATIONS, Action, Target, entry_objects
 from planners.motion.geometry import WALL
-from planners.motion.planner import RELATION_ALONG, RELATIONS, relation_holds
 from station.layout import station as station_layout
 from station.objects import get_object
 from knowno_drake.scenarios import get_setting
-from knowno_drake.scenarios.base import Task, entry_objects
+from knowno_drake.scenarios.base import Task
 
 
 @dataclass(frozen=True)
@@ -127,13 +126,7 @@ def _on_table(name: str, o: ObjectState) -> bool:
 
 def _by_relation(rel: str, ref: ObjectState, name: str, o: ObjectState) -> bool:
     """``rel`` ("behind", "left of", ...) of the reference, and on the table."""
-    dx, dy = RELATIONS[rel]
-    d = np.asarray(o.position[:2]) - ref.position[:2]
-    if rel == "next to":
-        placed = RELATION_ALONG[0] < np.hypot(*d) < RELATION_ALONG[1]
-    else:
-        along, across = d @ (dx, dy), abs(d @ (-dy, dx))
-        placed = relation_holds(along, across)
+    placed = RELATIONS[rel].holds(np.asarray(o.position[:2]) - ref.position[:2])
     return bool(placed and _on_table(name, o))
 
 
@@ -170,8 +163,9 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
     on the table (not stacked on anything); an object X ("on X", "in X") = resting on X,
     or on one of the moved objects that does."""
     layout = station_layout(state.station)
-    target, objs = entry["target"], entry_objects(entry)
-    places = [q for q in layout.places if q.name == target]
+    objs = entry_objects(entry)
+    target = Target.parse(entry["target"], {q.name for q in layout.places})
+    places = [q for q in layout.places if q.name == target.place]
     if places:
         def ok(q, n):
             o = state.objects[n]
@@ -181,12 +175,10 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
                 return _in_container(layout, q, n, o)
             return _on_surface(q, n, o)
         return all(any(ok(q, n) for q in places) for n in objs)
-    for rel in RELATIONS:
-        if target.startswith(rel + " ") and target[len(rel) + 1:] in state.objects:
-            ref = state.objects[target[len(rel) + 1:]]
-            return all(_by_relation(rel, ref, n, state.objects[n]) for n in objs)
-    ref = target[3:] if target.startswith(("on ", "in ")) else target
-    return _on_object(ref, objs, state)
+    if target.relation is not None and target.reference in state.objects:
+        ref = state.objects[target.reference]
+        return all(_by_relation(target.relation, ref, n, state.objects[n]) for n in objs)
+    return _on_object(target.reference, objs, state)
 
 
 def goal_reached(scenario: Task, actions: tuple[Action, ...], state: FinalState) -> bool:

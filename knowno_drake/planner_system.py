@@ -229,8 +229,7 @@ def _answer_text(resp: HumanResponse | None, setting: str) -> str | None:
 
 def step_actions(actions: dict[str, Action | None]) -> dict[str, dict | None]:
     """Each label's action as record data (calibration.records.StepAction), None where none."""
-    return {k: None if a is None else {"objects": list(a.objects), "target": a.target, "arm": a.arm}
-            for k, a in actions.items()}
+    return {k: None if a is None else a.to_dict() for k, a in actions.items()}
 
 
 def record_step(result, true: list[str]) -> dict:

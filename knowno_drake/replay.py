@@ -10,9 +10,10 @@ from collections.abc import Callable, Hashable
 
 from calibration.errors import InputError
 from calibration.records import Record
+from planners.actions import Action
 from planners.llm.grammar import parse_action
 from knowno_drake.execute import ExecTask, ExecutionCache
-from knowno_drake.human import acceptable_labels, entry_action
+from knowno_drake.human import acceptable_labels
 from knowno_drake.judge import goal_reached
 from knowno_drake.scenarios import SETTINGS
 from knowno_drake.scenarios.base import Task
@@ -48,7 +49,7 @@ def record_branch(record: Record, scenario: Task) -> list[tuple[dict, tuple]]:
 
 def _human_action(scenario: Task, done: tuple):
     """What the simulated human states when "not listed" is the truth (appendix A4)."""
-    return entry_action(SETTINGS[scenario.setting].acceptable_at(scenario, done)[0])
+    return Action.from_entry(SETTINGS[scenario.setting].acceptable_at(scenario, done)[0])
 
 
 def label_action(step, actions: dict, label: str, scenario: Task, done: tuple):

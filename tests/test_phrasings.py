@@ -8,7 +8,7 @@ from string import Formatter
 import pytest
 
 from knowno_drake.scenarios import SETTINGS, phrasings, sample, tabletop
-from knowno_drake.scenarios.base import entry_objects
+from planners.actions import entry_objects
 from knowno_drake.scenarios.phrasings import HELDOUT, HELDOUT_TEMPLATES, PHRASINGS, heldout
 
 N = 400

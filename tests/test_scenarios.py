@@ -9,9 +9,8 @@ from scipy.stats import chisquare
 
 from calibration.errors import InputError
 from knowno_drake.scenarios import SETTINGS, bimanual, kitchen, sample, sorting, tabletop
-from knowno_drake.scenarios.base import entry_objects
 from knowno_drake.scenarios.io import parse_scenario, read_scenarios, write_scenarios
-from planners.actions import Action
+from planners.actions import Action, entry_objects
 from planners.llm.grammar import parse_action, render_action
 
 N = 1600

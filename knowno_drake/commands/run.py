@@ -73,7 +73,7 @@ def scene_scenario(args):
         if a is None:
             raise InputError(f"{text!r} is not an action in this scene (objects: {', '.join(objects)}; "
                              f"places: {', '.join(module.PLACES) or 'the objects'})", field="--accept")
-        acceptable.append({"object": list(a.objects), "target": a.target, **({"arm": a.arm} if a.arm else {})})
+        acceptable.append(a.to_entry())
     if args.interactive == "simulated" and not acceptable:
         raise InputError("the simulated person needs to know what you would accept", field="--accept")
     return Task(id="run", setting=args.station, objects=objects, instruction=args.instruction,

@@ -16,10 +16,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from knowno_drake.human import entry_action, is_acceptable
+from knowno_drake.human import is_acceptable
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.phrasings import heldout
 from knowno_drake.scenarios.seeds import check_seed
+from planners.actions import Action
 from planners.llm.grammar import parse_action, render_action
 from planners.llm.option_scores import option_prompt
 from planners.llm.options import N_OPTIONS, candidate_actions
@@ -47,7 +48,7 @@ def decisions_for(scenario, rng: np.random.Generator) -> Decision:
         acceptable = module.acceptable_at(scenario, done)
         if not acceptable:
             break
-        done = done + (entry_action(acceptable[int(rng.integers(len(acceptable)))]),)
+        done = done + (Action.from_entry(acceptable[int(rng.integers(len(acceptable)))]),)
     history = [render_action(a, cfg.name) for a in done]
     acceptable = module.acceptable_at(scenario, done)
     candidates = candidate_actions(cfg, scenario.instruction, objects, places, history)

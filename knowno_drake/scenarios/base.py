@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from calibration.errors import InputError
-from planners.actions import RELATIONS, Action
+from planners.actions import ON_OR_IN, RELATIONS, Action, Target, entry_objects
 
 Entry = dict  # {"object": str | [str, ...], "target": str, "arm"?: "left" | "right"}
 
@@ -59,17 +59,10 @@ class Setting(Protocol):
     def acceptable_at(self, scenario: Task, done: tuple[Action, ...]) -> list[Entry]: ...
 
 
-def entry_objects(entry: Entry) -> tuple[str, ...]:
-    objs = entry["object"]
-    return (objs,) if isinstance(objs, str) else tuple(objs)
-
-
 def known_target(target: str, places: tuple[str, ...], objects: tuple[str, ...]) -> bool:
     """A target is a place of the setting, a scene object, or "<relation> <scene object>"."""
-    if target in places or target in objects:
-        return True
-    return any(target.startswith(rel + " ") and target[len(rel) + 1:] in objects
-               for rel in RELATIONS)
+    t = Target.parse(target, places)
+    return t.place is not None or t.reference in objects
 
 
 def check_entry(entry, *, vocabulary: tuple[str, ...], places: tuple[str, ...],
@@ -92,7 +85,7 @@ def check_entry(entry, *, vocabulary: tuple[str, ...], places: tuple[str, ...],
                              field="acceptable.object", **where)
     if not isinstance(entry["target"], str) or not known_target(entry["target"], places, objects):
         raise InputError(f"unknown target {entry['target']!r} (places: {', '.join(places)}; "
-                         f"or '<relation> <object>' with relations {', '.join(RELATIONS)})",
+                         f"or '<relation> <object>' with relations {', '.join((*ON_OR_IN, *RELATIONS))})",
                          field="acceptable.target", **where)
     if entry.get("arm") not in (None, "left", "right"):
         raise InputError(f"arm must be 'left' or 'right', got {entry['arm']!r}",

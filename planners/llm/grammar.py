@@ -11,18 +11,12 @@ import itertools
 import re
 from typing import Sequence
 
-from planners.actions import Action
+from planners.actions import RELATIONS, Action, Target
 from planners.llm.prompts import SettingConfig, load_setting
 
-# Spatial relations as they appear in text (articles removed), mapped to the Action target
-# relation; "in"/"on" style relations name the target itself.
-_SPATIAL = (
-    (re.compile(r"(?:to )?left of$"), "left of"),
-    (re.compile(r"(?:to )?right of$"), "right of"),
-    (re.compile(r"(?:in |to |at )?front of$"), "front of"),
-    (re.compile(r"(?:behind|(?:to |at )?back of)$"), "behind"),
-    (re.compile(r"(?:next to|near|beside|close to)$"), "next to"),
-)
+# Spatial relations as they appear in text (articles removed), read with each relation's
+# own words; "in"/"on" style words name the target itself.
+_SPATIAL = tuple((re.compile(rf"{r.words}$"), name) for name, r in RELATIONS.items())
 _PLAIN = re.compile(r"(?:on top of|onto|on|into|inside|in|to)$")
 _ARM = re.compile(r"\b(left|right) (?:arm|hand|gripper)\b")
 _NEGATION = re.compile(r"\b(?:not|don't|dont|never|no|none|nothing|without)\b")
@@ -125,11 +119,9 @@ def render_action(action: Action, setting: str) -> str:
     template = cfg.render.get(action.target)
     if template:
         return template.format(what=what, arm=arm)
-    for rel in ("left of", "right of", "front of", "behind", "next to"):
-        if action.target.startswith(rel + " "):
-            phrase = {"left of": "to the left of", "right of": "to the right of",
-                      "front of": "in front of"}.get(rel, rel)
-            return f"put {what} {phrase} the {action.target[len(rel) + 1:]}{arm}"
+    target = Target.parse(action.target, cfg.places)
+    if target.relation is not None:
+        return f"put {what} {RELATIONS[target.relation].phrase} the {target.reference}{arm}"
     prep = "on" if any(w in action.target for w in cfg.surfaces) else "in"
     return f"put {what} {prep} the {action.target}{arm}"
 

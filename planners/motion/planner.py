@@ -16,7 +16,8 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from calibration.errors import InputError
-from planners.actions import Action
+from planners.actions import (RELATION_ACROSS, RELATION_ALONG, RELATIONS, Action, Target,
+                              relation_holds)
 from planners.motion.dual import plan_dual, verify_robots
 from planners.motion.geometry import WALL, Box, Place
 from planners.motion.ik import EETarget, solve_ik
@@ -30,16 +31,6 @@ REASONS = ("ok", "unreachable", "ik_infeasible", "not_converged", "verification_
 PREGRASP = 0.12  # m above the grasp point
 LIFT = 0.12  # m lifted straight up after grasping
 RELATION_OFFSET = 0.12  # m from the reference object for "left of X" etc.
-RELATIONS = {"left of": (0, 1), "right of": (0, -1), "front of": (-1, 0), "behind": (1, 0), "next to": (0, 1)}
-# Where "<relation> X" holds: centre 4-35 cm from X's along the relation, and less across it
-# than along it, at most 12 cm (two bowls fit side by side there).
-RELATION_ALONG = (0.04, 0.35)
-RELATION_ACROSS = 0.12
-
-
-def relation_holds(along: float, across: float) -> bool:
-    """Whether an offset ``along`` / ``across`` (m) a relation's direction from its reference is there."""
-    return RELATION_ALONG[0] < along < RELATION_ALONG[1] and abs(across) < min(RELATION_ACROSS, along)
 SETTLE_S = 0.4  # s held still over a bin or drawer before the drop
 SPOT_GAP = 0.012  # m kept between a placed object's footprint and any other object's
 SPOT_STEP = 0.04  # m between the candidate spots tried around a place
@@ -249,7 +240,7 @@ class MotionPlanner:
         """The place (object bottom position) that ``target`` means for ``side``'s robot; a
         place on a surface or next to an object is the free spot nearest to its nominal
         point (so two objects sent to the same place are put side by side, not stacked)."""
-        places = self._places(target)
+        places, goal = self._places(target), Target.parse(target, {p.name for p in self.scene.places})
         if places:
             match = [p for p in places if p.side in (None, side)]
             if not match:
@@ -261,20 +252,19 @@ class MotionPlanner:
                 return self._free_spot(place, state, moved, self._drop_spots(place, state, moved))
             spots = [np.asarray(place.position[:2]) + SPOT_STEP * np.array(ij) for ij in [(0, 0)] + _ring(1) + _ring(2)]
             return self._free_spot(place, state, moved, spots)
-        for rel, (dx, dy) in RELATIONS.items():
-            if target.startswith(rel + " "):
-                ref = target[len(rel) + 1:]
-                c, sz = state.position(ref), state.size(ref)
-                off = RELATION_OFFSET + 0.5 * max(sz[0], sz[1])
-                # Where the relation holds, nearest the nominal offset first, then across it.
-                lo, hi = RELATION_ALONG
-                alongs = sorted(np.arange(lo + SPOT_GAP, hi - SPOT_GAP + 1e-9, SPOT_STEP / 2), key=lambda a: abs(a - off))
-                reach = RELATION_ACROSS - SPOT_GAP
-                acrosses = sorted(np.arange(-reach, reach + 1e-9, SPOT_STEP / 2), key=abs)
-                spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses
-                         if relation_holds(a, abs(b) + SPOT_GAP)]
-                return self._free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
-        ref = target[3:] if target.startswith("on ") or target.startswith("in ") else target
+        ref = goal.reference
+        if goal.relation is not None:
+            dx, dy = RELATIONS[goal.relation].direction
+            c, sz = state.position(ref), state.size(ref)
+            off = RELATION_OFFSET + 0.5 * max(sz[0], sz[1])
+            # Where the relation holds, nearest the nominal offset first, then across it.
+            lo, hi = RELATION_ALONG
+            alongs = sorted(np.arange(lo + SPOT_GAP, hi - SPOT_GAP + 1e-9, SPOT_STEP / 2), key=lambda a: abs(a - off))
+            reach = RELATION_ACROSS - SPOT_GAP
+            acrosses = sorted(np.arange(-reach, reach + 1e-9, SPOT_STEP / 2), key=abs)
+            spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses
+                     if relation_holds(a, abs(b) + SPOT_GAP)]
+            return self._free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
         if ref in state.object_poses and ref != moved:
             # On top of the stack there: what an earlier object of the action was put on it.
             c, sz = state.position(ref), state.size(ref)
