@@ -26,7 +26,7 @@ from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
 from planners.motion.geometry import WALL
-from planners.motion.planner import RELATION_ALONG, RELATIONS, relation_holds
+from planners.motion.targets import RELATION_ALONG, RELATIONS, relation_holds
 from station.builder import Station, build_station
 from station.layout import station as station_layout
 from station.objects import get_object

@@ -21,7 +21,9 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from calibration.errors import InputError
 from planners.actions import Observation
-from planners.motion.planner import MotionPlanner, MotionState, Phase, planner_for
+from planners.motion.planner import MotionPlanner, planner_for
+from planners.motion.results import Phase
+from planners.motion.state import MotionState
 from station.layout import planning_scene
 from station.objects import get_object
 from knowno_drake.planner_system import ExecutionStatus, PlannedAction

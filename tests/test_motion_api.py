@@ -4,7 +4,9 @@ import pytest
 
 from calibration.errors import InputError
 from planners.actions import Action
-from planners.motion.planner import SPOT_GAP, MotionState, planner_for
+from planners.motion.planner import planner_for
+from planners.motion.state import MotionState
+from planners.motion.targets import SPOT_GAP, resolve_target
 from station.layout import STATIONS, planning_scene, station
 
 
@@ -65,10 +67,10 @@ def test_a_second_object_sent_to_the_same_relation_goes_to_a_free_spot():
     planner = planner_for("tabletop", planning_scene("tabletop"))
     sizes = {"red bowl": (0.14, 0.14, 0.05), "red block": (0.04, 0.04, 0.04), "green block": (0.04, 0.04, 0.04)}
     state = MotionState({}, {"red bowl": (0.45, 0.0, 0.025), "red block": (0.35, -0.2, 0.02)}, sizes)
-    first = planner.resolve_target("left of red bowl", state, "red block", None)
+    first = resolve_target(planner.scene, "left of red bowl", state, "red block", None)
     state = MotionState({}, {**state.object_poses, "red block": (*first.position[:2], 0.02),
                              "green block": (0.35, 0.2, 0.02)}, sizes)
-    second = planner.resolve_target("left of red bowl", state, "green block", None)
+    second = resolve_target(planner.scene, "left of red bowl", state, "green block", None)
     gap = np.hypot(*np.subtract(second.position[:2], first.position[:2]))
     assert gap >= 2 * np.hypot(0.02, 0.02) + SPOT_GAP  # footprints apart, not stacked
     d = np.subtract(second.position[:2], (0.45, 0.0))
@@ -117,7 +119,7 @@ def test_no_free_spot_for_a_relation_is_blocked():
     assert not result.success and result.reason == "blocked", result.solver_stats
     free = MotionState({}, {n: p for n, p in state.object_poses.items() if n == "red block" or n == "red bowl"},
                        sizes, round=state.round)
-    spot = planner.resolve_target("left of red block", free, "red bowl", None)
+    spot = resolve_target(planner.scene, "left of red block", free, "red bowl", None)
     assert free.clearance("red block", spot.position[:2], 0.07) >= SPOT_GAP
 
 
@@ -142,7 +144,7 @@ def test_a_second_object_put_on_an_object_goes_on_top_of_the_first():
     result = planner.plan(Action(("red block", "blue block"), "green block"), state)
     assert result.success, result.solver_stats
     on_first = MotionState({}, {**state.object_poses, "red block": (0.5, 0.0, 0.06)}, sizes)
-    assert planner.resolve_target("green block", on_first, "blue block", None).position[2] == pytest.approx(0.08)
+    assert resolve_target(planner.scene, "green block", on_first, "blue block", None).position[2] == pytest.approx(0.08)
 
 
 def test_round_objects_are_cylinders_in_the_planning_scene():

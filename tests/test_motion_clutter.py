@@ -11,7 +11,8 @@ from station.scenario import parse_scenario
 from knowno_drake.episode import state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.executive import object_sizes
-from planners.motion.planner import MotionState, planner_for
+from planners.motion.planner import planner_for
+from planners.motion.state import MotionState
 from station.objects import get_object
 from station.layout import planning_scene
 

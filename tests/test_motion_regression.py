@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from planners.actions import Action
-from planners.motion.planner import MotionState, planner_for
+from planners.motion.planner import planner_for
+from planners.motion.state import MotionState
 from planners.motion.verify import verify_plan
 from station.layout import planning_scene
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from planners.actions import Action
-from planners.motion.planner import _Failure, _Step, planner_for
+from planners.motion.planner import _Step, planner_for
+from planners.motion.results import PlanFailure
 from station.layout import planning_scene
 from knowno_drake.episode import state_satisfies
 from tests.test_motion_clutter import _state, run_action
@@ -81,7 +82,7 @@ def test_straight_moves_taken_together_are_verified_together(planner, gap, ok):
         stage, _ = planner._stage(steps, q, {"phases": []})
         assert [p.start for p in stage] == [0.0, 0.0]
     else:
-        with pytest.raises(_Failure, match="together: collision .*iiwa_left.*iiwa_right"):
+        with pytest.raises(PlanFailure, match="together: collision .*iiwa_left.*iiwa_right"):
             planner._stage(steps, q, {"phases": []})
 
 

@@ -4,7 +4,8 @@ bimanual iiwa7 arms, IK-based suction pick-and-place for the UR5, dense verifica
 Entry points::
 
     from station.layout import planning_scene          # or build a PlanningScene yourself
-    from planners.motion.planner import planner_for, MotionState
+    from planners.motion.planner import planner_for
+    from planners.motion.state import MotionState
     planner = planner_for("bimanual", planning_scene("bimanual"))
     result = planner.plan(Action(("apple",), "left bin"), MotionState(q, object_poses, object_sizes))
 
@@ -12,7 +13,7 @@ Entry points::
 (7 for an iiwa, 6 for the UR5; a missing robot is at its home); ``object_poses`` maps names
 to the object's centre (xyz or a RigidTransform); ``object_sizes`` to full extents (m).
 
-Trajectory format (``PlanResult.trajectories``): a list of :class:`planner.Phase`. Each phase has ``name`` (approach, descend, lift, transfer, place or settle
+Trajectory format (``PlanResult.trajectories``): a list of :class:`results.Phase`. Each phase has ``name`` (approach, descend, lift, transfer, place or settle
 before a drop, retreat),
 ``robot`` (the model instance whose ``{robot}.position`` port it drives), ``trajectory`` (a
 Drake Trajectory of that robot's joint positions, plant joint order, time from 0 to

@@ -9,163 +9,34 @@ while carried. Every phase is retimed time-optimally (:mod:`planners.motion.timi
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
+from pydrake.trajectories import PiecewisePolynomial
 
 from calibration.errors import InputError
 from planners.actions import Action
 from planners.motion.dual import plan_dual, verify_robots
-from planners.motion.geometry import WALL, Box, Place
 from planners.motion.ik import EETarget, solve_ik
+from planners.motion.results import Phase, PlanFailure, PlanResult, end_configuration, robot_rows
 from planners.motion.scene import HELD_GEOMETRY, HeldObject, PlanningScene
 from planners.motion.segments import HOLD_TOL, straight_segment
+from planners.motion.state import MotionState
+from planners.motion.targets import placed, resolve_target, tool_goal
 from planners.motion.timing import NEAR_TABLE_EE_SPEED, retime
 from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import dense_samples, verify
 
-REASONS = ("ok", "unreachable", "ik_infeasible", "not_converged", "verification_failed", "blocked")
 PREGRASP = 0.12  # m above the grasp point
 LIFT = 0.12  # m lifted straight up after grasping
-RELATION_OFFSET = 0.12  # m from the reference object for "left of X" etc.
-RELATIONS = {"left of": (0, 1), "right of": (0, -1), "front of": (-1, 0), "behind": (1, 0), "next to": (0, 1)}
-# Where "<relation> X" holds: centre 4-35 cm from X's along the relation, and less across it
-# than along it, at most 12 cm (two bowls fit side by side there).
-RELATION_ALONG = (0.04, 0.35)
-RELATION_ACROSS = 0.12
-
-
-def relation_holds(along: float, across: float) -> bool:
-    """Whether an offset ``along`` / ``across`` (m) a relation's direction from its reference is there."""
-    return RELATION_ALONG[0] < along < RELATION_ALONG[1] and abs(across) < min(RELATION_ACROSS, along)
 SETTLE_S = 0.4  # s held still over a bin or drawer before the drop
-SPOT_GAP = 0.012  # m kept between a placed object's footprint and any other object's
-SPOT_STEP = 0.04  # m between the candidate spots tried around a place
 GRASP_CLEARANCE = 0.005  # m kept from everything at a grasp (its fingertips are 1 cm above the table)
 FINGER_GAP = 0.11  # m between the iiwa hand's rigid fingers
 SIDE_BELOW_TOP = 0.03  # m under an object's top where a side grasp holds it (the arm stays off the table)
 SIDE_LIFT = 0.02  # m an object grasped from the side is raised while backing out
 HANDS_APART = 0.12  # m between two hands' grasps on one object (their palms are 5 cm thick)
 HANDOVER_END = 0.015  # m from an object's end to a hand-over grasp
-
-
-@dataclass(frozen=True)
-class MotionState:
-    """The world as the motion planner needs it: joint positions per robot, object centres
-    (world xyz, or a RigidTransform whose yaw is the object's), full object sizes (x, y, z)
-    in metres along the object's axes, where a suction cup seals on each object from
-    above (world xyz; its top when not given) and which objects are round seen from above
-    (cylinders, spheres, bowls: their footprint is a circle, not their box)."""
-
-    q: dict[str, np.ndarray]
-    object_poses: dict[str, object]
-    object_sizes: dict[str, tuple[float, float, float]] = field(default_factory=dict)
-    suction_points: dict[str, tuple[float, float, float]] = field(default_factory=dict)
-    round: frozenset[str] = frozenset()
-
-    def position(self, name: str) -> np.ndarray:
-        if name not in self.object_poses:
-            raise InputError(f"unknown object {name!r}; the state has {sorted(self.object_poses)}", field="objects")
-        pose = self.object_poses[name]
-        return np.asarray(pose.translation() if isinstance(pose, RigidTransform) else pose, dtype=float).reshape(3)
-
-    def size(self, name: str) -> np.ndarray:
-        if name not in self.object_sizes:
-            raise InputError(f"no size for object {name!r} in the state", field="object_sizes")
-        return np.asarray(self.object_sizes[name], dtype=float).reshape(3)
-
-    def validate(self) -> None:
-        """InputError for a non-finite pose or a size that is not three positive numbers."""
-        for name in self.object_poses:
-            if not np.all(np.isfinite(self.position(name))):
-                raise InputError(f"object {name!r} has a non-finite pose", field="object_poses")
-            size = self.size(name)
-            if not np.all(np.isfinite(size)) or np.any(size <= 0):
-                raise InputError(f"object {name!r} has size {size.tolist()}; expected three positive extents",
-                                 field="object_sizes")
-
-    def yaw(self, name: str) -> float:
-        pose = self.object_poses[name]
-        return float(RollPitchYaw(pose.rotation()).yaw_angle()) if isinstance(pose, RigidTransform) else 0.0
-
-    def boxes(self, exclude: tuple[str, ...] = ()) -> tuple[Box, ...]:
-        """Every object but ``exclude`` as an obstacle of its full extent at its pose (a
-        cylinder if round, else a box)."""
-        return tuple(Box(f"object {n}", tuple(self.size(n)), tuple(self.position(n)), self.yaw(n), round=n in self.round)
-                     for n in sorted(self.object_poses) if n not in exclude)
-
-    def suction_point(self, name: str) -> np.ndarray:
-        if name in self.suction_points:
-            return np.asarray(self.suction_points[name], dtype=float).reshape(3)
-        return self.position(name) + [0.0, 0.0, self.size(name)[2] / 2]
-
-    def moved(self, name: str, center, yaw: float) -> "MotionState":
-        """The state with object ``name``'s centre at ``center`` and its yaw ``yaw`` (after a place)."""
-        center = np.asarray(center, dtype=float)
-        points = dict(self.suction_points)
-        if name in points:
-            points[name] = tuple(self.suction_point(name) - self.position(name) + center)
-        return MotionState(self.q, {**self.object_poses, name: RigidTransform(RollPitchYaw(0, 0, yaw), center)},
-                           self.object_sizes, points, self.round)
-
-    def clearance(self, name: str, p, radius: float) -> float:
-        """How far a circle of ``radius`` at xy ``p`` is from object ``name``'s footprint (its
-        circle if round, else its box at its yaw); negative when they overlap."""
-        c, half = self.position(name)[:2], self.size(name)[:2] / 2
-        if name in self.round:
-            return float(np.linalg.norm(np.asarray(p) - c) - half[0] - radius)
-        yaw = self.yaw(name)
-        rot = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
-        return float(np.linalg.norm(np.maximum(np.abs(rot @ (np.asarray(p) - c)) - half, 0.0)) - radius)
-
-
-@dataclass
-class Phase:
-    """One segment of a plan: ``trajectory`` over ``robot``'s joints (time starts at 0);
-    ``gripper`` is the grasp (iiwa) or suction (UR5) command held during the phase."""
-
-    name: str
-    robot: str
-    trajectory: object
-    gripper: bool
-    held: HeldObject | None = None
-    ee_path_length: float = 0.0
-    start: float = 0.0  # s from the plan's start (another robot's phase may run meanwhile)
-
-    @property
-    def end(self) -> float:
-        return self.start + self.trajectory.end_time()
-
-
-@dataclass
-class PlanResult:
-    success: bool
-    reason: str
-    trajectories: list[Phase]
-    solve_time_s: float
-    solver_stats: dict
-    robot: str | None = None
-
-    @property
-    def duration(self) -> float:
-        return max((p.end for p in self.trajectories), default=0.0)
-
-    @property
-    def ee_path_length(self) -> float:
-        return sum(p.ee_path_length for p in self.trajectories)
-
-
-def _ring(k: int) -> list[tuple[int, int]]:
-    """The grid offsets at Chebyshev distance ``k`` from the origin."""
-    return [(i, j) for i in range(-k, k + 1) for j in range(-k, k + 1) if max(abs(i), abs(j)) == k]
-
-
-class _Failure(Exception):
-    def __init__(self, reason: str, detail: str):
-        super().__init__(detail)
-        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -210,14 +81,6 @@ class _Together:
         return _Together([(sl, traj.MakeDerivative()) for sl, traj in self._parts], np.zeros_like(self._q))
 
 
-def _robot_rows(traj, sl: slice):
-    """``traj`` restricted to the joints in ``sl``."""
-    if isinstance(traj, BsplineTrajectory):
-        ctrl = [c[sl] for c in traj.control_points()]
-        return BsplineTrajectory(traj.basis(), ctrl)
-    return traj.Block(sl.start, 0, sl.stop - sl.start, 1)
-
-
 class MotionPlanner:
     """Shared pick-move-place logic; subclasses choose the grasp point and the robots."""
 
@@ -240,82 +103,6 @@ class MotionPlanner:
     def side_approaches(self, robot: str, state: MotionState, obj: str) -> list[np.ndarray]:
         """Horizontal directions ``robot`` may grasp ``obj`` from the side along (none: top-down only)."""
         return []
-
-    # -- targets --------------------------------------------------------------------------
-    def _places(self, name: str) -> list[Place]:
-        return [p for p in self.scene.places if p.name == name]
-
-    def resolve_target(self, target: str, state: MotionState, moved: str, side: str | None) -> Place:
-        """The place (object bottom position) that ``target`` means for ``side``'s robot; a
-        place on a surface or next to an object is the free spot nearest to its nominal
-        point (so two objects sent to the same place are put side by side, not stacked)."""
-        places = self._places(target)
-        if places:
-            match = [p for p in places if p.side in (None, side)]
-            if not match:
-                raise _Failure("unreachable", f"{target!r} is not on the {side} arm's side")
-            place = match[0]
-            if place.hold:
-                return place
-            if place.release_height > 0:
-                return self._free_spot(place, state, moved, self._drop_spots(place, state, moved))
-            spots = [np.asarray(place.position[:2]) + SPOT_STEP * np.array(ij) for ij in [(0, 0)] + _ring(1) + _ring(2)]
-            return self._free_spot(place, state, moved, spots)
-        for rel, (dx, dy) in RELATIONS.items():
-            if target.startswith(rel + " "):
-                ref = target[len(rel) + 1:]
-                c, sz = state.position(ref), state.size(ref)
-                off = RELATION_OFFSET + 0.5 * max(sz[0], sz[1])
-                # Where the relation holds, nearest the nominal offset first, then across it.
-                lo, hi = RELATION_ALONG
-                alongs = sorted(np.arange(lo + SPOT_GAP, hi - SPOT_GAP + 1e-9, SPOT_STEP / 2), key=lambda a: abs(a - off))
-                reach = RELATION_ACROSS - SPOT_GAP
-                acrosses = sorted(np.arange(-reach, reach + 1e-9, SPOT_STEP / 2), key=abs)
-                spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses
-                         if relation_holds(a, abs(b) + SPOT_GAP)]
-                return self._free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
-        ref = target[3:] if target.startswith("on ") or target.startswith("in ") else target
-        if ref in state.object_poses and ref != moved:
-            # On top of the stack there: what an earlier object of the action was put on it.
-            c, sz = state.position(ref), state.size(ref)
-            on = [n for n in state.object_poses if n not in (ref, moved) and state.position(n)[2] > c[2]
-                  and np.linalg.norm(state.position(n)[:2] - c[:2]) < min(sz[:2]) / 2]
-            top = max([c[2] + sz[2] / 2] + [state.position(n)[2] + state.size(n)[2] / 2 for n in on])
-            return Place(target, (c[0], c[1], top), release_height=0.03)
-        known = sorted({p.name for p in self.scene.places} | set(state.object_poses))
-        raise InputError(f"unknown target {target!r}; known places and objects: {known}", field="target")
-
-    @staticmethod
-    def _radius(state: MotionState, name: str) -> float:
-        """The radius of a circle covering ``name``'s footprint at any yaw."""
-        half = state.size(name)[:2] / 2
-        return float(half[0]) if name in state.round else float(np.hypot(*half))
-
-    def _drop_spots(self, place: Place, state: MotionState, moved: str) -> list[np.ndarray]:
-        """Where over a bin's or drawer's floor ``moved`` may be dropped: the centre first,
-        then a grid SPOT_STEP apart, nearest first, wherever its footprint stays SPOT_GAP
-        inside the walls (so a second object dropped there lands beside the first, not on it)."""
-        centre = np.asarray(place.position[:2])
-        floor = next((b for b in self.scene.obstacles if b.name == f"{place.container or place.name}/floor"), None)
-        if floor is None:
-            return [centre]
-        reach = np.asarray(floor.size[:2]) / 2 - WALL - SPOT_GAP - self._radius(state, moved)
-        k = max(int(np.floor(reach.max() / SPOT_STEP)), 0)
-        grid = sorted(((i, j) for i in range(-k, k + 1) for j in range(-k, k + 1)), key=lambda ij: np.hypot(*ij))
-        spots = [centre + SPOT_STEP * np.array(ij) for ij in grid]
-        return [p for p in spots if np.all(np.abs(p - floor.center[:2]) <= reach)] or [centre]
-
-    @classmethod
-    def _free_spot(cls, place: Place, state: MotionState, moved: str, spots) -> Place:
-        """``place`` at the first of the xy ``spots`` where ``moved``'s footprint (a circle
-        covering it at any yaw it is put down at) keeps SPOT_GAP from every other object's;
-        ``blocked`` when none is free."""
-        radius = cls._radius(state, moved)
-        for p in spots:
-            if all(state.clearance(n, p, radius) >= SPOT_GAP for n in state.object_poses if n != moved):
-                return Place(place.name, (float(p[0]), float(p[1]), place.position[2]), place.release_height,
-                             place.side, place.hold)
-        raise _Failure("blocked", f"no free spot for {moved!r} at {place.name!r}")
 
     # -- reachability ---------------------------------------------------------------------
     def _seeds(self, robot: str, q: np.ndarray, p) -> list[np.ndarray]:
@@ -361,43 +148,24 @@ class MotionPlanner:
                 for p in new:
                     p.start += after
                 phases += new
-                q = self._end_q(q, new)
+                q = end_configuration(self.scene, q, new)
                 state = state.moved(obj, placed, yaw)
-        except _Failure as f:
+        except PlanFailure as f:
             stats["detail"] = str(f)
             return PlanResult(False, f.reason, [], time.perf_counter() - t0, stats, robot)
         return PlanResult(True, "ok", phases, time.perf_counter() - t0, stats, robot)
 
-    def _end_q(self, q: np.ndarray, phases: list[Phase]) -> np.ndarray:
-        """``q`` with each robot of ``phases`` where its last phase ends."""
-        out = q.copy()
-        for p in sorted(phases, key=lambda p: p.end):
-            out[self.scene.slice(p.robot)] = p.trajectory.value(p.trajectory.end_time()).ravel()
-        return out
-
     def _pick(self, action, state, obj, q, robot, spots: MotionState | None = None):
         """``robot`` taking ``obj`` to the action's target: (its :meth:`_pick_and_place`
         steps, the object's centre afterwards), the place a free spot among the objects of
-        ``spots`` (default ``state``); _Failure when the target is not on that arm's side
+        ``spots`` (default ``state``); PlanFailure when the target is not on that arm's side
         or out of its reach."""
         grasp = self.grasp_point(state, obj)
-        place = self.resolve_target(action.target, spots or state, obj, self.scene.robot(robot).side)
-        goal = self._tool_goal(place, state, obj, grasp)
+        place = resolve_target(self.scene, action.target, spots or state, obj, self.scene.robot(robot).side)
+        goal = tool_goal(place, state, obj, grasp)
         if not self.reachable(robot, q, [grasp, grasp + [0, 0, PREGRASP], goal]):
-            raise _Failure("unreachable", f"{robot} cannot reach {obj!r} and {action.target!r}")
-        return self._pick_and_place(robot, q, state, obj, grasp, goal, place), self._placed(place, state, obj)
-
-    @staticmethod
-    def _tool_goal(place: Place, state: MotionState, obj: str, grasp) -> np.ndarray:
-        """Where the tool goes to release ``obj`` at ``place`` (or hold it there), holding it
-        as high above its bottom as at ``grasp``."""
-        grip = grasp[2] - (state.position(obj)[2] - state.size(obj)[2] / 2)
-        return np.array(place.position) + [0, 0, place.release_height + grip]
-
-    @staticmethod
-    def _placed(place: Place, state: MotionState, obj: str) -> np.ndarray:
-        """``obj``'s centre once put at ``place``."""
-        return np.array(place.position) + [0, 0, state.size(obj)[2] / 2]
+            raise PlanFailure("unreachable", f"{robot} cannot reach {obj!r} and {action.target!r}")
+        return self._pick_and_place(robot, q, state, obj, grasp, goal, place), placed(place, state, obj)
 
     def _plan_object(self, action, state, obj, q, stats):
         """The robot, the phases, and the object's centre and yaw afterwards, of moving ``obj``."""
@@ -405,7 +173,7 @@ class MotionPlanner:
         for robot in self.candidate_robots(action):
             try:
                 steps, placed = self._pick(action, state, obj, q, robot)
-            except _Failure as f:
+            except PlanFailure as f:
                 failures.append(f)
                 continue
             phases: list[Phase] = []
@@ -416,7 +184,7 @@ class MotionPlanner:
             if handed is not None:
                 return handed
         reason = next((f.reason for f in failures if f.reason != "unreachable"), "unreachable")
-        raise _Failure(reason, "; ".join(map(str, failures)) or "no robot")
+        raise PlanFailure(reason, "; ".join(map(str, failures)) or "no robot")
 
     # -- arm to arm -----------------------------------------------------------------------
     handover_point: tuple[float, float, float] | None = None  # where one arm hands to another
@@ -442,16 +210,16 @@ class MotionPlanner:
             ends = [e for e in (grasp + reach * axis, grasp - reach * axis)
                     if self.reachable(giver, q, [e, e + [0, 0, PREGRASP]])]
             try:
-                place = self.resolve_target(action.target, state, obj, self.scene.robot(receiver).side)
-                goal = self._tool_goal(place, state, obj, grasp)  # the receiver holds it as high
+                place = resolve_target(self.scene, action.target, state, obj, self.scene.robot(receiver).side)
+                goal = tool_goal(place, state, obj, grasp)  # the receiver holds it as high
                 if not ends or not self.reachable(receiver, q, [goal]):
-                    raise _Failure("unreachable", f"{giver} reaches neither end of {obj!r}" if not ends else
+                    raise PlanFailure("unreachable", f"{giver} reaches neither end of {obj!r}" if not ends else
                                    f"{receiver} cannot reach {action.target!r}")
                 phases, yaw = self._pass(giver, receiver, q, state, obj, ends[0], goal, place, stats)
-            except _Failure as f:
+            except PlanFailure as f:
                 tried.append(f"{giver} to {receiver}: {f.reason} ({f})")
                 continue
-            return f"{giver} and {receiver}", phases, self._placed(place, state, obj), yaw
+            return f"{giver} and {receiver}", phases, placed(place, state, obj), yaw
         stats["hand_over"] = "; ".join(tried)
         return None
 
@@ -461,14 +229,14 @@ class MotionPlanner:
         approach, free = self._scenes(state, obj, q0)
         q_grasp, at, pre, side = self._grasp(giver, q0, end, None, free, state, obj)
         if side:
-            raise _Failure("blocked", f"{obj!r} can be taken only from the side")
+            raise PlanFailure("blocked", f"{obj!r} can be taken only from the side")
         phases: list[Phase] = []
 
         def stage(*steps):
             return self._append(phases, steps, q0, stats)
 
         held, _ = self._drive(self._take(giver, state, obj, q_grasp, at, pre, False, approach, free), stage)
-        q = self._end_q(q0, phases)
+        q = end_configuration(self.scene, q0, phases)
         X_EO = held.held_by(giver).pose_in_tool()
         # At the hand-over the object lies along the line between the arms' bases, the giver's end toward it.
         toward = np.subtract(self.scene.robot(giver).base_xyz, self.scene.robot(receiver).base_xyz)
@@ -485,7 +253,7 @@ class MotionPlanner:
                                             self._seeds(receiver, q_give, take_at), min_distance=GRASP_CLEARANCE)
                                    for a in (across, -across)) if q is not None), None)
         if q_take is None:
-            raise _Failure("blocked", f"{receiver} cannot take {obj!r} at the hand-over")
+            raise PlanFailure("blocked", f"{receiver} cannot take {obj!r} at the hand-over")
         R_take = tuple(self.scene.ee_pose(receiver, q_take).rotation().matrix().ravel())
         stage(_Step("move", "hand-over", held, giver, give, True, near=q_give),
               _Step("move", "meet", held, receiver, EETarget(tuple(take_at + [0, 0, PREGRASP]), rotation=R_take,
@@ -514,7 +282,7 @@ class MotionPlanner:
                 second, _ = self._pick(action, state, objs[1], q, robots[1],
                                        spots=state.moved(objs[0], placed, state.yaw(objs[0])))
                 return self._together({robots[0]: first, robots[1]: second}, q, stats)
-            except _Failure as f:
+            except PlanFailure as f:
                 tried.append(f"{robots[0]} {objs[0]!r}, {robots[1]} {objs[1]!r}: {f.reason} ({f})")
         stats["together"] = "; ".join(tried)
         return None
@@ -549,7 +317,7 @@ class MotionPlanner:
             check = verify_robots(scene, [s.robot for s in steps],
                                   _Together([(self.scene.slice(p.robot), p.trajectory) for p in stage], q))
             if not check.ok:
-                raise _Failure("verification_failed", f"{steps[0].name} and {steps[1].name} together: {check.reason}")
+                raise PlanFailure("verification_failed", f"{steps[0].name} and {steps[1].name} together: {check.reason}")
         return stage, out
 
     def _move_together(self, scene, steps: list[_Step], q, stats) -> tuple[list[Phase], np.ndarray]:
@@ -563,8 +331,8 @@ class MotionPlanner:
         name = " and ".join(s.name for s in steps)
         stats["phases"].append({"phase": name, "robots": [s.robot for s in steps], **res.stats})
         if not res.success:
-            raise _Failure(res.reason, f"{name} together: {res.stats.get('detail', res.stats)}")
-        stage = [Phase(s.name, s.robot, _robot_rows(res.trajectory, self.scene.slice(s.robot)), s.gripper,
+            raise PlanFailure(res.reason, f"{name} together: {res.stats.get('detail', res.stats)}")
+        stage = [Phase(s.name, s.robot, robot_rows(res.trajectory, self.scene.slice(s.robot)), s.gripper,
                        scene.held_by(s.robot), float(dense_samples(scene, s.robot, res.trajectory)[2].sum()))
                  for s in steps]
         return stage, res.trajectory.value(res.trajectory.end_time()).ravel()
@@ -617,7 +385,7 @@ class MotionPlanner:
             if q_grasp is not None and solve_ik(self.scene, robot, EETarget(tuple(pre), rotation=tuple(
                     self.scene.ee_pose(robot, q_grasp).rotation().matrix().ravel())), [q_grasp], min_distance=None) is not None:
                 return q_grasp, side, pre, True
-        raise _Failure("blocked", f"no collision-free grasp of {obj!r} for {robot}")
+        raise PlanFailure("blocked", f"no collision-free grasp of {obj!r} for {robot}")
 
     @staticmethod
     def _held(robot, state: MotionState, obj: str, X_EO: RigidTransform, side: bool) -> HeldObject:
@@ -675,7 +443,7 @@ class MotionPlanner:
         """Plan ``steps`` started together once every phase of ``phases`` has ended (each robot
         where its phases leave it, from ``q0``), append them; the configuration after them."""
         start = max((p.end for p in phases), default=0.0)
-        new, q = self._stage(list(steps), self._end_q(q0, phases), stats)
+        new, q = self._stage(list(steps), end_configuration(self.scene, q0, phases), stats)
         for p in new:
             p.start = start
         phases.extend(new)
@@ -710,7 +478,7 @@ class MotionPlanner:
                               via=lambda: default_vias(scene, robot, q, q_goal), opts=self.opts)
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
-            raise _Failure(res.reason, f"{name}: {res.stats}")
+            raise PlanFailure(res.reason, f"{name}: {res.stats}")
         return self._add(phases, name, scene, robot, res.trajectory, gripper)
 
     def _goal(self, name, scene, robot, q, target: EETarget, near) -> np.ndarray:
@@ -722,7 +490,7 @@ class MotionPlanner:
         q_goal = ik(scene)
         if q_goal is None:
             blocked = scene.obstacles != self.scene.obstacles and ik(self.scene.with_held(*scene.held)) is not None
-            raise _Failure("blocked" if blocked else "ik_infeasible",
+            raise PlanFailure("blocked" if blocked else "ik_infeasible",
                            f"{name}: no collision-free IK for {robot} at {np.round(target.position, 3)}"
                            + (" (objects in the way)" if blocked else ""))
         return q_goal
@@ -730,14 +498,14 @@ class MotionPlanner:
     def _straight(self, phases, name, scene, robot, q, p, gripper) -> np.ndarray:
         path = straight_segment(scene, robot, q, p)
         if path is None:
-            raise _Failure("ik_infeasible", f"{name}: straight segment of {robot} to {np.round(p, 3)} has no IK")
+            raise PlanFailure("ik_infeasible", f"{name}: straight segment of {robot} to {np.round(p, 3)} has no IK")
         return self._add(phases, name, scene, robot, path, gripper, ee_speed=NEAR_TABLE_EE_SPEED)
 
     def _settle(self, phases, name, scene, robot, q) -> np.ndarray:
         """Hold still, gripper on: before a drop, so that a swinging object is released where
         planned, or while the other hand takes hold of it."""
         hold = PiecewisePolynomial.ZeroOrderHold([0.0, SETTLE_S], np.column_stack([q, q]))
-        phases.append(Phase(name, robot, _robot_rows(hold, self.scene.slice(robot)), True, scene.held_by(robot)))
+        phases.append(Phase(name, robot, robot_rows(hold, self.scene.slice(robot)), True, scene.held_by(robot)))
         return q
 
     def _add(self, phases, name, scene, robot, path, gripper, ee_speed=None) -> np.ndarray:
@@ -745,8 +513,8 @@ class MotionPlanner:
         traj = retime(scene, path, robot=robot, ee_speed=ee_speed)
         check = verify(scene, robot, traj)
         if not check.ok:
-            raise _Failure("verification_failed", f"{name}: {check.reason}")
-        phases.append(Phase(name, robot, _robot_rows(traj, self.scene.slice(robot)), gripper, scene.held_by(robot),
+            raise PlanFailure("verification_failed", f"{name}: {check.reason}")
+        phases.append(Phase(name, robot, robot_rows(traj, self.scene.slice(robot)), gripper, scene.held_by(robot),
                             check.ee_path_length))
         return traj.value(traj.end_time()).ravel()
 
