@@ -80,8 +80,8 @@ def test_a_can_grasped_from_the_side_is_put_down_upright(monkeypatch):
     # With no top-down grasp possible (a vertical closing axis cannot be tool-down), the
     # planner takes the tall can from the side; in physics it is carried and set down upright.
     import numpy as np
-    from planners.motion.planner import BimanualPlanner
-    monkeypatch.setattr(BimanualPlanner, "finger_axis", lambda self, state, obj: np.array([0.0, 0.0, 1.0]))
+    from planners.motion.grasps import HandGrasps
+    monkeypatch.setattr(HandGrasps, "finger_axis", lambda self, state, obj: np.array([0.0, 0.0, 1.0]))
     action = Action(("Coke can",), "front of table", "left")
     state, _ = execute(SCENARIO, (action,), 0)
     assert state.completed, state.finish

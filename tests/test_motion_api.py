@@ -36,9 +36,9 @@ def test_phases_are_continuous_and_grasp_at_the_object(bimanual):
 
 def test_reachability_limits_each_arm(bimanual):
     q = bimanual.scene.full_q({})
-    assert bimanual.reachable("iiwa_left", q, [(0.5, 0.4, 0.05)])
-    assert not bimanual.reachable("iiwa_left", q, [(0.5, -0.6, 0.05)])
-    assert not bimanual.reachable("iiwa_right", q, [(0.3, 0.88, 0.3)])  # the other arm's bin
+    assert bimanual.grasps.reachable("iiwa_left", q, [(0.5, 0.4, 0.05)])
+    assert not bimanual.grasps.reachable("iiwa_left", q, [(0.5, -0.6, 0.05)])
+    assert not bimanual.grasps.reachable("iiwa_right", q, [(0.3, 0.88, 0.3)])  # the other arm's bin
 
 
 def test_bad_requests_raise(bimanual):

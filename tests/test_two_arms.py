@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from planners.actions import Action
-from planners.motion.planner import _Step, planner_for
+from planners.motion.planner import planner_for
 from planners.motion.results import PlanFailure
+from planners.motion.scheduling import stage
+from planners.motion.steps import Step
 from station.layout import planning_scene
 from knowno_drake.episode import state_satisfies
 from tests.test_motion_clutter import _state, run_action
@@ -74,16 +76,16 @@ def test_an_object_too_short_for_two_hands_is_not_handed_over(planner):
 def test_straight_moves_taken_together_are_verified_together(planner, gap, ok):
     """Each arm's straight reach is free on its own; 4 cm apart the two hands collide."""
     scene, q = planner.scene, planner.scene.full_q({})
-    steps = [_Step("straight", "reach", scene, "iiwa_left", np.array([0.55, gap / 2, 0.25])),
-             _Step("straight", "reach", scene, "iiwa_right", np.array([0.55, -gap / 2, 0.25]))]
+    steps = [Step("straight", "reach", scene, "iiwa_left", np.array([0.55, gap / 2, 0.25])),
+             Step("straight", "reach", scene, "iiwa_right", np.array([0.55, -gap / 2, 0.25]))]
     for step in steps:
-        planner._stage([step], q, {"phases": []})
+        stage(planner.steps, [step], q, {"phases": []})
     if ok:
-        stage, _ = planner._stage(steps, q, {"phases": []})
-        assert [p.start for p in stage] == [0.0, 0.0]
+        phases, _ = stage(planner.steps, steps, q, {"phases": []})
+        assert [p.start for p in phases] == [0.0, 0.0]
     else:
         with pytest.raises(PlanFailure, match="together: collision .*iiwa_left.*iiwa_right"):
-            planner._stage(steps, q, {"phases": []})
+            stage(planner.steps, steps, q, {"phases": []})
 
 
 def _one_after_another(plan) -> bool:

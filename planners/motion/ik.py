@@ -94,3 +94,15 @@ def solve_ik(scene: PlanningScene, robot: str, target: EETarget, seeds: list[np.
         if result.is_success():
             return np.clip(result.GetSolution(q), lo, hi)
     return None
+
+
+def seeds_toward(scene: PlanningScene, robot: str, q: np.ndarray, p) -> list[np.ndarray]:
+    """IK seeds for ``robot`` reaching ``p``: the configuration ``q``, then ``q`` with the robot
+    at home turned toward ``p`` (joint 1 / shoulder pan)."""
+    mount = scene.robot(robot)
+    sl = scene.slice(robot)
+    home = q.copy()
+    home[sl] = mount.home
+    base = np.asarray(mount.base_xyz)
+    home[sl.start] = np.arctan2(p[1] - base[1], p[0] - base[0]) - mount.base_yaw
+    return [q, home]
