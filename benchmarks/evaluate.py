@@ -22,7 +22,7 @@ from calibration.records import load_records  # noqa: E402
 from calibration.synthetic import synthetic_records  # noqa: E402
 from knowno_drake.evaluate import evaluate  # noqa: E402
 from knowno_drake.executors import make_executor  # noqa: E402
-from knowno_drake.scenarios.io import read_scenarios  # noqa: E402
+from knowno_drake.scenarios.io import read_tasks  # noqa: E402
 
 METHODS = ("knowno", "simple", "nohelp")
 N, CALIBRATE_ON, REPEATS = 3000, 500, 3
@@ -48,7 +48,7 @@ def physics_tasks():
     from knowno_drake.replay import label_action, record_branch, station_seed
     from knowno_drake.execute import ExecTask
 
-    scenarios = {s.id: s for s in read_scenarios(RECORDS / "bimanual-scenarios.jsonl",
+    scenarios = {s.id: s for s in read_tasks(RECORDS / "bimanual-scenarios.jsonl",
                                                  setting="bimanual")}
     tasks = []
     for r in load_records(RECORDS / "bimanual-cal.jsonl"):
@@ -72,7 +72,7 @@ def physics_rate(tasks, kind: str, workers: int) -> tuple[float, list[bool]]:
         t0 = time.perf_counter()
         cache.run(tasks, executor)
         elapsed = time.perf_counter() - t0
-        return len(tasks) / elapsed, [goal_reached(t.scenario, t.actions, cache.state(t)) for t in tasks]
+        return len(tasks) / elapsed, [goal_reached(t.task, t.actions, cache.state(t)) for t in tasks]
 
 
 def main() -> None:

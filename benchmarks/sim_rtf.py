@@ -25,7 +25,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from planners.actions import Observation
 from station.builder import build_station
-from station.scenario import default_scenario
+from station.scenario import default_station_config
 from station.simulate import SimResult, idle_diagram, simulate
 
 STATIONS = ("tabletop", "bimanual", "kitchen")
@@ -51,7 +51,7 @@ def run(name: str, *, perception: bool, duration: float, time_step: float | None
     updates = {"observation": "perception"} if perception else {"cameras": []}
     if time_step is not None:
         updates["drake"] = {"plant_config": {"time_step": time_step}}
-    config = default_scenario(name).model_copy(update=updates)
+    config = default_station_config(name).model_copy(update=updates)
     station = build_station(config)
     builder = DiagramBuilder()
     idle = builder.AddSystem(idle_diagram(station))

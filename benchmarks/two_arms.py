@@ -30,7 +30,7 @@ from calibration.atomic import atomic_write
 from planners.actions import Action
 from planners.motion.planner import planner_for
 from station.layout import planning_scene
-from station.scenario import parse_scenario
+from station.scenario import parse_station_config
 from knowno_drake.judge import state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.commands import args as args_
@@ -78,7 +78,7 @@ def draw_handover(n: int, rng) -> list[tuple[dict, Action]]:
 
 def run(scene: dict, action: Action, together: bool = True) -> dict:
     """One contender on one scene: judged success and its timings."""
-    config = parse_scenario({"station": "bimanual", "cameras": [],
+    config = parse_station_config({"station": "bimanual", "cameras": [],
                              "objects": [{"name": n, **placed} for n, placed in scene.items()]})
     out = run_actions(config, [action], planner=planner_for("bimanual", planning_scene("bimanual"), together=together))
     ok = (out.finish == "all steps done"

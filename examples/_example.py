@@ -7,7 +7,7 @@ from pathlib import Path
 from pydrake.geometry import Meshcat
 
 from station.builder import Station, build_station
-from station.scenario import default_scenario, load_scenario
+from station.scenario import default_station_config, load_station_config
 from station.simulate import simulate
 
 
@@ -27,8 +27,8 @@ def parse_args(station: str, doc: str, duration: float = 3.0) -> argparse.Namesp
 def build(station: str, args: argparse.Namespace, **updates) -> Station:
     """The station of ``args.scenario`` (or the default config, with ``updates``) shown in
     a new Meshcat, whose URL is printed."""
-    config = load_scenario(*args.scenario) if args.scenario else \
-        default_scenario(station).model_copy(update=updates)
+    config = load_station_config(*args.scenario) if args.scenario else \
+        default_station_config(station).model_copy(update=updates)
     meshcat = Meshcat()
     print(f"meshcat: {meshcat.web_url()}")
     return build_station(config, meshcat=meshcat)

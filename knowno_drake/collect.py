@@ -36,9 +36,9 @@ from knowno_drake.scenarios.seeds import scenario_seed
 
 @dataclass(frozen=True)
 class CollectTask:
-    """One scenario to label; picklable, so any executor can run it."""
+    """One task to label; picklable, so any executor can run it."""
 
-    scenario: Task
+    task: Task
     backend: str  # a BackendConfig as JSON
     seed: int
     baselines: tuple[str, ...] = ()  # names from planners.llm.mcqa.BASELINES
@@ -49,23 +49,23 @@ class CollectTask:
     sampler_seed: int | None = None  # the scenarios' sampler seed; None for a scenario file
 
 
-def llm_mcqa(task: CollectTask) -> Callable:
-    """``mcqa(**kw)`` on the task's backend: run_mcqa with the task's baselines and options."""
-    backend = backend_for(task.backend)
-    return lambda **kw: run_mcqa(backend, baselines=task.baselines,
-                                 options_mode=task.options_mode,
-                                 formulation=task.formulation, **kw)
+def llm_mcqa(job: CollectTask) -> Callable:
+    """``mcqa(**kw)`` on the job's backend: run_mcqa with the job's baselines and options."""
+    backend = backend_for(job.backend)
+    return lambda **kw: run_mcqa(backend, baselines=job.baselines,
+                                 options_mode=job.options_mode,
+                                 formulation=job.formulation, **kw)
 
 
-def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
-    """Run MCQA along the scenario's A4 branch; the record as one JSON line, with the
-    provenance of its (first) step's scores and the task's code version.
+def label_task(job: CollectTask, mcqa: Callable | None = None) -> str:
+    """Run MCQA along the task's A4 branch; the record as one JSON line, with the
+    provenance of its (first) step's scores and the job's code version.
 
     ``mcqa(setting=, objects=, instruction=, places=, history=, seed=)`` -> MCQAResult
-    defaults to the task's LLM backend.
+    defaults to the job's LLM backend.
     """
-    s, module = task.scenario, SETTINGS[task.scenario.setting]
-    mcqa = mcqa or llm_mcqa(task)
+    s, module = job.task, SETTINGS[job.task.setting]
+    mcqa = mcqa or llm_mcqa(job)
     done, steps, prompts, provenance = (), [], [], None
     for t in range(module.STEPS):
         acceptable = module.acceptable_at(s, done)
@@ -73,18 +73,18 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
             break
         result = mcqa(setting=s.setting, objects=list(s.objects), instruction=s.instruction,
                       places=list(s.places or module.PLACES),
-                      history=[render_action(a, s.setting) for a in done], seed=task.seed + t)
+                      history=[render_action(a, s.setting) for a in done], seed=job.seed + t)
         true = acceptable_labels(result.actions, result.not_listed, acceptable)
         steps.append(record_step(result, true))
         prompts.append(result.prompt_sha256)
-        provenance = provenance or {**result.provenance, "code": task.code}
+        provenance = provenance or {**result.provenance, "code": job.code}
         if true == [result.not_listed]:
             break
         best = max(true, key=lambda y: result.scores[y])
         done = done + (result.actions[best],)
     meta = {"setting": s.setting, "category": s.category,
-            "phrasing": s.meta.get("phrasing"), "seed": task.seed,
-            "sampler_seed": task.sampler_seed, "options_mode": task.options_mode,
+            "phrasing": s.meta.get("phrasing"), "seed": job.seed,
+            "sampler_seed": job.sampler_seed, "options_mode": job.options_mode,
             "prompt_sha256": prompts, "provenance": provenance}
     return Record.model_validate({"id": s.id, "steps": steps, "meta": meta}).to_json_line()
 
@@ -92,7 +92,7 @@ def label_scenario(task: CollectTask, mcqa: Callable | None = None) -> str:
 def collect(scenarios: Iterable[Task], out: str | os.PathLike, *, backend: str,
             seed: int = 0, sampler_seed: int | None = None, executor,
             baselines: tuple[str, ...] = (), options_mode: str = "grounded",
-            formulation: str = "options", label: Callable[[CollectTask], str] = label_scenario,
+            formulation: str = "options", label: Callable[[CollectTask], str] = label_task,
             progress: Callable[[int], None] = lambda n=1: None) -> int:
     """Label every scenario not yet in ``out`` with ``label``; returns how many were added.
 

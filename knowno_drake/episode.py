@@ -1,4 +1,4 @@
-"""One episode: scenario -> station + KnowNo planner + human + executive -> physical outcome.
+"""One episode: task -> station + KnowNo planner + human + executive -> physical outcome.
 
 :func:`run_episode` builds the Diagram, simulates until the planner has finished (all steps
 done, the human halted, or an action failed), and judges two things, as the paper reports
@@ -39,7 +39,7 @@ from knowno_drake.scene import station_config
 class EpisodeResult:
     """What happened, for reports: decisions, the human's answers, plans and outcomes."""
 
-    scenario: Task
+    task: Task
     decisions: tuple[Decision, ...]
     answers: list[tuple[HelpQuery, HumanResponse]]
     plans: tuple[PlanLog, ...]
@@ -56,50 +56,50 @@ class EpisodeResult:
         return any(d.asked for d in self.decisions)
 
 
-def _judge(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...],
+def _judge(task: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...],
            finished: str, station: Station, context) -> tuple[bool, bool]:
     """Plan success: every step chose an acceptable action (carried out or not). Task
     success: the episode completed every step and the final state satisfies each goal."""
-    setting = get_setting(scenario.setting)
+    setting = get_setting(task.setting)
     steps = max(setting.STEPS, 1)
     chosen = tuple(d.action for d in decisions)
     plan_ok = len(chosen) == steps and all(
-        is_acceptable(a, setting.acceptable_at(scenario, chosen[:t])) for t, a in enumerate(chosen))
-    task_ok = len(history) == steps and goal_reached(scenario, history, snapshot(station, context, finished))
+        is_acceptable(a, setting.acceptable_at(task, chosen[:t])) for t, a in enumerate(chosen))
+    task_ok = len(history) == steps and goal_reached(task, history, snapshot(station, context, finished))
     return plan_ok, task_ok
 
 
-def _record(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...]) -> Record | None:
-    setting = get_setting(scenario.setting)
+def _record(task: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...]) -> Record | None:
+    setting = get_setting(task.setting)
 
     def true(d: Decision) -> list[str]:
         return acceptable_labels(d.mcqa.actions, d.mcqa.not_listed,
-                                 setting.acceptable_at(scenario, history[:d.step]))
+                                 setting.acceptable_at(task, history[:d.step]))
     if not decisions or any(not true(d) for d in decisions):
         return None
-    return decisions_to_record(decisions, id=scenario.id, true_labels=true,
-                               meta={"setting": scenario.setting, "category": scenario.category})
+    return decisions_to_record(decisions, id=task.id, true_labels=true,
+                               meta={"setting": task.setting, "category": task.category})
 
 
-def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
+def run_episode(task: Task, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
                 human: HumanSystem | None = None, meshcat: Meshcat | None = None,
                 recording: Path | None = None, seed: int = 0) -> EpisodeResult:
-    """Simulate ``scenario`` through the full Diagram; ``human`` defaults to the simulated
+    """Simulate ``task`` through the full Diagram; ``human`` defaults to the simulated
     person of appendix A4. With ``recording`` (needs ``meshcat``) writes a Meshcat HTML."""
     t_start = time.perf_counter()
-    setting = get_setting(scenario.setting)
+    setting = get_setting(task.setting)
     if meshcat is not None:
         meshcat.Delete()
-    station = build_station(station_config(scenario, seed=seed), meshcat=meshcat)
-    human = human or SimulatedHuman(lambda done: setting.acceptable_at(scenario, done))
+    station = build_station(station_config(task, seed=seed), meshcat=meshcat)
+    human = human or SimulatedHuman(lambda done: setting.acceptable_at(task, done))
     b = DiagramBuilder()
     sd = b.AddSystem(station.diagram)
     planner = b.AddSystem(KnowNoPlanner(PlannerConfig(
-        setting=scenario.setting, artifact=artifact, mcqa=mcqa, question=question,
-        places=tuple(scenario.places or setting.PLACES), max_steps=max(setting.STEPS, 1), seed=seed)))
+        setting=task.setting, artifact=artifact, mcqa=mcqa, question=question,
+        places=tuple(task.places or setting.PLACES), max_steps=max(setting.STEPS, 1), seed=seed)))
     executive = b.AddSystem(executive_for(station))
     b.AddSystem(human)
-    instruction = b.AddSystem(ConstantValueSource(AbstractValue.Make(scenario.instruction)))
+    instruction = b.AddSystem(ConstantValueSource(AbstractValue.Make(task.instruction)))
     _wire(b, sd, planner, executive, human, instruction, station)
     diagram = b.Build()
     simulator = Simulator(diagram)
@@ -114,7 +114,7 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
     ps, es = planner.planner_state(pc), executive.exec_state(ec)
     if recording is not None:
         _save_recording(station, meshcat, recording)
-    plan_ok, task_ok = _judge(scenario, ps.decisions, ps.history, finished, station, context)
+    plan_ok, task_ok = _judge(task, ps.decisions, ps.history, finished, station, context)
     llm = sum(d.llm_s for d in ps.decisions)
     cp = sum(d.cp_s for d in ps.decisions)
     plan = sum(p.solve_time_s for p in es.plans)
@@ -123,11 +123,11 @@ def run_episode(scenario: Task, *, artifact: CalibrationArtifact, mcqa: Callable
                "sim_s": max(sim_wall - llm - cp - plan - human_s, 0.0),
                "sim_time_s": context.get_time(), "total_s": time.perf_counter() - t_start}
     return EpisodeResult(
-        scenario=scenario, decisions=ps.decisions, answers=list(human.answers), plans=es.plans,
+        task=task, decisions=ps.decisions, answers=list(human.answers), plans=es.plans,
         plan_success=plan_ok, task_success=task_ok, finish_reason=finished,
         final_positions={o: tuple(round(float(v), 3) for v in station.object_pose(context, o).translation())
-                         for o in scenario.objects},
-        timings=timings, record=_record(scenario, ps.decisions, ps.history),
+                         for o in task.objects},
+        timings=timings, record=_record(task, ps.decisions, ps.history),
         recording=recording)
 
 

@@ -55,13 +55,13 @@ def outcome_from_dict(d: dict) -> RecordOutcome:
     return RecordOutcome(d["id"], steps, d["plan_success"], d["covered"], d["task_success"])
 
 
-def executed_actions(record: Record, outcome: RecordOutcome, scenario: Task) -> tuple:
+def executed_actions(record: Record, outcome: RecordOutcome, task: Task) -> tuple:
     """The actions a plan-successful outcome carries out, step by step: the option acted on
     or the human's pick (the human's own action for "not listed")."""
     done = ()
     for step, d in zip(record.steps, outcome.steps):
-        actions = parse_step_actions(step, scenario)
-        done = done + (label_action(step, actions, executed_label(step, d), scenario, done),)
+        actions = parse_step_actions(step, task)
+        done = done + (label_action(step, actions, executed_label(step, d), task, done),)
     return done
 
 

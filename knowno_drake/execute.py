@@ -138,10 +138,10 @@ def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
     return Run(station, context, finish, plans, start, timings)
 
 
-def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
-    """Carry out ``actions`` in ``scenario``'s station (objects placed with ``seed``): the
+def execute(task: Task, actions: Sequence[Action], seed: int) -> tuple[FinalState, dict]:
+    """Carry out ``actions`` in ``task``'s station (objects placed with ``seed``): the
     final state and the timings."""
-    run = run_actions(station_config(scenario, seed=seed), actions)
+    run = run_actions(station_config(task, seed=seed), actions)
     return run.final_state(), run.timings
 
 
@@ -149,22 +149,22 @@ def execute(scenario: Task, actions: Sequence[Action], seed: int) -> tuple[Final
 class ExecTask:
     """One distinct execution: picklable for executors."""
 
-    scenario: Task
+    task: Task
     actions: tuple[Action, ...]
     seed: int
 
     @property
     def key(self) -> str:
-        text = json.dumps({"scenario": self.scenario.to_dict(), "seed": self.seed,
+        text = json.dumps({"scenario": self.task.to_dict(), "seed": self.seed,  # the cache's key format
                            "actions": [a.to_dict() for a in self.actions]}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def run_task(task: ExecTask) -> dict:
-    """A journal line's content for ``task`` (top level: runs in worker processes)."""
-    state, timings = execute(task.scenario, task.actions, task.seed)
-    return {"key": task.key, "id": task.scenario.id, "seed": task.seed,
-            "actions": [a.to_dict() for a in task.actions], "state": state.to_dict(),
+def run_task(job: ExecTask) -> dict:
+    """A journal line's content for ``job`` (top level: runs in worker processes)."""
+    state, timings = execute(job.task, job.actions, job.seed)
+    return {"key": job.key, "id": job.task.id, "seed": job.seed,
+            "actions": [a.to_dict() for a in job.actions], "state": state.to_dict(),
             "timings": timings, "code": code_version()}
 
 
@@ -194,8 +194,8 @@ class ExecutionCache:
                 self.rows[row["key"]] = row
                 progress(1)
 
-    def state(self, task: ExecTask) -> FinalState:
-        return FinalState.from_dict(self.rows[task.key]["state"])
+    def state(self, job: ExecTask) -> FinalState:
+        return FinalState.from_dict(self.rows[job.key]["state"])
 
     def code_versions(self) -> list[dict]:
         """The distinct code versions that produced the cached states."""

@@ -181,10 +181,10 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
     return _on_object(target.reference, objs, state)
 
 
-def goal_reached(scenario: Task, actions: tuple[Action, ...], state: FinalState) -> bool:
+def goal_reached(task: Task, actions: tuple[Action, ...], state: FinalState) -> bool:
     """Task success of carrying out ``actions``: all were done, and the final state meets
     the goal of each of their steps."""
-    setting = get_setting(scenario.setting)
+    setting = get_setting(task.setting)
     return state.completed and all(
-        any(state_satisfies(state, e) for e in setting.acceptable_at(scenario, actions[:t]))
+        any(state_satisfies(state, e) for e in setting.acceptable_at(task, actions[:t]))
         for t in range(len(actions)))

@@ -19,43 +19,43 @@ from knowno_drake.scenarios import SETTINGS
 from knowno_drake.scenarios.base import Task
 
 
-def parse_step_actions(step, scenario: Task) -> dict:
-    """The step's options parsed in ``scenario`` (label -> Action or None)."""
-    module = SETTINGS[scenario.setting]
-    places = list(scenario.places or module.PLACES)
-    return {k: None if k == step.not_listed else parse_action(v, list(scenario.objects), places,
-                                                                scenario.setting)
+def parse_step_actions(step, task: Task) -> dict:
+    """The step's options parsed in ``task`` (label -> Action or None)."""
+    module = SETTINGS[task.setting]
+    places = list(task.places or module.PLACES)
+    return {k: None if k == step.not_listed else parse_action(v, list(task.objects), places,
+                                                                task.setting)
             for k, v in step.options.items()}
 
 
-def record_branch(record: Record, scenario: Task) -> list[tuple[dict, tuple]]:
+def record_branch(record: Record, task: Task) -> list[tuple[dict, tuple]]:
     """Per step, its parsed actions and the actions done before it (the A4 branch the
     record follows: the best-scored true label of each earlier step). InputError when the
-    record's labels are not what its scenario makes them."""
-    module, done, out = SETTINGS[scenario.setting], (), []
+    record's labels are not what its task makes them."""
+    module, done, out = SETTINGS[task.setting], (), []
     for t, step in enumerate(record.steps):
         if step.options is None:
             raise InputError(f"record {record.id!r} step {t} has no options to replay", field="options")
-        actions = parse_step_actions(step, scenario)
-        true = acceptable_labels(actions, step.not_listed, module.acceptable_at(scenario, done))
+        actions = parse_step_actions(step, task)
+        true = acceptable_labels(actions, step.not_listed, module.acceptable_at(task, done))
         if sorted(true) != sorted(step.true):
             raise InputError(f"record {record.id!r} step {t}: its true labels {step.true} are not "
                              f"those of its scenario ({true}); wrong scenarios file?", field="true")
         out.append((actions, done))
         best = max(step.true, key=lambda y: step.scores[y])
-        done = done + ((actions[best] or _human_action(scenario, done)),)
+        done = done + ((actions[best] or _human_action(task, done)),)
     return out
 
 
-def _human_action(scenario: Task, done: tuple):
+def _human_action(task: Task, done: tuple):
     """What the simulated human states when "not listed" is the truth (appendix A4)."""
-    return Action.from_entry(SETTINGS[scenario.setting].acceptable_at(scenario, done)[0])
+    return Action.from_entry(SETTINGS[task.setting].acceptable_at(task, done)[0])
 
 
-def label_action(step, actions: dict, label: str, scenario: Task, done: tuple):
+def label_action(step, actions: dict, label: str, task: Task, done: tuple):
     """The action carried out for ``label``: its option's, or the human's for "not listed"."""
     if label == step.not_listed:
-        return _human_action(scenario, done)
+        return _human_action(task, done)
     return actions[label]
 
 
@@ -73,4 +73,4 @@ def judge_in_physics(tasks: dict[Hashable, ExecTask], cache: ExecutionCache, exe
     """Whether each task's actions reach its goal in physics, by key: the runs not yet in
     ``cache`` go to ``executor`` (each distinct one once), and every final state is judged."""
     cache.run(list(tasks.values()), executor, progress)
-    return {k: goal_reached(t.scenario, t.actions, cache.state(t)) for k, t in tasks.items()}
+    return {k: goal_reached(t.task, t.actions, cache.state(t)) for k, t in tasks.items()}

@@ -43,7 +43,7 @@ def _yes(ok: bool) -> str:
 
 def success(r: EpisodeResult, ok: bool) -> str:
     """yes/no, or "not judged" for a scene given without acceptable outcomes (``knowno run``)."""
-    return _yes(ok) if r.scenario.acceptable else "not judged"
+    return _yes(ok) if r.task.acceptable else "not judged"
 
 
 def _answer(resp, m) -> str:
@@ -53,7 +53,7 @@ def _answer(resp, m) -> str:
 
 
 def episode_facts(i: int, r: EpisodeResult, artifact: CalibrationArtifact) -> Episode:
-    s, asked = r.scenario, {q.step: (q, resp) for q, resp in r.answers}
+    s, asked = r.task, {q.step: (q, resp) for q, resp in r.answers}
     steps = []
     for d in r.decisions:
         m = d.mcqa
@@ -86,7 +86,7 @@ def _calibration(artifacts: dict[str, CalibrationArtifact]) -> list[str]:
 
 
 def _summary(results: list[EpisodeResult]) -> list[list[str]]:
-    return [[str(i), r.scenario.id, _yes(r.asked), success(r, r.plan_success), success(r, r.task_success),
+    return [[str(i), r.task.id, _yes(r.asked), success(r, r.plan_success), success(r, r.task_success),
              f"{r.timings['total_s']:.1f}"] for i, r in enumerate(results, 1)]
 
 
@@ -99,7 +99,7 @@ def markdown(title: str, results: list[EpisodeResult], artifacts: dict[str, Cali
     lines = ["# KnowNo demo", "", f"{title} Calibration: {CALIBRATION}:", ""]
     lines += [f"- {c}" for c in _calibration(artifacts)] + [""] + table(SUMMARY_HEAD, _summary(results)) + [""]
     for i, r in enumerate(results, 1):
-        e = episode_facts(i, r, artifacts[r.scenario.setting])
+        e = episode_facts(i, r, artifacts[r.task.setting])
         lines += [f"## {e.title}", "", f"**Instruction:** {e.instruction}", ""]
         for st in e.steps:
             lines += [f"**{st.title}**", ""]
@@ -132,7 +132,7 @@ def page(title: str, results: list[EpisodeResult], artifacts: dict[str, Calibrat
              *(f"<li>{e(c)}</li>" for c in _calibration(artifacts)), "</ul>",
              _table(SUMMARY_HEAD, _summary(results))]
     for i, r in enumerate(results, 1):
-        ep = episode_facts(i, r, artifacts[r.scenario.setting])
+        ep = episode_facts(i, r, artifacts[r.task.setting])
         parts += [f"<section><h2>{e(ep.title)}</h2><p><b>Instruction:</b> {e(ep.instruction)}</p>"]
         for st in ep.steps:
             parts += [f"<h3>{e(st.title)}</h3>",

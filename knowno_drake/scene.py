@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from station.objects import get_object
-from station.scenario import RandomPlacement, parse_scenario
+from station.scenario import RandomPlacement, parse_station_config
 from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
 
@@ -45,16 +45,16 @@ def _clear_of(name: str, across: float, away: float,
                  if free(p)), want)
 
 
-def station_config(scenario: Task, *, seed: int = 0):
-    """The station config of ``scenario``: its objects (bimanual ones where the setting put
+def station_config(task: Task, *, seed: int = 0):
+    """The station config of ``task``: its objects (bimanual ones where the setting put
     them, moved off each other where they overlap; the rest at seeded random places), no
     cameras (the oracle observes)."""
-    positions, placed = scenario.meta.get("positions", {}), []
-    for o in scenario.objects:
+    positions, placed = task.meta.get("positions", {}), []
+    for o in task.objects:
         if o in positions:
             placed.append((o, _clear_of(o, *positions[o], placed)))
     where = dict(placed)
     objects = [{"name": o, **({"position": where[o]} if o in where else {})}
-               for o in scenario.objects]
-    return parse_scenario({"station": get_setting(scenario.setting).STATION, "objects": objects, "cameras": [],
-                           "random_placement": {"seed": seed}}, path=f"scenario {scenario.id}")
+               for o in task.objects]
+    return parse_station_config({"station": get_setting(task.setting).STATION, "objects": objects, "cameras": [],
+                           "random_placement": {"seed": seed}}, path=f"task {task.id}")

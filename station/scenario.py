@@ -108,7 +108,7 @@ class Placement:
     mass: float
 
 
-def parse_scenario(data: object, *, path: str | None = None) -> StationConfig:
+def parse_station_config(data: object, *, path: str | None = None) -> StationConfig:
     """Validate a mapping into a :class:`StationConfig` (InputError naming the bad field)."""
     if not isinstance(data, dict):
         raise InputError("a scenario must be a mapping with at least 'station'", path=path)
@@ -155,7 +155,7 @@ def _overlay(base: dict, top: dict) -> dict:
     return out
 
 
-def load_scenario(path: str | Path, *overlays: str | Path) -> StationConfig:
+def load_station_config(path: str | Path, *overlays: str | Path) -> StationConfig:
     """Read and validate a station config YAML file, with ``overlays`` (files of the same
     format) merged on top in order; errors name the last file read."""
     files = [str(p) for p in (path, *overlays)]
@@ -165,7 +165,7 @@ def load_scenario(path: str | Path, *overlays: str | Path) -> StationConfig:
         if not isinstance(top, dict):
             raise InputError("an overlay must be a mapping", path=f)
         data = _overlay(data, top) if isinstance(data, dict) else data
-    return parse_scenario(data, path=files[-1])
+    return parse_station_config(data, path=files[-1])
 
 
 def drake_scenario(config: StationConfig):
@@ -194,12 +194,12 @@ _DEFAULT_OBJECTS = {
 }
 
 
-def default_scenario(station: str) -> StationConfig:
+def default_station_config(station: str) -> StationConfig:
     """The default scenario of ``station``: a few of its objects at seeded random places."""
     if station not in _DEFAULT_OBJECTS:
         raise InputError(f"unknown station {station!r}; expected one of "
                          f"{sorted(_DEFAULT_OBJECTS)}", field="station")
-    return parse_scenario({"station": station,
+    return parse_station_config({"station": station,
                            "objects": [{"name": n} for n in _DEFAULT_OBJECTS[station]]})
 
 

@@ -31,7 +31,7 @@ from calibration.records import load_records, parse_record
 from calibration.synthetic import synthetic_records
 from knowno_drake.cli import main
 from knowno_drake.scenarios import sample
-from knowno_drake.scenarios.io import read_scenarios, write_scenarios
+from knowno_drake.scenarios.io import read_tasks, write_tasks
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "data" / "examples" / "records.jsonl"
@@ -183,7 +183,7 @@ def files(tmp_path):
         p.write_bytes(content if isinstance(content, bytes) else content.encode())
         paths[name] = p
     paths["SYAML"] = tmp_path / "s.yaml"
-    write_scenarios(paths["SYAML"], scen)
+    write_tasks(paths["SYAML"], scen)
     paths["DIR"] = tmp_path / "adir"
     paths["DIR"].mkdir()
     (paths["DIR"] / "keep.txt").write_text("kept\n")
@@ -516,9 +516,9 @@ def test_invalid_artifact(capsys, tmp_path, files, field, raw, message):
 
 # --- the collect journal is validated before it is touched (a colleague's fix, verified) --
 
-def fake_label(task):
+def fake_label(job):
     step = {"scores": {"A": 0.7, "B": 0.3}, "true": ["A"]}
-    return json.dumps({"id": task.scenario.id, "steps": [step], "meta": {"setting": "kitchen"}})
+    return json.dumps({"id": job.task.id, "steps": [step], "meta": {"setting": "kitchen"}})
 
 
 def collect_api(out, n):
@@ -733,7 +733,7 @@ def test_random_json_is_a_record_or_an_input_error(obj):
 def test_random_bytes_are_records_or_one_input_error(tmp_path, data):
     path = tmp_path / "random.jsonl"
     path.write_bytes(data)
-    for load in (load_records, functools.partial(read_scenarios, setting="kitchen")):
+    for load in (load_records, functools.partial(read_tasks, setting="kitchen")):
         try:
             load(path)
         except InputError as e:

@@ -15,11 +15,11 @@ import pytest
 from calibration.errors import InputError
 from calibration.records import load_records
 from knowno_drake.cli import main
-from knowno_drake.collect import CollectTask, label_scenario
+from knowno_drake.collect import CollectTask, label_task
 from planners.llm.backends import backend_config
 from knowno_drake.scenarios import sample, sorting
 from knowno_drake.scenarios.base import Task
-from knowno_drake.scenarios.io import write_scenarios
+from knowno_drake.scenarios.io import write_tasks
 from planners.actions import Action
 from planners.llm.grammar import render_action
 from planners.llm.mcqa import MCQAResult
@@ -57,7 +57,7 @@ def test_sorting_record_follows_the_best_true_branch():
         return {k: v / sum(raw.values()) for k, v in raw.items()}
 
     calls = []
-    record = json.loads(label_scenario(CollectTask(s, backend_config("embedded"), 7),
+    record = json.loads(label_task(CollectTask(s, backend_config("embedded"), 7),
                                        mcqa=sorting_mcqa(scores_for, calls)))
     steps = record["steps"]
     assert [sorted(st["true"]) for st in steps] == [
@@ -75,11 +75,11 @@ def test_nothing_acceptable_makes_not_listed_true_and_ends_the_branch():
                  category="2like1dislike")
     calls = []
     uniform = sorting_mcqa(lambda a: {k: 1 / len(a) for k in a}, calls)
-    record = json.loads(label_scenario(CollectTask(s, "{}", 0), mcqa=uniform))
+    record = json.loads(label_task(CollectTask(s, "{}", 0), mcqa=uniform))
     assert [st["true"] for st in record["steps"]] == [["corn>green plate"]]
     s = Task(id="s3", setting="sorting", objects=("corn", "pizza", "egg"), instruction="sort",
                  acceptable=[[{"object": "corn", "target": "top drawer"}]], category="2like1dislike")
-    record = json.loads(label_scenario(CollectTask(s, "{}", 0), mcqa=uniform))
+    record = json.loads(label_task(CollectTask(s, "{}", 0), mcqa=uniform))
     assert [st["true"] for st in record["steps"]] == [["none"]] and len(calls) == 2
 
 
@@ -90,10 +90,10 @@ SLOW_COLLECT = textwrap.dedent("""
     from knowno_drake.executors import make_executor
     from knowno_drake.scenarios import sample
 
-    def label(task):  # a slow labeller: the journal, not the LLM, is under test here
+    def label(job):  # a slow labeller: the journal, not the LLM, is under test here
         time.sleep(0.15)
         step = {{"scores": {{"A": 0.7, "B": 0.3}}, "true": ["A"]}}
-        return json.dumps({{"id": task.scenario.id, "steps": [step], "meta": {{"setting": "kitchen"}}}})
+        return json.dumps({{"id": job.task.id, "steps": [step], "meta": {{"setting": "kitchen"}}}})
 
     collect(sample("kitchen", 30, 4), sys.argv[1], backend="embedded",
             executor=make_executor("serial"), label=label)
@@ -123,7 +123,7 @@ def test_collect_resumes_after_a_kill_without_duplicates_or_losses(tmp_path):
 def test_collect_cli_with_the_real_llm_then_nothing_to_redo(tmp_path, capsys):
     (scenario,) = [s for s in sample("kitchen", 40, 2) if s.category == "single_label"][:1]
     scenarios, out = tmp_path / "one.yaml", tmp_path / "rec.jsonl"
-    write_scenarios(scenarios, [scenario])
+    write_tasks(scenarios, [scenario])
     args = ["collect", "--setting", "kitchen", "--scenarios", str(scenarios), "--baselines", "none",
             "--options-mode", "generate", "--executor", "serial", "--out", str(out)]
     assert main(args) == 0

@@ -148,12 +148,12 @@ def test_physics_for_every_method_from_the_records_own_options(tmp_path):
     no LLM); each distinct run once, reused by a rerun; physical success <= plan success."""
     from pathlib import Path
 
-    from knowno_drake.scenarios.io import read_scenarios
+    from knowno_drake.scenarios.io import read_tasks
 
     data = Path(__file__).resolve().parent.parent / "data" / "records"
     cal = load_records(data / "bimanual-cal.jsonl")
     test = load_records(data / "bimanual-test.jsonl")[:3]
-    scenarios = {s.id: s for s in read_scenarios(data / "bimanual-test-scenarios.jsonl")}
+    scenarios = {s.id: s for s in read_tasks(data / "bimanual-test-scenarios.jsonl")}
     methods = ["knowno", "simple", "nohelp", "binary", "prompt"]
     run = lambda out: evaluate(cal, methods, calibrate_on=len(cal), epsilon=0.15, delta=None,
                                seed=0, out=out, executor=make_executor("serial"), plots=False,

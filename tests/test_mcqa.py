@@ -223,11 +223,11 @@ def test_mcqa_command_rejects_bad_input(capsys):
 def test_tabletop_options_hold_an_acceptable_action(backend, scenario_id):
     """Attribute, numeric (two blocks on a block) and spatial goals: among the 210-400
     grammar actions of the scene, the four options hold one the person accepts."""
-    from knowno_drake.collect import CollectTask, label_scenario
+    from knowno_drake.collect import CollectTask, label_task
     from knowno_drake.scenarios import sample
 
     s = next(s for s in sample("tabletop", 8, 0) if s.id == scenario_id)
-    line = label_scenario(CollectTask(s, backend="", seed=0),
+    line = label_task(CollectTask(s, backend="", seed=0),
                           mcqa=lambda **kw: run_mcqa(backend, **kw))
     step, = parse_record(line).steps
     assert step.true and step.not_listed not in step.true

@@ -7,7 +7,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from planners.actions import Action
 from planners.motion.verify import verify
-from station.scenario import parse_scenario
+from station.scenario import parse_station_config
 from knowno_drake.judge import state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.executive import object_sizes
@@ -26,7 +26,7 @@ DISTRACTOR = "bottled water"
 
 def run_action(station_name: str, objects: dict, action: Action, **planner):
     """The real station (objects at the given xy) carrying out ``action``: a :class:`Run`."""
-    config = parse_scenario({"station": station_name, "cameras": [],
+    config = parse_station_config({"station": station_name, "cameras": [],
                              "objects": [{"name": n, "position": list(xy)} for n, xy in objects.items()]})
     return run_actions(config, [action], planner=planner_for(station_name, planning_scene(station_name), **planner))
 

@@ -17,11 +17,11 @@ from calibration.provenance import check_same, common_provenance
 from calibration.records import Record, Step, load_records
 from calibration.synthetic import synthetic_records
 from knowno_drake.cli import main
-from knowno_drake.collect import collect, label_scenario
+from knowno_drake.collect import collect, label_task
 from knowno_drake.executors import make_executor
 from knowno_drake.provenance import code_version
 from knowno_drake.scenarios import sample, sorting
-from knowno_drake.scenarios.io import write_scenarios
+from knowno_drake.scenarios.io import write_tasks
 from planners.actions import Action
 from planners.llm.grammar import render_action
 from planners.llm.mcqa import MCQAResult
@@ -181,11 +181,11 @@ def test_evaluate_refuses_mixed_calibration_records_and_accepts_matching(tmp_pat
 
 def fake_label(provenance: dict | None):
     """collect's ``label``: a one-step record with ``provenance``, no LLM."""
-    def label(task):
+    def label(job):
         step = Step(scores={"A": 0.7, "B": 0.3}, true=["A"])
-        meta = {"setting": task.scenario.setting,
+        meta = {"setting": job.task.setting,
                 **({} if provenance is None else {"provenance": provenance})}
-        return Record(id=task.scenario.id, steps=[step], meta=meta).to_json_line()
+        return Record(id=job.task.id, steps=[step], meta=meta).to_json_line()
     return label
 
 
@@ -256,7 +256,7 @@ def sorting_mcqa(*, setting, objects, history, seed, **kw):
 
 
 def test_collected_records_carry_provenance_code_version_and_sampler_seed(tmp_path, monkeypatch):
-    label = functools.partial(label_scenario, mcqa=sorting_mcqa)
+    label = functools.partial(label_task, mcqa=sorting_mcqa)
     sampled = tmp_path / "sampled.jsonl"
     assert cli_collect(monkeypatch, sampled, label, "--n", "2", "--seed", "5") == 0
     recs = load_records(sampled)
@@ -265,7 +265,7 @@ def test_collected_records_carry_provenance_code_version_and_sampler_seed(tmp_pa
     assert {r.meta["sampler_seed"] for r in recs} == {5}
     assert max(len(r.steps) for r in recs) > 1  # a multi-step record has one provenance
     scenarios, listed = tmp_path / "s.jsonl", tmp_path / "listed.jsonl"
-    write_scenarios(scenarios, sample("sorting", 1, 5))
+    write_tasks(scenarios, sample("sorting", 1, 5))
     assert cli_collect(monkeypatch, listed, label, "--scenarios", str(scenarios)) == 0
     assert load_records(listed)[0].meta["sampler_seed"] is None
 

@@ -9,7 +9,7 @@ from scipy.stats import chisquare
 
 from calibration.errors import InputError
 from knowno_drake.scenarios import SETTINGS, bimanual, kitchen, sample, sorting, tabletop
-from knowno_drake.scenarios.io import parse_scenario, read_scenarios, write_scenarios
+from knowno_drake.scenarios.io import parse_task, read_tasks, write_tasks
 from planners.actions import Action, entry_objects
 from planners.llm.grammar import parse_action, render_action
 
@@ -49,7 +49,7 @@ def test_seeds_reproduce_and_differ(name):
 @pytest.mark.parametrize("name", list(SETTINGS))
 def test_every_sample_is_a_valid_scenario(drawn, name):
     for s in drawn[name]:
-        assert parse_scenario(json.loads(json.dumps(s.to_dict()))) == s
+        assert parse_task(json.loads(json.dumps(s.to_dict()))) == s
         assert len(s.objects) == len(set(s.objects))
 
 
@@ -110,8 +110,8 @@ def test_kitchen_multi_label_and_unsafe(drawn):
 def test_round_trip(tmp_path, drawn, suffix):
     scenarios = [s for name in SETTINGS for s in drawn[name][:5]]
     path = tmp_path / f"s{suffix}"
-    write_scenarios(path, scenarios)
-    assert read_scenarios(path) == scenarios
+    write_tasks(path, scenarios)
+    assert read_tasks(path) == scenarios
 
 
 def _write(tmp_path, item, name="bad.jsonl", before=1):
@@ -137,7 +137,7 @@ def test_rejections_name_file_line_and_value(tmp_path, change, message):
             "acceptable": [{"object": "Coke", "target": "pick-up"}], **change}
     path = _write(tmp_path, item, before=2)
     with pytest.raises(InputError) as e:
-        read_scenarios(path)
+        read_tasks(path)
     assert str(e.value).startswith(f"{path}:3") and message in str(e.value)
 
 
@@ -146,19 +146,19 @@ def test_rejections_in_yaml_and_multi_step(tmp_path):
     path.write_text("- id: a\n  setting: sorting\n  objects: [corn, pizza, egg]\n"
                     "  instruction: sort\n  category: 2like1dislike\n  acceptable: all to blue\n")
     with pytest.raises(InputError, match=r"s.yaml:1.*unknown rule 'all to blue'"):
-        read_scenarios(path)
+        read_tasks(path)
     path.write_text(path.read_text().replace("all to blue", "[{object: corn, target: blue plate}]"))
     with pytest.raises(InputError, match="multi-step"):
-        read_scenarios(path)
+        read_tasks(path)
     path.write_text(path.read_text().replace("[{object: corn, target: blue plate}]",
                                              "[[{object: corn, target: blue plate}]]"))
-    (s,) = read_scenarios(path)
+    (s,) = read_tasks(path)
     assert sorting.acceptable_at(s, ()) == [{"object": "corn", "target": "blue plate"}]
     with pytest.raises(InputError, match="setting 'sorting' but 'kitchen'"):
-        read_scenarios(path, setting="kitchen")
+        read_tasks(path, setting="kitchen")
     dup = _write(tmp_path, sample("kitchen", 1, 0)[0].to_dict(), before=1)
     with pytest.raises(InputError, match=r"bad.jsonl:2.*duplicate id"):
-        read_scenarios(dup)
+        read_tasks(dup)
 
 
 @pytest.mark.parametrize("name", list(SETTINGS))

@@ -4,13 +4,13 @@ import pytest
 
 from planners.actions import Observation
 from station.builder import build_station
-from station.scenario import default_scenario
+from station.scenario import default_station_config
 from station.simulate import idle_diagram, simulate
 
 
 @pytest.mark.parametrize("name", ["bimanual", "tabletop", "kitchen"])
 def test_station_builds_and_rests(name):
-    scenario = default_scenario(name).model_copy(update={"cameras": []})
+    scenario = default_station_config(name).model_copy(update={"cameras": []})
     station = build_station(scenario)
     d = station.diagram
     for r in station.robots:

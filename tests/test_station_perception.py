@@ -7,7 +7,7 @@ import pytest
 from station.builder import build_station
 from station.objects import objects_of
 from station.perception import to_lab
-from station.scenario import parse_scenario
+from station.scenario import parse_station_config
 from station.simulate import idle_diagram, simulate
 
 
@@ -17,7 +17,7 @@ from station.simulate import idle_diagram, simulate
 def test_perception_matches_the_plant_on_a_random_table(station_name, setting, seed):
     n = 3 if setting == "kitchen" else 5
     names = random.Random(seed).sample([o.name for o in objects_of(setting)], n)
-    scenario = parse_scenario({"station": station_name, "observation": "perception",
+    scenario = parse_station_config({"station": station_name, "observation": "perception",
                                "objects": [{"name": x} for x in names],
                                "random_placement": {"seed": seed}})
     station = build_station(scenario)
@@ -48,7 +48,7 @@ def test_perception_matches_the_plant_on_a_random_table(station_name, setting, s
     ("bimanual", "bimanual")])
 def test_object_colours_are_separable(station_name, setting):
     """Colour segmentation needs each object apart from its peers and its station."""
-    station = build_station(parse_scenario({"station": station_name, "cameras": []}))
+    station = build_station(parse_station_config({"station": station_name, "cameras": []}))
     objs = objects_of(setting)
     lab = {o.name: to_lab(np.array([o.rgb]) * 255.0)[0] for o in objs}
     background = to_lab(np.array(station.background_rgb) * 255.0)
@@ -61,7 +61,7 @@ def test_object_colours_are_separable(station_name, setting):
 
 def test_perception_is_current_before_the_first_step():
     """A planner deciding at t = 0 must see the objects (cameras render when read)."""
-    scenario = parse_scenario({"station": "tabletop", "observation": "perception",
+    scenario = parse_station_config({"station": "tabletop", "observation": "perception",
                                "objects": [{"name": "red block"}, {"name": "green bowl"}]})
     station = build_station(scenario)
     ctx = idle_diagram(station).CreateDefaultContext()

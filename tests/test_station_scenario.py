@@ -4,13 +4,13 @@ import math
 import pytest
 
 from calibration.errors import InputError
-from station.scenario import (default_scenario, drake_scenario, load_scenario, parse_scenario,
+from station.scenario import (default_station_config, drake_scenario, load_station_config, parse_station_config,
                               placements)
 
 
 @pytest.mark.parametrize("station", ["bimanual", "tabletop", "kitchen"])
 def test_default_scenarios_place_objects_in_the_area_without_overlap(station):
-    scenario = default_scenario(station)
+    scenario = default_station_config(station)
     area = scenario.layout.object_area
     done = placements(scenario)
     assert [p.spec.name for p in done] == [o.name for o in scenario.objects]
@@ -23,7 +23,7 @@ def test_default_scenarios_place_objects_in_the_area_without_overlap(station):
 
 def test_seed_decides_the_random_placement():
     def at(seed):
-        return [p.position for p in placements(parse_scenario(
+        return [p.position for p in placements(parse_station_config(
             {"station": "tabletop", "objects": [{"name": "red block"}, {"name": "blue bowl"}],
              "random_placement": {"seed": seed}}))]
     assert at(1) == at(1) and at(1) != at(2)
@@ -33,7 +33,7 @@ def test_yaml_file_with_explicit_pose_and_mass(tmp_path):
     f = tmp_path / "s.yaml"
     f.write_text("station: kitchen\nobjects:\n  - {name: Coke, position: [0.3, 0.0], mass: 2.0}\n"
                  "drake: {plant_config: {time_step: 0.002}}\n")
-    config = load_scenario(f)
+    config = load_station_config(f)
     (p,) = placements(config)
     assert p.position[:2] == (0.3, 0.0) and p.mass == 2.0
     assert abs(p.position[2] - p.spec.rest_z) < 1e-12
@@ -64,7 +64,7 @@ def test_yaml_file_with_explicit_pose_and_mass(tmp_path):
 ])
 def test_bad_config_names_the_field(data, field):
     with pytest.raises(InputError) as e:
-        parse_scenario(data)
+        parse_station_config(data)
     assert e.value.field == field, str(e.value)
 
 
@@ -72,10 +72,10 @@ def test_bad_yaml_names_file_and_line(tmp_path):
     f = tmp_path / "bad.yaml"
     f.write_text("station: tabletop\nobjects: [\n")
     with pytest.raises(InputError) as e:
-        load_scenario(f)
+        load_station_config(f)
     assert e.value.path == str(f) and e.value.line is not None
     with pytest.raises(InputError):
-        load_scenario(tmp_path / "missing.yaml")
+        load_station_config(tmp_path / "missing.yaml")
 
 
 @pytest.mark.parametrize("data", [
@@ -83,13 +83,13 @@ def test_bad_yaml_names_file_and_line(tmp_path):
     {"station": "tabletop", "cameras": ["camera0", "camera0"]}])
 def test_camera_set_errors(data):
     with pytest.raises(InputError) as e:
-        parse_scenario(data)
+        parse_station_config(data)
     assert "camera" in str(e.value)
 
 
 def test_the_example_scenario_file_is_valid():
     from pathlib import Path
-    scenario = load_scenario(Path(__file__).parents[1] / "examples" / "kitchen_scenario.yaml")
+    scenario = load_station_config(Path(__file__).parents[1] / "examples" / "kitchen_scenario.yaml")
     assert scenario.station == "kitchen" and scenario.observation == "perception"
     assert len(placements(scenario)) == 3
     gains = drake_scenario(scenario).model_drivers["ur5"].gains  # the overlay merges

@@ -9,7 +9,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from station.builder import build_station
-from station.scenario import parse_scenario
+from station.scenario import parse_station_config
 
 START, GOAL = (0.45, 0.0), (0.45, -0.2)
 
@@ -38,7 +38,7 @@ def _run_pick(mass=None, *, station_name="tabletop", robot="ur5", frame="suction
     obj = {"name": "red block", "position": list(start)}
     if mass:
         obj["mass"] = mass
-    scenario = parse_scenario({"station": station_name, "cameras": [], "objects": [obj]})
+    scenario = parse_station_config({"station": station_name, "cameras": [], "objects": [obj]})
     station = build_station(scenario)
     tool = station.grippers[robot]
     top = 0.04 + 0.001 - depth  # block height + feet, minus how deep the tool point goes

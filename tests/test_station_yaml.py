@@ -12,7 +12,7 @@ from station.builder import build_station
 from station.hardware import load_station_scenario, station_yaml
 from station.layout import STATIONS
 from station.package import PACKAGE_XML, generated_files
-from station.scenario import load_scenario
+from station.scenario import load_station_config
 
 
 @pytest.mark.parametrize("name", sorted(STATIONS))
@@ -46,7 +46,7 @@ def test_an_overlay_moves_one_object(tmp_path):
                     "  - {name: blue bowl, position: [0.5, -0.15]}\n")
     top.write_text("objects:\n  - {name: red block, position: [0.45, 0.2]}\n"
                    "drake: {plant_config: {time_step: 0.002}}\n")
-    config = load_scenario(base, top)
+    config = load_station_config(base, top)
     station = build_station(config)
     ctx = station.diagram.CreateDefaultContext()
     assert np.allclose(station.object_pose(ctx, "red block").translation()[:2], (0.45, 0.2))

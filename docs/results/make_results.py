@@ -252,10 +252,10 @@ def execution_outcomes(setting: str) -> str:
     finished ones reached their goal (the cache's final states judged again)."""
     from knowno_drake.judge import goal_reached
     from knowno_drake.judge import FinalState
-    from knowno_drake.scenarios.io import read_scenarios
+    from knowno_drake.scenarios.io import read_tasks
     from planners.actions import Action
 
-    scenarios = {t.id: t for t in read_scenarios(RECORDS / f"{setting}-scenarios.jsonl")}
+    scenarios = {t.id: t for t in read_tasks(RECORDS / f"{setting}-scenarios.jsonl")}
     kinds, reached = {}, 0
     for line in (RECORDS / f"{setting}-cal.executions.jsonl").read_text().splitlines():
         row = json.loads(line)

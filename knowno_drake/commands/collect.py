@@ -14,7 +14,7 @@ from knowno_drake.executors import KINDS, make_executor
 from knowno_drake.progress import progress_bar
 from knowno_drake.scenarios import SETTINGS, get_setting, sample
 from knowno_drake.scenarios.seeds import check_seed
-from knowno_drake.scenarios.io import read_scenarios, write_scenarios
+from knowno_drake.scenarios.io import read_tasks, write_tasks
 
 BUILTIN_BACKENDS = ("embedded", "embedded-base")
 
@@ -66,7 +66,7 @@ def baselines_arg(args) -> tuple[str, ...]:
 def load_scenarios(args) -> list:
     """The scenarios ``args`` asks for: from --scenarios, else sampled with --n/--seed."""
     if args.scenarios:
-        return read_scenarios(args.scenarios, setting=args.setting)
+        return read_tasks(args.scenarios, setting=args.setting)
     get_setting(args.setting)
     check_seed(args.seed, training=False)
     return sample(args.setting, args.n, args.seed)
@@ -162,7 +162,7 @@ def run(args) -> int:
                         options_mode=args.options_mode, formulation=args.formulation,
                         progress=advance)
     if args.save_scenarios:
-        write_scenarios(args.save_scenarios, scenarios)
+        write_tasks(args.save_scenarios, scenarios)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0
 

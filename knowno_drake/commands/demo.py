@@ -91,6 +91,6 @@ def print_results(results, out: Path, t0: float) -> None:
     from knowno_drake.report import success
 
     for r in results:
-        print(f"{r.scenario.id}: {'asked' if r.asked else 'acted alone'}, plan success "
+        print(f"{r.task.id}: {'asked' if r.asked else 'acted alone'}, plan success "
               f"{success(r, r.plan_success)}, task success {success(r, r.task_success)} -> {r.recording}")
     print(f"report: {out / 'report.html'} and report.md ({time.perf_counter() - t0:.0f} s)")

@@ -48,15 +48,15 @@ def scene_scenario(args):
     names the flag and the bad value."""
     from calibration.errors import InputError
     from planners.llm.grammar import parse_action
-    from station.scenario import default_scenario
+    from station.scenario import default_station_config
     from knowno_drake.scenarios import SETTINGS
     from knowno_drake.scenarios.base import Task
-    from knowno_drake.scenarios.io import check_objects, read_scenarios
+    from knowno_drake.scenarios.io import check_objects, read_tasks
 
     if args.scenario:
         if args.instruction or args.objects or args.accept:
             raise InputError("give either --scenario or --instruction/--objects/--accept", field="--scenario")
-        scenarios = read_scenarios(args.scenario, setting=args.station)
+        scenarios = read_tasks(args.scenario, setting=args.station)
         chosen = [s for s in scenarios if args.id in (None, s.id)]
         if len(chosen) != 1:
             raise InputError(f"has {len(chosen)} entries{f' with id {args.id!r}' if args.id else ''}; "
@@ -65,7 +65,7 @@ def scene_scenario(args):
     if not args.instruction:
         raise InputError("needed (or --scenario FILE)", field="--instruction")
     module = SETTINGS[args.station]
-    objects = check_objects(module, args.objects or [o.name for o in default_scenario(args.station).objects],
+    objects = check_objects(module, args.objects or [o.name for o in default_station_config(args.station).objects],
                             {}, name="--objects")
     acceptable = []
     for text in args.accept or []:

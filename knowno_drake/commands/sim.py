@@ -37,14 +37,14 @@ def run(args) -> int:
     from pydrake.geometry import Meshcat
 
     from station.builder import build_station
-    from station.scenario import default_scenario, load_scenario
+    from station.scenario import default_station_config, load_station_config
     from station.simulate import chunk_ends, idle_diagram, simulate
 
     if args.scenario:
         with reading(args.scenario, "scenario"):
-            scenario = load_scenario(args.scenario)
+            scenario = load_station_config(args.scenario)
     else:
-        scenario = default_scenario(args.station)
+        scenario = default_station_config(args.station)
     if scenario.station != args.station:
         raise InputError(f"scenario is for station {scenario.station!r}, not {args.station!r}",
                          path=args.scenario, field="station")

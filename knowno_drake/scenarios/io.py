@@ -110,7 +110,7 @@ def check_places(module, places, where: dict, name: str = "places") -> tuple[str
     return _known_names(places, module.PLACES, "place", module, where, name)
 
 
-def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
+def parse_task(item, *, setting: str | None = None, path: str | None = None,
                    line: int | None = None) -> Task:
     """Validate one parsed item; ``setting`` (if given) is the setting it must belong to."""
     where = {"path": path, "line": line}
@@ -167,13 +167,13 @@ def _entries(acceptable, module, where: dict) -> list:
     return [e for step in acceptable for e in step]
 
 
-def read_scenarios(path, setting: str | None = None) -> list[Task]:
+def read_tasks(path, setting: str | None = None) -> list[Task]:
     """Every scenario in ``path`` (``.jsonl``, ``.yaml``/``.yml``); ids must be unique, and
     a file without any scenario is an error."""
     path = Path(path)
     scenarios, seen = [], {}
     for line, item in _items(path):
-        s = parse_scenario(item, setting=setting, path=str(path), line=line)
+        s = parse_task(item, setting=setting, path=str(path), line=line)
         if s.id in seen:
             raise InputError(f"duplicate id {s.id!r} (first on line {seen[s.id]})",
                              path=str(path), line=line, field="id")
@@ -184,7 +184,7 @@ def read_scenarios(path, setting: str | None = None) -> list[Task]:
     return scenarios
 
 
-def write_scenarios(path, scenarios: list[Task]) -> None:
+def write_tasks(path, scenarios: list[Task]) -> None:
     """Write ``scenarios`` atomically, as YAML for ``.yaml``/``.yml`` and JSONL otherwise."""
     path = Path(path)
     with atomic_write(path) as f:
