@@ -23,7 +23,7 @@ test: install
 	$(PY) -m pytest -q
 
 bench: install
-	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+	for b in benchmarks/[!_]*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 # The README's results tables, from the collected records in data/records/ (a few minutes).
 results: install

@@ -72,7 +72,7 @@ def physics_rate(tasks, kind: str, workers: int) -> tuple[float, list[bool]]:
         t0 = time.perf_counter()
         cache.run(tasks, executor)
         elapsed = time.perf_counter() - t0
-        return len(tasks) / elapsed, [goal_reached(t.task, t.actions, cache.state(t)) for t in tasks]
+        return len(tasks) / elapsed, [goal_reached(t.task, t.actions, cache.state(t), t.seed) for t in tasks]
 
 
 def main() -> None:

@@ -26,19 +26,18 @@ from pathlib import Path
 
 import numpy as np
 
-from calibration.atomic import atomic_write
 from planners.actions import Action
 from planners.motion.planner import planner_for
 from station.layout import planning_scene
 from station.scenario import parse_station_config
-from knowno_drake.judge import state_satisfies
+from knowno_drake.judge import MOVE_TOL, state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.commands import args as args_
 from knowno_drake.progress import progress_bar
+from _summary import write_summary  # benchmarks/_summary.py, beside this script
 
 BLOCKS = ("red block", "green block", "yellow block")
 TALL = ("bottled water", "Coke can", "Sprite can")
-MOVED_TOL = 0.01  # m another object may move
 CONTENDERS = {"together": True, "one_by_one": False}
 
 
@@ -83,7 +82,7 @@ def run(scene: dict, action: Action, together: bool = True) -> dict:
     out = run_actions(config, [action], planner=planner_for("bimanual", planning_scene("bimanual"), together=together))
     ok = (out.finish == "all steps done"
           and state_satisfies(out.final_state(), action.to_entry())
-          and all(out.moved(n) < MOVED_TOL for n in scene if n not in action.objects))
+          and all(out.moved(n) <= MOVE_TOL for n in scene if n not in action.objects))
     plan = out.plans[-1]
     return {"ok": ok, "plan_s": plan.solve_time_s, "duration_s": plan.duration_s,
             "sim_s": out.timings["sim_time_s"], "both_arms": " and " in (plan.robot or "")}
@@ -124,10 +123,7 @@ def main(argv=None) -> int:
             advance()
     lines = [bins_line(args.n, results), f"two_arms[handover]: n={args.n} {figures(handed, args.n)} "
                                          f"handed_over={sum(r['both_arms'] for r in handed) / args.n:.2f}"]
-    print("\n".join(lines), flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_write(args.out) as f:
-        f.write(f"# benchmarks/two_arms.py --seed {args.seed} --n {args.n}\n" + "\n".join(lines) + "\n")
+    write_summary(args.out, f"benchmarks/two_arms.py --seed {args.seed} --n {args.n}", lines)
     return 0
 
 

@@ -57,15 +57,16 @@ class EpisodeResult:
 
 
 def _judge(task: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...],
-           finished: str, station: Station, context) -> tuple[bool, bool]:
+           finished: str, station: Station, context, seed: int) -> tuple[bool, bool]:
     """Plan success: every step chose an acceptable action (carried out or not). Task
-    success: the episode completed every step and the final state satisfies each goal."""
+    success: the episode completed every step, nothing else moved, and the final state
+    satisfies each goal."""
     setting = get_setting(task.setting)
     steps = max(setting.STEPS, 1)
     chosen = tuple(d.action for d in decisions)
     plan_ok = len(chosen) == steps and all(
         is_acceptable(a, setting.acceptable_at(task, chosen[:t])) for t, a in enumerate(chosen))
-    task_ok = len(history) == steps and goal_reached(task, history, snapshot(station, context, finished))
+    task_ok = len(history) == steps and goal_reached(task, history, snapshot(station, context, finished), seed)
     return plan_ok, task_ok
 
 
@@ -114,7 +115,7 @@ def run_episode(task: Task, *, artifact: CalibrationArtifact, mcqa: Callable, qu
     ps, es = planner.planner_state(pc), executive.exec_state(ec)
     if recording is not None:
         _save_recording(station, meshcat, recording)
-    plan_ok, task_ok = _judge(task, ps.decisions, ps.history, finished, station, context)
+    plan_ok, task_ok = _judge(task, ps.decisions, ps.history, finished, station, context, seed)
     llm = sum(d.llm_s for d in ps.decisions)
     cp = sum(d.cp_s for d in ps.decisions)
     plan = sum(p.solve_time_s for p in es.plans)

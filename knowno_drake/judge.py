@@ -2,7 +2,9 @@
 
 :func:`snapshot` reads a :class:`FinalState` (object poses, held objects) off a simulated
 station; :func:`state_satisfies` and :func:`goal_reached` judge it without the plant, as a
-person glancing at the scene would, so a stored state can be re-judged.
+person glancing at the scene would, so a stored state can be re-judged. Nothing else may
+move: an object the actions do not move that ends away from where it started, or knocked
+over, fails the task.
 """
 from __future__ import annotations
 
@@ -15,8 +17,10 @@ from planners.actions import RELATIONS, Action, Target, entry_objects
 from planners.motion.geometry import WALL
 from station.layout import station as station_layout
 from station.objects import get_object
+from station.scenario import placements
 from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
+from knowno_drake.scene import station_config
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,7 @@ def snapshot(station, context, finish: str) -> FinalState:
 REST_TOL = 0.015  # an object's bottom this close to a surface rests on it
 UPRIGHT_COS = 0.94  # about 20 degrees of tilt: more is knocked over
 SURFACE_RADIUS = 0.1  # "on" a flat place (plate, cooktop, tray): centre within this of it
+MOVE_TOL = 0.01  # an object the actions do not move may end this far from its start
 
 
 def _half_height(name: str, o: ObjectState) -> float:
@@ -181,10 +186,19 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
     return _on_object(target.reference, objs, state)
 
 
-def goal_reached(task: Task, actions: tuple[Action, ...], state: FinalState) -> bool:
-    """Task success of carrying out ``actions``: all were done, and the final state meets
-    the goal of each of their steps."""
+def disturbed(task: Task, actions: tuple[Action, ...], state: FinalState, seed: int) -> list[str]:
+    """The objects ``actions`` do not move that ended more than :data:`MOVE_TOL` from where
+    they started in ``task``'s station placed with ``seed``, or knocked over."""
+    moved = {o for a in actions for o in a.objects}
+    start = {p.spec.name: p.position for p in placements(station_config(task, seed=seed))}
+    return [n for n, o in state.objects.items() if n not in moved
+            and (math.dist(o.position, start[n]) > MOVE_TOL or knocked_over(n, o))]
+
+
+def goal_reached(task: Task, actions: tuple[Action, ...], state: FinalState, seed: int) -> bool:
+    """Task success of carrying out ``actions`` in ``task``'s station placed with ``seed``:
+    all were done, nothing else moved, and the final state meets the goal of each step."""
     setting = get_setting(task.setting)
-    return state.completed and all(
+    return state.completed and not disturbed(task, actions, state, seed) and all(
         any(state_satisfies(state, e) for e in setting.acceptable_at(task, actions[:t]))
         for t in range(len(actions)))

@@ -73,4 +73,4 @@ def judge_in_physics(tasks: dict[Hashable, ExecTask], cache: ExecutionCache, exe
     """Whether each task's actions reach its goal in physics, by key: the runs not yet in
     ``cache`` go to ``executor`` (each distinct one once), and every final state is judged."""
     cache.run(list(tasks.values()), executor, progress)
-    return {k: goal_reached(t.task, t.actions, cache.state(t)) for k, t in tasks.items()}
+    return {k: goal_reached(t.task, t.actions, cache.state(t), t.seed) for k, t in tasks.items()}

@@ -32,7 +32,7 @@ def cache(tmp_path_factory):
 def test_an_object_put_in_the_bin_is_in_the_bin(cache):
     c, (to_bin, _, _) = cache
     state = c.state(to_bin)
-    assert state.completed and goal_reached(SCENARIO, to_bin.actions, state)
+    assert state.completed and goal_reached(SCENARIO, to_bin.actions, state, to_bin.seed)
     assert not state_satisfies(state, {"object": "Coke can", "target": "right bin"})
 
 
@@ -41,7 +41,7 @@ def test_an_object_held_out_is_not_in_the_bin(cache):
     state = c.state(held)
     assert state.completed and state.objects["Coke can"].held_by == "left"
     assert state_satisfies(state, {"object": "Coke can", "target": "hand-over"})
-    assert not goal_reached(SCENARIO, held.actions, state)  # the scenario asks for the bin
+    assert not goal_reached(SCENARIO, held.actions, state, held.seed)  # the scenario asks for the bin
 
 
 def test_the_cache_resumes_without_simulating(cache):
@@ -71,7 +71,7 @@ BANANA = Task(id="test-banana", setting="bimanual", objects=("banana", "mango"),
 def test_objects_that_need_their_own_grasp_reach_the_goal(task, action):
     state, _ = execute(task, (action,), 3)
     assert state.completed, state.finish
-    assert goal_reached(task, (action,), state)
+    assert goal_reached(task, (action,), state, 3)
     assert not state_satisfies(state, {"object": action.objects[0], "target": "right bin"
                                        if task is BANANA else "right of blue block"})
 

@@ -6,10 +6,13 @@ import math
 
 import pytest
 
-from knowno_drake.judge import state_satisfies
-from knowno_drake.judge import FinalState, ObjectState
+from planners.actions import Action
 from station.layout import station
 from station.objects import get_object
+from station.scenario import placements
+from knowno_drake.judge import MOVE_TOL, FinalState, ObjectState, disturbed, goal_reached, state_satisfies
+from knowno_drake.scenarios.base import Task
+from knowno_drake.scene import station_config
 
 UP = (0.0, 0.0, 1.0)
 ON_SIDE = (0.0, -1.0, 0.0)  # body z lies horizontal: a cylinder or bowl knocked over
@@ -135,3 +138,35 @@ def test_tilt(tilt_deg, fallen):
     o = ObjectState((0, 0, 0.1), (0.0, -math.sin(t), math.cos(t)))
     assert knocked_over("Coke can", o) is fallen
     assert not knocked_over("red block", o) and not knocked_over("mango", o)
+
+
+NEIGHBOURS = Task(id="test-neighbours", setting="kitchen", objects=("Coke", "apple", "metal bowl"),
+                  instruction="Put the Coke in the recycling bin.",
+                  acceptable=[{"object": "Coke", "target": "recycling bin"}], category="test")
+
+
+def _done_with(neighbour_offset=(0.0, 0.0, 0.0), z_row=UP) -> FinalState:
+    """The Coke in the recycling bin, the apple where it started, the bowl shifted by
+    ``neighbour_offset`` and turned to ``z_row``."""
+    start = {p.spec.name: p.position for p in placements(station_config(NEIGHBOURS, seed=5))}
+    x, y, _ = station("kitchen").place("recycling bin").position
+    floor = next(b for b in station("kitchen").fixtures if b.name == "recycling bin/floor")
+    coke = resting("Coke", x, y, floor.center[2] + floor.size[2] / 2)
+    bowl = ObjectState(tuple(a + d for a, d in zip(start["metal bowl"], neighbour_offset)), z_row)
+    return FinalState("kitchen", {"Coke": coke, "apple": ObjectState(start["apple"], UP),
+                                  "metal bowl": bowl}, "all steps done")
+
+
+@pytest.mark.parametrize("offset, z_row, ok", [
+    ((0.0, 0.0, 0.0), UP, True),
+    ((MOVE_TOL - 0.001, 0.0, 0.0), UP, True),       # just inside the tolerance
+    ((MOVE_TOL + 0.001, 0.0, 0.0), UP, False),      # pushed just over a centimetre
+    ((0.0, -0.008, 0.008), UP, False),              # 1.13 cm diagonally, up and aside
+    ((0.0, 0.0, 0.0), ON_SIDE, False),             # knocked over where it stood
+])
+def test_nothing_else_may_move(offset, z_row, ok):
+    """Task success needs every object the actions do not move where it started."""
+    action = (Action(("Coke",), "recycling bin"),)
+    st = _done_with(offset, z_row)
+    assert goal_reached(NEIGHBOURS, action, st, 5) is ok
+    assert disturbed(NEIGHBOURS, action, st, 5) == ([] if ok else ["metal bowl"])

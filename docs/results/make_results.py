@@ -250,8 +250,7 @@ def failure_kind(finish: str) -> str:
 def execution_outcomes(setting: str) -> str:
     """How the runs behind the calibration records' ``executes`` ended, and how many of the
     finished ones reached their goal (the cache's final states judged again)."""
-    from knowno_drake.judge import goal_reached
-    from knowno_drake.judge import FinalState
+    from knowno_drake.judge import FinalState, goal_reached
     from knowno_drake.scenarios.io import read_tasks
     from planners.actions import Action
 
@@ -262,8 +261,8 @@ def execution_outcomes(setting: str) -> str:
         state = FinalState.from_dict(row["state"])
         kind = failure_kind(state.finish)
         kinds[kind] = kinds.get(kind, 0) + 1
-        actions = tuple(Action(tuple(a["objects"]), a["target"], a["arm"]) for a in row["actions"])
-        reached += kind == "done" and goal_reached(scenarios[row["id"]], actions, state)
+        actions = tuple(Action.from_dict(a) for a in row["actions"])
+        reached += kind == "done" and goal_reached(scenarios[row["id"]], actions, state, row["seed"])
     n = sum(kinds.values())
     parts = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items(), key=lambda kv: -kv[1]))
     return f"Calibration executions ({n} distinct runs): {parts}; goal reached {reached} ({reached / n:.2f})."

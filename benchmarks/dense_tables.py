@@ -1,0 +1,86 @@
+"""Nothing else moves: the samplers' tasks on crowded tables, carried out in physics.
+
+Each task of the tabletop, kitchen and bimanual samplers (at the ``dense`` seed of
+``knowno_drake/scenarios/seeds.py``) gets ``--extra`` more objects of its setting beside
+its own, placed at random on the table; the first acceptable action runs through the
+executive in the real station. Judged by the one success judge
+(``knowno_drake.judge.goal_reached``: the goal is met and no other object ended more than
+1 cm from its start, nor knocked over). Per station one line:
+``dense_tables[S]: n=... goal_reached=... refused=... disturbed=... done_but_disturbed=...``
+where ``refused`` counts runs the planner declined (unreachable, blocked: nothing moved on
+purpose), ``goal_reached`` is the share of the runs it did not refuse, ``disturbed`` the
+runs with a neighbour moved and ``done_but_disturbed`` those among them that the executive
+reported as done (what a judge without the rule would have called a success).
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from planners.actions import Action
+from knowno_drake.commands import args as args_
+from knowno_drake.execute import run_actions
+from knowno_drake.judge import disturbed, goal_reached
+from knowno_drake.progress import progress_bar
+from knowno_drake.scenarios import get_setting, sample
+from knowno_drake.scenarios.seeds import SEEDS
+from knowno_drake.scene import station_config
+from _summary import write_summary  # benchmarks/_summary.py, beside this script
+
+STATIONS = ("tabletop", "kitchen", "bimanual")  # each runs the setting of its name
+REFUSALS = ("unreachable", "blocked")  # the planner declined before moving anything
+
+
+def crowded(task, extra: int, rng):
+    """``task`` with ``extra`` more objects of its setting that it does not name."""
+    others = [o for o in get_setting(task.setting).OBJECTS if o not in task.objects]
+    more = [str(o) for o in rng.choice(others, size=min(extra, len(others)), replace=False)]
+    return replace(task, objects=(*task.objects, *more))
+
+
+def run(task, seed: int) -> dict:
+    """The first acceptable action of ``task`` in physics, judged."""
+    setting = get_setting(task.setting)
+    action = Action.from_entry(setting.acceptable_at(task, ())[0])
+    out = run_actions(station_config(task, seed=seed), [action])
+    state = out.final_state()
+    refused = any(out.finish.startswith(f"execution failed: {r}") for r in REFUSALS)
+    moved = disturbed(task, (action,), state, seed)
+    return {"refused": refused, "ok": goal_reached(task, (action,), state, seed),
+            "disturbed": bool(moved), "done": state.completed}
+
+
+def line(station: str, rows: list[dict]) -> str:
+    tried = [r for r in rows if not r["refused"]]
+    reached = sum(r["ok"] for r in tried) / len(tried) if tried else float("nan")
+    return (f"dense_tables[{station}]: n={len(rows)} goal_reached={reached:.2f} "
+            f"refused={sum(r['refused'] for r in rows)} disturbed={sum(r['disturbed'] for r in rows)} "
+            f"done_but_disturbed={sum(r['disturbed'] and r['done'] for r in rows)}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=args_.scenario_count, default=8, help="tasks per station (default 8)")
+    ap.add_argument("--extra", type=args_.integer(2, 6, "6"), default=2,
+                    help="objects added beside each task's own (default 2, at most 6)")
+    ap.add_argument("--out", type=Path, default=Path("docs/results/bench-dense-tables.txt"), help="summary file")
+    args = ap.parse_args(argv)
+    seed = SEEDS["dense"].start
+    rng = np.random.default_rng(seed)
+    lines = []
+    with progress_bar("dense_tables", args.n * len(STATIONS)) as advance:
+        for station in STATIONS:
+            rows = []
+            for task in sample(station, args.n, seed):
+                rows.append(run(crowded(task, args.extra, rng), seed))
+                advance()
+            lines.append(line(station, rows))
+    write_summary(args.out, f"benchmarks/dense_tables.py --n {args.n} --extra {args.extra}", lines)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
