@@ -2,11 +2,13 @@
 
 Each task of the tabletop, kitchen and bimanual samplers (at the ``dense`` seed of
 ``knowno_drake/scenarios/seeds.py``) gets ``--extra`` more objects of its setting beside
-its own, placed at random on the table; the first acceptable action runs through the
-executive in the real station. Judged by the one success judge
+its own, placed at random on the table (a draw whose objects do not fit on the table, as
+five kitchen objects often do not on the counter, is counted as ``unplaceable`` and the
+next task is drawn, up to 5n); the first acceptable action runs through the executive in
+the real station. Judged by the one success judge
 (``knowno_drake.judge.goal_reached``: the goal is met and no other object ended more than
 1 cm from its start, nor knocked over). Per station one line:
-``dense_tables[S]: n=... goal_reached=... refused=... disturbed=... done_but_disturbed=...``
+``dense_tables[S]: n=... unplaceable=... goal_reached=... refused=... disturbed=... done_but_disturbed=...``
 where ``refused`` counts runs the planner declined (unreachable, blocked: nothing moved on
 purpose), ``goal_reached`` is the share of the runs it did not refuse, ``disturbed`` the
 runs with a neighbour moved and ``done_but_disturbed`` those among them that the executive
@@ -20,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from calibration.errors import InputError
 from planners.actions import Action
 from knowno_drake.commands import args as args_
 from knowno_drake.execute import run_actions
@@ -41,11 +44,19 @@ def crowded(task, extra: int, rng):
     return replace(task, objects=(*task.objects, *more))
 
 
-def run(task, seed: int) -> dict:
-    """The first acceptable action of ``task`` in physics, judged."""
+def placeable(task, seed: int):
+    """``task``'s station config, or None when its objects do not fit on the table."""
+    try:
+        return station_config(task, seed=seed)
+    except InputError:
+        return None
+
+
+def run(task, config, seed: int) -> dict:
+    """The first acceptable action of ``task`` in physics (its station ``config``), judged."""
     setting = get_setting(task.setting)
     action = Action.from_entry(setting.acceptable_at(task, ())[0])
-    out = run_actions(station_config(task, seed=seed), [action])
+    out = run_actions(config, [action])
     state = out.final_state()
     refused = any(out.finish.startswith(f"execution failed: {r}") for r in REFUSALS)
     moved = disturbed(task, (action,), state, seed)
@@ -53,10 +64,10 @@ def run(task, seed: int) -> dict:
             "disturbed": bool(moved), "done": state.completed}
 
 
-def line(station: str, rows: list[dict]) -> str:
+def line(station: str, rows: list[dict], unplaceable: int) -> str:
     tried = [r for r in rows if not r["refused"]]
     reached = sum(r["ok"] for r in tried) / len(tried) if tried else float("nan")
-    return (f"dense_tables[{station}]: n={len(rows)} goal_reached={reached:.2f} "
+    return (f"dense_tables[{station}]: n={len(rows)} unplaceable={unplaceable} goal_reached={reached:.2f} "
             f"refused={sum(r['refused'] for r in rows)} disturbed={sum(r['disturbed'] for r in rows)} "
             f"done_but_disturbed={sum(r['disturbed'] and r['done'] for r in rows)}")
 
@@ -73,11 +84,18 @@ def main(argv=None) -> int:
     lines = []
     with progress_bar("dense_tables", args.n * len(STATIONS)) as advance:
         for station in STATIONS:
-            rows = []
-            for task in sample(station, args.n, seed):
-                rows.append(run(crowded(task, args.extra, rng), seed))
+            rows, unplaceable = [], 0
+            for task in sample(station, 5 * args.n, seed):
+                task = crowded(task, args.extra, rng)
+                config = placeable(task, seed)
+                if config is None:
+                    unplaceable += 1
+                    continue
+                rows.append(run(task, config, seed))
                 advance()
-            lines.append(line(station, rows))
+                if len(rows) == args.n:
+                    break
+            lines.append(line(station, rows, unplaceable))
     write_summary(args.out, f"benchmarks/dense_tables.py --n {args.n} --extra {args.extra}", lines)
     return 0
 
