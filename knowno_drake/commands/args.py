@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from calibration.errors import InputError
 from knowno_drake.executors import WORKERS_MAX  # worker processes / Ray CPUs
@@ -127,3 +128,16 @@ def baselines(text: str) -> str:
         return text.strip()
     names(text)
     return text
+
+
+def add_renamed(parser, new: str, old: str, **kwargs) -> None:
+    """Add option ``new``, still read under its former spelling ``old``, which warns once
+    on stderr (``knowno CMD: warning: OLD is deprecated; use NEW``) and then works as NEW."""
+    class Renamed(argparse.Action):
+        def __call__(self, p, namespace, values, option_string=None):
+            if option_string == old:
+                print(f"{p.prog}: warning: {old} is deprecated; use {new}", file=sys.stderr)
+            setattr(namespace, self.dest, values)
+
+    kwargs["help"] = f"{kwargs.get('help', '')} (formerly {old})".strip()
+    parser.add_argument(new, old, action=Renamed, **kwargs)
