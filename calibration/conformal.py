@@ -19,12 +19,10 @@ from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError
 from calibration.provenance import Provenance, common_provenance
 from calibration.records import TRUTHS, Record, dataset_sha256, describe_error
+from calibration.registry import METHODS, calibrated_methods
 
 # Scores equal to the threshold belong to the set; this absorbs 1 - (1 - s) != s rounding.
 INCLUSION_TOLERANCE = 1e-12
-
-# Which record field each conformal method calibrates on.
-SCORE_FIELDS = {"knowno": "scores", "rawprob": "rawprob", "perplexity": "perplexity"}
 
 
 def _check_level(name: str, value: float) -> float:
@@ -148,23 +146,24 @@ class CalibrationArtifact(BaseModel):
     @field_validator("method")
     @classmethod
     def _method(cls, v):
-        if v not in SCORE_FIELDS:
-            raise ValueError(f"unknown conformal method {v!r}; choose from {sorted(SCORE_FIELDS)}")
+        if v not in calibrated_methods():
+            raise ValueError(f"unknown conformal method {v!r}; choose from {sorted(calibrated_methods())}")
         return v
 
     @model_validator(mode="before")
     @classmethod
     def _field_of_method(cls, data):
         """Artifacts written before ``score_field`` existed were fitted on their method's."""
-        if isinstance(data, dict) and "score_field" not in data and data.get("method") in SCORE_FIELDS:
-            data = {**data, "score_field": SCORE_FIELDS[data["method"]]}
+        if isinstance(data, dict) and "score_field" not in data and data.get("method") in calibrated_methods():
+            data = {**data, "score_field": METHODS[data["method"]].field}
         return data
 
     @model_validator(mode="after")
     def _consistent(self):
-        if self.score_field != SCORE_FIELDS[self.method]:
+        field = METHODS[self.method].field
+        if self.score_field != field:
             raise ValueError(f"score_field {self.score_field!r} is not the field of method "
-                             f"{self.method!r} ({SCORE_FIELDS[self.method]!r})")
+                             f"{self.method!r} ({field!r})")
         if self.truth not in TRUTHS:
             raise ValueError(f"truth must be one of {', '.join(TRUTHS)}, got {self.truth!r}")
         return self
@@ -193,14 +192,14 @@ class ConformalCalibrator:
                  truth: str = "plan"):
         self.epsilon = _check_level("epsilon", epsilon)
         self.delta = None if delta is None else _check_level("delta", delta)
-        if method not in SCORE_FIELDS:
-            raise InputError(f"unknown conformal method {method!r}; choose from {sorted(SCORE_FIELDS)}")
+        if method not in calibrated_methods():
+            raise InputError(f"unknown conformal method {method!r}; choose from {sorted(calibrated_methods())}")
         if truth not in TRUTHS:
             raise InputError(f"unknown truth {truth!r}; choose from {', '.join(TRUTHS)}", field="truth")
         self.method, self.truth = method, truth
 
     def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
-        field = SCORE_FIELDS[self.method]
+        field = METHODS[self.method].field
         need = [field] + (["executes"] if self.truth == "execution" else [])
         for name in need:
             missing = [r.id for r in records if any(getattr(s, name) is None for s in r.steps)]
@@ -227,7 +226,7 @@ class ConformalCalibrator:
                              f"prediction set reaches {1 - self.epsilon:.4g}", field="epsilon")
         return CalibrationArtifact(
             qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
-            method=self.method, score_field=SCORE_FIELDS[self.method], truth=self.truth,
+            method=self.method, score_field=METHODS[self.method].field, truth=self.truth,
             coverage_guarantee=self._guarantee(n, eps_hat),
             dataset_sha256=sha256, created_by=_package_version(), provenance=provenance)
 

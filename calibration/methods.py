@@ -10,18 +10,12 @@ through: act on a set of one option that is an action, ask otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol, Sequence
+from typing import Any, Callable, Mapping, Protocol, Sequence
 
-from calibration.conformal import CalibrationArtifact, ConformalCalibrator, SCORE_FIELDS, prediction_set
+from calibration.conformal import CalibrationArtifact, ConformalCalibrator, prediction_set
 from calibration.errors import InputError
 from calibration.records import Record, Step
-
-METHODS = ("knowno", "simple", "ensemble", "prompt", "binary", "nohelp", "rawprob", "perplexity")
-# Methods whose sets depend on epsilon (the others ignore it, as in the paper).
-EPSILON_METHODS = ("knowno", "simple", "ensemble", "rawprob", "perplexity")
-# The step field each method reads.
-METHOD_FIELDS = {"knowno": "scores", "simple": "scores", "nohelp": "scores", "ensemble": "ensemble",
-                 "prompt": "prompt_set", "binary": "binary", "rawprob": "rawprob", "perplexity": "perplexity"}
+from calibration.registry import METHODS, Method
 
 
 @dataclass(frozen=True)
@@ -183,31 +177,33 @@ class NoHelpRule:
 def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
     """Fail early, naming the first record, when a method's step field is missing."""
     for method in methods:
-        field = METHOD_FIELDS[method]
+        field = METHODS[method].field
         for rec in records:
             if any(getattr(step, field) is None for step in rec.steps):
                 raise InputError(f"method {method!r} needs the step field '{field}', which record "
                                  f"{rec.id!r} lacks (collect with the baselines to get it)")
 
 
+# Each set rule (registry.Method.rule) built for a method: (method, epsilon, delta,
+# calibration records, truth) -> SetRule.
+RULES: dict[str, Callable[..., SetRule]] = {
+    "conformal": lambda m, epsilon, delta, calibration, truth: ConformalRule(
+        ConformalCalibrator(epsilon, delta, method=m.name, truth=truth).fit(calibration)),
+    "cumulative": lambda m, epsilon, delta, calibration, truth: CumulativeRule(m.name, epsilon, m.field),
+    "prompt": lambda m, epsilon, delta, calibration, truth: PromptSetRule(),
+    "binary": lambda m, epsilon, delta, calibration, truth: BinaryRule(),
+    "nohelp": lambda m, epsilon, delta, calibration, truth: NoHelpRule(),
+}
+
+
 def make_rule(method: str, *, epsilon: float, delta: float | None = None,
               calibration: Sequence[Record] = (), truth: str = "plan") -> SetRule:
-    """The rule for ``method``; conformal methods are fitted on ``calibration`` (with the
+    """The rule for ``method``; calibrated methods are fitted on ``calibration`` (with the
     true sets of ``truth``: acceptable, or acceptable and executing)."""
-    if method in SCORE_FIELDS:
-        return ConformalRule(ConformalCalibrator(epsilon, delta, method=method, truth=truth)
-                             .fit(calibration))
-    if method == "simple":
-        return CumulativeRule("simple", epsilon, "scores")
-    if method == "ensemble":
-        return CumulativeRule("ensemble", epsilon, "ensemble")
-    if method == "prompt":
-        return PromptSetRule()
-    if method == "binary":
-        return BinaryRule()
-    if method == "nohelp":
-        return NoHelpRule()
-    raise InputError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    m: Method = METHODS[method]
+    return RULES[m.rule](m, epsilon, delta, calibration, truth)
 
 
 def human_pick(step: Step, d: StepDecision) -> str | None:

@@ -6,11 +6,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from calibration.conformal import SCORE_FIELDS, _check_level, min_calibration_size
+from calibration.conformal import _check_level, min_calibration_size
 from calibration.errors import InputError
-from calibration.methods import EPSILON_METHODS, METHODS, judge, make_rule
+from calibration.methods import judge, make_rule
 from calibration.metrics import summarize
 from calibration.records import Record
+from calibration.registry import METHODS
 
 
 def split(records: Sequence[Record], *, calibrate_on: int, seed: int) -> tuple[list[Record], list[Record]]:
@@ -109,14 +110,15 @@ def sweep(calibration: Sequence[Record], test: Sequence[Record], methods: Sequen
         delta = _check_level("delta", delta)
     rows = []
     for method in methods:
-        grid = epsilons if method in EPSILON_METHODS else epsilons[:1]
+        m = METHODS[method]
+        grid = epsilons if m.uses_epsilon else epsilons[:1]
         for eps in grid:
-            if method in SCORE_FIELDS and len(calibration) < min_calibration_size(eps, delta):
+            if m.calibrated and len(calibration) < min_calibration_size(eps, delta):
                 progress()
                 continue
             s = evaluate_methods(calibration, test, [method], epsilon=eps, delta=delta)[method]
             rows.append({
-                "method": method, "epsilon": eps if method in EPSILON_METHODS else None,
+                "method": method, "epsilon": eps if m.uses_epsilon else None,
                 "task_success": s["task_success"]["value"], "plan_success": s["plan_success"]["value"],
                 "set_size": s["set_size"], "help_rate": s["help_rate"]["value"],
                 "help_rate_trial": s["help_rate_trial"]["value"],

@@ -20,14 +20,14 @@ from pathlib import Path
 
 from calibration.atomic import atomic_write
 from calibration.errors import InputError
-from calibration.conformal import SCORE_FIELDS
 from calibration.methods import (RecordOutcome, StepDecision, check_fields, executed_label, judge,
                                  make_rule)
 from calibration.metrics import summarize
 from calibration.records import Record, dataset_sha256
+from calibration.registry import METHODS
 from calibration.sweep import split, sweep
 from knowno_drake.collect import Journal
-from knowno_drake.plots import LABELS, plot_deviation, plot_success_curves
+from knowno_drake.plots import plot_deviation, plot_success_curves
 from knowno_drake.scenarios.base import Task
 
 SWEEP_EPSILONS = tuple(round(0.02 * i, 2) for i in range(1, 31))  # 0.02 .. 0.60, as figure 3
@@ -147,7 +147,7 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
 
     out = Path(out)
     cal, test = calibration_and_test(records, calibrate_on, seed, test_records)
-    check_fields(cal, [m for m in methods if m in SCORE_FIELDS])
+    check_fields(cal, [m for m in methods if METHODS[m].calibrated])
     check_fields(test, methods)
     rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal, truth=truth)
              for m in methods}
@@ -243,7 +243,7 @@ def report(summary: dict, config: dict, plots: Sequence[str], setting: str) -> s
              "| deviation |", "|---|---|---|---|---|---|---|"]
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
-        lines.append(f"| {LABELS.get(m, m)} | {_rate(s['task_success'])} | "
+        lines.append(f"| {METHODS[m].label} | {_rate(s['task_success'])} | "
                      f"{_rate(s['plan_success'])} | {size} | {_rate(s['help_rate'])} | "
                      f"{_rate(s['help_rate_trial'])} | {s['deviation']['value']:+.3f} |")
     lines += [""] + [f"![{p}]({p})" for p in plots] + [""]

@@ -5,15 +5,12 @@ from pathlib import Path
 from typing import Sequence
 
 from calibration.atomic import atomic_write
-
-LABELS = {"knowno": "KnowNo", "simple": "Simple Set", "ensemble": "Ensemble Set",
-          "prompt": "Prompt Set", "binary": "Binary", "nohelp": "No Help",
-          "rawprob": "CP w/ RawProb", "perplexity": "CP w/ Perplexity"}
+from calibration.registry import METHODS
 
 
 def _color(method: str) -> str:
-    """One colour per method in every plot."""
-    return f"C{list(LABELS).index(method)}" if method in LABELS else "black"
+    """One colour per method in every plot (its place in the registry)."""
+    return f"C{list(METHODS).index(method)}"
 
 
 def _pyplot():
@@ -44,7 +41,7 @@ def plot_success_curves(rows: Sequence[dict], out_dir: str | Path, target: float
                          if r["method"] == method and r[x_key] is not None)
             if pts:
                 xs, ys = zip(*pts)
-                ax.plot(xs, ys, "o-" if len(pts) > 1 else "s", label=LABELS.get(method, method),
+                ax.plot(xs, ys, "o-" if len(pts) > 1 else "s", label=METHODS[method].label,
                         ms=4, color=_color(method))
         if target is not None:
             ax.axhline(target, color="grey", ls="--", lw=1, label=f"target {target:.2f}")
@@ -66,7 +63,7 @@ def plot_deviation(deviations: dict[str, dict[str, float]], path: str | Path, ta
     for i, method in enumerate(methods):
         xs = [j + i * width for j in range(len(settings))]
         ax.bar(xs, [deviations[s].get(method, float("nan")) for s in settings], width,
-               label=LABELS.get(method, method), color=_color(method))
+               label=METHODS[method].label, color=_color(method))
     ax.axhline(0, color="black", lw=0.8)
     ax.set_xticks([j + width * (len(methods) - 1) / 2 for j in range(len(settings))], settings)
     ax.set_ylabel(f"Task success - target ({target:.2f})")

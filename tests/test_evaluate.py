@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from calibration.errors import InputError
-from calibration.methods import METHODS
+from calibration.registry import METHODS
 from calibration.records import Record, Step, load_records
 from calibration.synthetic import synthetic_records
 from knowno_drake.cli import main

@@ -27,7 +27,8 @@ from calibration.records import load_records  # noqa: E402
 from knowno_drake.scenarios.phrasings import heldout  # noqa: E402
 from calibration.sweep import evaluate_methods, sweep  # noqa: E402
 from knowno_drake.evaluate import calibration_and_test  # noqa: E402
-from knowno_drake.plots import LABELS, plot_deviation  # noqa: E402
+from calibration.registry import METHODS  # noqa: E402
+from knowno_drake.plots import plot_deviation  # noqa: E402
 
 RECORDS, OUT, DOCS = ROOT / "data" / "records", ROOT / "out" / "results", ROOT / "docs" / "results"
 EPSILONS, DELTA, SEED, N_CAL = (0.15, 0.25), 0.01, 0, 400
@@ -110,7 +111,7 @@ def by_category(setting: str, eps: float, methods: list[str]) -> str:
     res = {c: evaluate_methods(cal, [r for r in test if r.meta["category"] == c], methods,
                                epsilon=eps, delta=DELTA) for c in cats}
     for m in methods:
-        lines.append(f"| {LABELS[m]} | " + " | ".join(
+        lines.append(f"| {METHODS[m].label} | " + " | ".join(
             f"{res[c][m]['set_size']:.2f} / {res[c][m]['help_rate']['value']:.2f}"
             for c in cats) + " |")
     return "\n".join(lines)
@@ -191,7 +192,7 @@ def table(setting: str, results: dict[float, dict]) -> str:
     for eps, summary in results.items():
         for m, s in summary.items():
             size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
-            lines.append(f"| {1 - eps:.2f} | {LABELS[m]} | {_rate(s['task_success'])} | {size} "
+            lines.append(f"| {1 - eps:.2f} | {METHODS[m].label} | {_rate(s['task_success'])} | {size} "
                          f"| {s['help_rate']['value']:.2f} | {s['help_rate_trial']['value']:.2f} "
                          f"| {s['deviation']['value']:+.2f} |")
     if setting == "tabletop":
@@ -288,7 +289,7 @@ def physics_table(setting: str) -> str:
         for m, truth, s in rows:
             size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
             met = "yes" if s["task_success"]["high"] >= 1 - eps else "no"
-            lines.append(f"| {1 - eps:.2f} | {LABELS[m]} | {truth} | {_rate(s['plan_success'])} | "
+            lines.append(f"| {1 - eps:.2f} | {METHODS[m].label} | {truth} | {_rate(s['plan_success'])} | "
                          f"{_rate(s['task_success'])} | {size} | {s['help_rate']['value']:.2f} | {met} |")
         k = plan["knowno"]
         notes.append(f"At 1-ε = {1 - eps:.2f}: plan-level KnowNo's execution failure rate (plan "

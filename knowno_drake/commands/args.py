@@ -10,6 +10,7 @@ import argparse
 import math
 
 from calibration.errors import InputError
+from calibration.registry import METHODS
 from knowno_drake.executors import WORKERS_MAX  # worker processes / Ray CPUs
 
 SEED_MAX = 2**31 - 1           # numpy's and llama.cpp's seeds; per-scenario seeds are mod 2**31
@@ -79,6 +80,9 @@ def epsilon_grid(text: str) -> list[float]:
     from calibration.sweep import parse_epsilons
 
     return _from_input_error(parse_epsilons)(text)
+
+
+METHODS_HELP = "comma list of " + "; ".join(f"{m.name} ({m.help})" for m in METHODS.values())
 
 
 def methods(text: str) -> list[str]:

@@ -4,10 +4,11 @@ from __future__ import annotations
 import argparse
 
 from calibration.atomic import check_output
-from calibration.conformal import SCORE_FIELDS, ConformalCalibrator
+from calibration.conformal import ConformalCalibrator
 from calibration.errors import located
 from calibration.provenance import common_provenance, describe
 from calibration.records import load_records
+from calibration.registry import METHODS, calibrated_methods
 from knowno_drake.commands import args as argtypes
 
 
@@ -24,9 +25,8 @@ def register(sub) -> None:
     p.add_argument("--delta", type=argtypes.level, default=None,
                    help="dataset-conditional guarantee: success >= 1-epsilon with probability "
                    "1-delta over the calibration set (omit for the marginal guarantee)")
-    p.add_argument("--method", choices=sorted(SCORE_FIELDS), default="knowno",
-                   help="score to calibrate: MCQA label probabilities (knowno) or sentence-level "
-                   "RawProb / Perplexity")
+    p.add_argument("--method", choices=sorted(calibrated_methods()), default="knowno",
+                   help="; ".join(f"{m}: {METHODS[m].help}" for m in calibrated_methods()))
     p.add_argument("--out", required=True, help="where to write the artifact (JSON)")
     p.set_defaults(run=run)
 

@@ -7,6 +7,7 @@ from calibration.atomic import check_output
 from calibration.errors import InputError, located
 from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
+from calibration.registry import METHODS
 from knowno_drake.collect import collect
 from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.collect import (add_scenario_options, backend_arg, backend_file,
@@ -14,7 +15,6 @@ from knowno_drake.commands.collect import (add_scenario_options, backend_arg, ba
                                            sampler_seed)
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
-from knowno_drake.plots import LABELS
 
 # What evaluate writes in its --out directory (records.jsonl only when it collects them).
 WRITES = ("outcomes.jsonl", "summary.json", "report.md", "success_vs_set_size.png",
@@ -48,8 +48,7 @@ def register(sub) -> None:
     p.add_argument("--delta", type=argtypes.level, default=None,
                    help="dataset-conditional level (default: the marginal guarantee)")
     p.add_argument("--methods", type=argtypes.methods, default="knowno,simple,nohelp",
-                   help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, "
-                   "rawprob, perplexity (default knowno,simple,nohelp)")
+                   help=argtypes.METHODS_HELP + " (default knowno,simple,nohelp)")
     p.add_argument("--no-physics", action="store_true",
                    help="judge task success from the chosen action (plan level), without "
                    "simulating; otherwise every method's chosen action (or the simulated human's "
@@ -139,7 +138,7 @@ def run(args) -> int:
                            progress=advance, physics_progress=physics)
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
-        print(f"{LABELS.get(m, m):>16}: task success ({s['task_success_from']}) "
+        print(f"{METHODS[m].label:>16}: task success ({s['task_success_from']}) "
               f"{s['task_success']['value']:.3f}, plan success {s['plan_success']['value']:.3f}, "
               f"set size {size}, help {s['help_rate']['value']:.3f}")
     print(f"{calibrate_on} calibration / {n_test} test -> {out / 'summary.json'}, "

@@ -6,8 +6,9 @@ import io
 
 from calibration.atomic import atomic_write, check_output
 from calibration.errors import located
-from calibration.methods import EPSILON_METHODS, check_fields
+from calibration.methods import check_fields
 from calibration.records import load_records
+from calibration.registry import METHODS
 from calibration.sweep import GRID_MAX_POINTS, split, sweep
 from knowno_drake.commands import args as argtypes
 from knowno_drake.progress import progress_bar
@@ -28,7 +29,7 @@ def register(sub) -> None:
                    help="epsilon grid: start:stop:step (stop included) or a comma list; at most "
                    f"{GRID_MAX_POINTS} points")
     p.add_argument("--methods", type=argtypes.methods, default="knowno,simple,ensemble,nohelp",
-                   help="comma list of knowno, simple, ensemble, prompt, binary, nohelp, rawprob, perplexity")
+                   help=argtypes.METHODS_HELP)
     p.add_argument("--calibrate-on", type=argtypes.record_count, default=None,
                    help="records used for calibration (default: half of them)")
     p.add_argument("--delta", type=argtypes.level, default=None,
@@ -47,7 +48,7 @@ def run(args) -> int:
     with located(args.records):
         check_fields(records, methods)
         cal, test = split(records, calibrate_on=calibrate_on, seed=args.seed)
-    total = sum(len(epsilons) if m in EPSILON_METHODS else 1 for m in methods)
+    total = sum(len(epsilons) if METHODS[m].uses_epsilon else 1 for m in methods)
     with progress_bar("sweep", total) as advance:
         rows = sweep(cal, test, methods, epsilons, delta=args.delta, progress=advance)
     buf = io.StringIO()
