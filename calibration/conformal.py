@@ -51,9 +51,8 @@ def min_calibration_size(epsilon: float, delta: float | None = None) -> int:
 
 
 def _too_few(n: int, epsilon: float, delta: float | None) -> InputError:
-    with_delta = "" if delta is None else f" with delta={delta:g}"
-    return InputError(f"{n} calibration records are too few for epsilon={epsilon:g}{with_delta}: "
-                      f"need at least {min_calibration_size(epsilon, delta)}")
+    return InputError(f"{n} calibration records are too few for epsilon={epsilon:g}"
+                      f"{_with_delta(delta)}: need at least {min_calibration_size(epsilon, delta)}")
 
 
 def quantile_rank(n: int, epsilon: float) -> int:
@@ -115,6 +114,35 @@ def _package_version() -> str:
 
 
 Level = Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]
+Unit = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+
+# Risk-controlled acting: alpha = ACT_SHARE * epsilon is the risk of acting alone on an
+# unacceptable option, the rest of epsilon the set's; delta is split alike (docs/design.md).
+ACT_SHARE = 0.5
+# The thresholds tau tested, in the fixed order Learn-then-Test tests them: 1, 0.999, ..., 0.
+TAU_GRID = tuple(round(1 - i / 1000, 3) for i in range(1001))
+
+
+def risk_threshold(wrong_top: np.ndarray, alpha: float, delta: float | None) -> float | None:
+    """The lowest tau of TAU_GRID at which acting alone on a top option scoring >= tau is
+    certified to act on an unacceptable one with risk <= alpha; None when even tau = 1 is not.
+
+    ``wrong_top[i]`` is record i's loss point (Record.wrong_top_score): it loses at every
+    tau <= it. With ``delta``: Learn-then-Test, the null "risk(tau) > alpha" rejected at
+    exact binomial p-value ``P(Binom(N, alpha) <= losses(tau)) <= delta``, tested from
+    tau = 1 down in fixed sequence until the first acceptance (the FWER is delta, so the
+    bound holds with probability 1-delta over the records). Without: conformal risk
+    control, the lowest tau of the descending run with ``(losses(tau) + 1)/(N + 1) <= alpha``
+    (the risk holds in expectation over the records)."""
+    from scipy.stats import binom  # imported on first use, as _beta_ppf
+
+    w = np.sort(np.asarray(wrong_top, dtype=float))
+    n = w.size
+    taus = np.asarray(TAU_GRID)
+    losses = n - np.searchsorted(w, taus, side="left")  # records with wrong_top >= tau
+    ok = (binom.cdf(losses, n, alpha) <= delta) if delta is not None else ((losses + 1) / (n + 1) <= alpha)
+    run = int(np.argmin(ok)) if not ok.all() else len(ok)  # the fixed sequence stops at the first failure
+    return None if run == 0 else float(taus[run - 1])
 
 
 class CalibrationArtifact(BaseModel):
@@ -122,7 +150,7 @@ class CalibrationArtifact(BaseModel):
     the records it was fitted on (None for records without one)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-    qhat: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+    qhat: Unit
     epsilon: Level
     delta: Level | None
     epsilon_hat: Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -134,6 +162,10 @@ class CalibrationArtifact(BaseModel):
     dataset_sha256: str
     created_by: str
     provenance: Provenance | None = None
+    # Risk-controlled acting (method "risk"): the risk alpha of acting alone, and tau (None:
+    # never acts on the top score alone; the set decides, as KnowNo).
+    act_risk: Level | None = None
+    act_threshold: Unit | None = None
 
     @field_validator("epsilon_hat")
     @classmethod
@@ -166,7 +198,17 @@ class CalibrationArtifact(BaseModel):
                              f"{self.method!r} ({field!r})")
         if self.truth not in TRUTHS:
             raise ValueError(f"truth must be one of {', '.join(TRUTHS)}, got {self.truth!r}")
+        risk = METHODS[self.method].rule == "risk"
+        if risk and self.act_risk is None:
+            raise ValueError(f"method {self.method!r} needs act_risk (the risk of acting alone)")
+        if not risk and (self.act_risk, self.act_threshold) != (None, None):
+            raise ValueError(f"act_risk and act_threshold belong to risk-controlled acting, not "
+                             f"to method {self.method!r}")
         return self
+
+    def thresholds(self) -> tuple[float, float | None]:
+        """``(qhat, tau)``: the set's threshold and the top score to act alone at (or None)."""
+        return self.qhat, self.act_threshold
 
     def prediction_set(self, scores: Mapping[str, float]) -> list[str]:
         return prediction_set(scores, self.qhat)
@@ -186,7 +228,11 @@ class CalibrationArtifact(BaseModel):
 
 
 class ConformalCalibrator:
-    """MAPIE-style calibrator: ``ConformalCalibrator(eps, delta).fit(records)`` -> artifact."""
+    """MAPIE-style calibrator: ``ConformalCalibrator(eps, delta).fit(records)`` -> artifact.
+
+    For risk-controlled acting (method ``risk``) epsilon and delta are split: alpha =
+    ACT_SHARE * epsilon with delta/2 for acting alone (:func:`risk_threshold`), the rest of
+    epsilon with delta/2 for the set."""
 
     def __init__(self, epsilon: float, delta: float | None = None, method: str = "knowno",
                  truth: str = "plan"):
@@ -196,11 +242,19 @@ class ConformalCalibrator:
             raise InputError(f"unknown conformal method {method!r}; choose from {sorted(calibrated_methods())}")
         if truth not in TRUTHS:
             raise InputError(f"unknown truth {truth!r}; choose from {', '.join(TRUTHS)}", field="truth")
-        self.method, self.truth = method, truth
+        self.method, self.truth, self.field = method, truth, METHODS[method].field
+        risk = METHODS[method].rule == "risk"
+        self.act_risk = ACT_SHARE * self.epsilon if risk else None
+        # the set's level and confidence
+        self.set_epsilon = self.epsilon - (self.act_risk or 0.0)
+        self.set_delta = self.delta / 2 if risk and self.delta is not None else self.delta
+
+    def min_records(self) -> int:
+        """The smallest number of calibration records this calibration needs."""
+        return min_calibration_size(self.set_epsilon, self.set_delta)
 
     def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
-        field = METHODS[self.method].field
-        need = [field] + (["executes"] if self.truth == "execution" else [])
+        need = [self.field] + (["executes"] if self.truth == "execution" else [])
         for name in need:
             missing = [r.id for r in records if any(getattr(s, name) is None for s in r.steps)]
             if missing:
@@ -210,35 +264,78 @@ class ConformalCalibrator:
         provenance = common_provenance(records)
         if self.truth == "execution":
             check_execution(records)
-        kappa = np.fromiter((r.nonconformity(field, self.truth) for r in records), float, len(records))
-        return self.fit_nonconformity(kappa, dataset_sha256(records), provenance)
+        kappa = np.fromiter((r.nonconformity(self.field, self.truth) for r in records), float,
+                            len(records))
+        wrong_top = None
+        if self.act_risk is not None:
+            wrong_top = np.fromiter((r.wrong_top_score(self.field, self.truth) for r in records),
+                                    float, len(records))
+        return self.fit_nonconformity(kappa, dataset_sha256(records), provenance, wrong_top)
 
     def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str,
-                          provenance: dict | None = None) -> CalibrationArtifact:
+                          provenance: dict | None = None,
+                          wrong_top: np.ndarray | None = None) -> CalibrationArtifact:
+        """The artifact from each record's nonconformity (and, for risk-controlled acting,
+        its :meth:`Record.wrong_top_score`)."""
         kappa = np.asarray(nonconformity, dtype=float)
         n = kappa.size
-        eps_hat = self.epsilon if self.delta is None else conditional_epsilon(n, self.epsilon, self.delta)
+        if self.act_risk is not None and n < self.min_records():
+            raise InputError(f"{n} calibration records are too few for method {self.method!r} "
+                             f"at epsilon={self.epsilon:g}{_with_delta(self.delta)} (its set at "
+                             f"epsilon={self.set_epsilon:g}{_with_delta(self.set_delta)}): need "
+                             f"at least {self.min_records()}")
+        eps_hat = (self.set_epsilon if self.set_delta is None else
+                   conditional_epsilon(n, self.set_epsilon, self.set_delta))
         qhat = conformal_quantile(kappa, eps_hat)
         if not math.isfinite(qhat):
             empty = int(np.sum(~np.isfinite(kappa)))
             raise InputError(f"{empty} of {n} calibration scenarios have no true option (truth "
                              f"{self.truth!r}), more than epsilon_hat={eps_hat:.4g} allows: no "
-                             f"prediction set reaches {1 - self.epsilon:.4g}", field="epsilon")
+                             f"prediction set reaches {1 - self.set_epsilon:.4g}", field="epsilon")
+        tau = None
+        if self.act_risk is not None:
+            tau = risk_threshold(wrong_top, self.act_risk, self.set_delta)  # delta split evenly
         return CalibrationArtifact(
             qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
-            method=self.method, score_field=METHODS[self.method].field, truth=self.truth,
-            coverage_guarantee=self._guarantee(n, eps_hat),
-            dataset_sha256=sha256, created_by=_package_version(), provenance=provenance)
+            method=self.method, score_field=self.field, truth=self.truth,
+            coverage_guarantee=self._guarantee(n, eps_hat, tau),
+            dataset_sha256=sha256, created_by=_package_version(), provenance=provenance,
+            act_risk=self.act_risk, act_threshold=tau)
 
-    def _guarantee(self, n: int, eps_hat: float) -> str:
-        success = f"{1 - self.epsilon:.4g}"
+    def _guarantee(self, n: int, eps_hat: float, tau: float | None) -> str:
         option = ("an acceptable option" if self.truth == "plan" else
                   "an acceptable option that executes physically")
+        if self.act_risk is None:
+            success = f"{1 - self.epsilon:.4g}"
+            if self.delta is None:
+                return (f"Marginal: over new scenarios and calibration sets of {n} drawn from the same "
+                        f"distribution, the prediction set contains {option} with "
+                        f"probability at least {success}.")
+            return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over the "
+                    f"{n} calibration scenarios, the prediction set contains {option} for "
+                    f"at least {success} of new scenarios from the same distribution "
+                    f"(calibrated at eps_hat={eps_hat:.4g}).")
+        unacceptable = ("an option that is not acceptable" if self.truth == "plan" else
+                        "an option that is not acceptable or does not execute physically")
+        acts = ("it never acts on the top score alone (no threshold passed the test), so it "
+                "decides as KnowNo" if tau is None else
+                f"it acts alone on the top option when its score is at least tau={tau:.4g}")
+        alpha, cover = f"{self.act_risk:.4g}", f"{1 - self.set_epsilon:.4g}"
         if self.delta is None:
-            return (f"Marginal: over new scenarios and calibration sets of {n} drawn from the same "
-                    f"distribution, the prediction set contains {option} with "
-                    f"probability at least {success}.")
-        return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over the "
-                f"{n} calibration scenarios, the prediction set contains {option} for "
-                f"at least {success} of new scenarios from the same distribution "
-                f"(calibrated at eps_hat={eps_hat:.4g}).")
+            return (f"Risk-controlled acting, marginal: {acts}. Over new scenarios and calibration "
+                    f"sets of {n} drawn from the same distribution, the robot acts alone on "
+                    f"{unacceptable} at some step with probability at most {alpha} (conformal "
+                    f"risk control), and otherwise asks with a prediction set that contains "
+                    f"{option} with probability at least {cover}: task success is at least "
+                    f"{1 - self.epsilon:.4g}.")
+        return (f"Risk-controlled acting, dataset-conditional: {acts}. With probability at least "
+                f"{1 - self.delta:.4g} over the {n} calibration scenarios, on new scenarios from "
+                f"the same distribution the robot acts alone on {unacceptable} at some step in "
+                f"at most {alpha} of them (Learn-then-Test, binomial p-values, at delta/2), and "
+                f"otherwise asks with a prediction set that contains {option} for at least "
+                f"{cover} of them (eps_hat={eps_hat:.4g}, at delta/2): task success is at least "
+                f"{1 - self.epsilon:.4g}.")
+
+
+def _with_delta(delta: float | None) -> str:
+    return "" if delta is None else f" with delta={delta:g}"

@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping, Protocol, Sequence
 
 from calibration.conformal import CalibrationArtifact, ConformalCalibrator, prediction_set
 from calibration.errors import InputError
-from calibration.records import Record, Step
+from calibration.records import Record, Step, step_options
 from calibration.registry import METHODS, Method
 
 
@@ -43,14 +43,6 @@ def scores_of(step, field: str) -> Scores:
     return Scores(field, values)
 
 
-def step_options(step: Step) -> dict[str, Any]:
-    """Each label's action (None: cannot be acted on). Records without ``actions`` count
-    every option but "not listed" as an action."""
-    if step.actions is not None:
-        return dict(step.actions)
-    return {y: None if y == step.not_listed else y for y in step.scores}
-
-
 def act_or_ask(pred: Sequence[str] | None, options: Mapping[str, Any], *,
                act: str | None = None, why: str | None = None) -> StepDecision:
     """The one act-or-ask rule. With a set ``pred``: act on its option when it is one option
@@ -67,12 +59,21 @@ def act_or_ask(pred: Sequence[str] | None, options: Mapping[str, Any], *,
 
 
 def decide(scores: Scores, artifact: CalibrationArtifact, options: Mapping[str, Any]) -> StepDecision:
-    """The conformal decision: the set ``{y : f(y) >= 1 - qhat}`` of the scores the artifact
-    was fitted on, then :func:`act_or_ask`. Scores of another field are an InputError."""
+    """The conformal decision on the scores the artifact was fitted on (scores of another
+    field are an InputError). Risk-controlled acting first acts alone on the top option
+    (the set is that option) when it is an action scoring at least the artifact's tau;
+    otherwise, and for every other method, the set ``{y : f(y) >= 1 - qhat}`` goes
+    through :func:`act_or_ask`."""
     if scores.field != artifact.score_field:
         raise InputError(f"the artifact ({artifact.method}) was fitted on '{artifact.score_field}'"
                          f" scores, not '{scores.field}'", field="score_field")
-    return act_or_ask(prediction_set(scores.values, artifact.qhat), options)
+    qhat, tau = artifact.thresholds()
+    if tau is not None:
+        top = max(scores.values, key=scores.values.__getitem__)
+        if scores.values[top] >= tau and options.get(top) is not None:
+            return StepDecision((top,), False, top, f"top option scores {scores.values[top]:.3g} "
+                                f">= tau {tau:.3g}")
+    return act_or_ask(prediction_set(scores.values, qhat), options)
 
 
 @dataclass(frozen=True)
@@ -107,7 +108,8 @@ def _required(step: Step, field: str, method: str):
 
 @dataclass(frozen=True)
 class ConformalRule:
-    """KnowNo (and CP with RawProb / Perplexity): the calibrated threshold set."""
+    """KnowNo, CP with RawProb / Perplexity and risk-controlled acting: the calibrated
+    decision (:func:`decide`)."""
 
     artifact: CalibrationArtifact
 
@@ -184,11 +186,16 @@ def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
                                  f"{rec.id!r} lacks (collect with the baselines to get it)")
 
 
+def _fitted(m: Method, epsilon: float, delta: float | None, calibration: Sequence[Record],
+            truth: str) -> ConformalRule:
+    return ConformalRule(ConformalCalibrator(epsilon, delta, method=m.name, truth=truth).fit(calibration))
+
+
 # Each set rule (registry.Method.rule) built for a method: (method, epsilon, delta,
 # calibration records, truth) -> SetRule.
 RULES: dict[str, Callable[..., SetRule]] = {
-    "conformal": lambda m, epsilon, delta, calibration, truth: ConformalRule(
-        ConformalCalibrator(epsilon, delta, method=m.name, truth=truth).fit(calibration)),
+    "conformal": _fitted,
+    "risk": _fitted,
     "cumulative": lambda m, epsilon, delta, calibration, truth: CumulativeRule(m.name, epsilon, m.field),
     "prompt": lambda m, epsilon, delta, calibration, truth: PromptSetRule(),
     "binary": lambda m, epsilon, delta, calibration, truth: BinaryRule(),

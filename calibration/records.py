@@ -152,6 +152,14 @@ class Step(BaseModel):
         return max((scores[y] for y in self.true_labels(truth)), default=-math.inf)
 
 
+def step_options(step: Step) -> dict[str, Any]:
+    """Each label's action (None: cannot be acted on). Records without ``actions`` count
+    every option but "not listed" as an action."""
+    if step.actions is not None:
+        return dict(step.actions)
+    return {y: None if y == step.not_listed else y for y in step.scores}
+
+
 def _require_known(names: Iterable[str], labels, field: str) -> None:
     unknown = [n for n in names if n not in labels]
     if unknown:
@@ -208,6 +216,19 @@ class Record(BaseModel):
         """``1 - min_t max_{y in true_t} f_t(y)`` (appendix A2-A4); inf when a step has no
         true label (with ``truth="execution"``: no acceptable option executes)."""
         return 1.0 - min(step.true_score(field, truth) for step in self.steps)
+
+    def wrong_top_score(self, field: str = "scores", truth: str = "plan") -> float:
+        """The highest score, over the steps, of a top option that is an action but not
+        true: acting alone on the top option whenever it scores >= tau acts on an
+        unacceptable one at some step exactly when tau <= this; -inf when no step's top
+        option is such a one (the loss of risk-controlled acting, docs/design.md)."""
+        worst = -math.inf
+        for step in self.steps:
+            scores = getattr(step, field)
+            top = max(scores, key=scores.__getitem__)
+            if step_options(step).get(top) is not None and top not in step.true_labels(truth):
+                worst = max(worst, scores[top])
+        return worst
 
     @property
     def execution(self) -> dict | None:

@@ -14,14 +14,14 @@ class Method:
     name: str
     label: str  # in tables and plots
     field: str  # the step field it reads
-    rule: str  # its set rule (calibration.methods.RULES): conformal, cumulative, prompt, binary, nohelp
+    rule: str  # its set rule (calibration.methods.RULES): conformal, risk, cumulative, prompt, binary, nohelp
     uses_epsilon: bool  # its set depends on epsilon (the others ignore it, as in the paper)
     help: str  # its set rule in words
 
     @property
     def calibrated(self) -> bool:
         """Fitted on calibration records (a calibration artifact)."""
-        return self.rule == "conformal"
+        return self.rule in ("conformal", "risk")
 
 
 METHODS: dict[str, Method] = {m.name: m for m in (
@@ -39,6 +39,10 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            "CP on the sentence probabilities"),
     Method("perplexity", "CP w/ Perplexity", "perplexity", "conformal", True,
            "CP on the sentence perplexities"),
+    Method("risk", "Risk-controlled", "scores", "risk", True,
+           "act alone on the top option when its score is at least tau, chosen so that acting "
+           "alone on an unacceptable option has risk <= epsilon/2; otherwise the KnowNo set at "
+           "epsilon/2"),
 )}
 
 

@@ -6,7 +6,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from calibration.conformal import _check_level, min_calibration_size
+from calibration.conformal import ConformalCalibrator, _check_level
 from calibration.errors import InputError
 from calibration.methods import judge, make_rule
 from calibration.metrics import summarize
@@ -95,6 +95,7 @@ def evaluate_methods(calibration: Sequence[Record], test: Sequence[Record], meth
         if hasattr(rule, "artifact"):
             summary["qhat"] = rule.artifact.qhat
             summary["epsilon_hat"] = rule.artifact.epsilon_hat
+            summary["act_threshold"] = rule.artifact.act_threshold
         results[method] = summary
     return results
 
@@ -113,7 +114,7 @@ def sweep(calibration: Sequence[Record], test: Sequence[Record], methods: Sequen
         m = METHODS[method]
         grid = epsilons if m.uses_epsilon else epsilons[:1]
         for eps in grid:
-            if m.calibrated and len(calibration) < min_calibration_size(eps, delta):
+            if m.calibrated and len(calibration) < ConformalCalibrator(eps, delta, method).min_records():
                 progress()
                 continue
             s = evaluate_methods(calibration, test, [method], epsilon=eps, delta=delta)[method]
@@ -123,7 +124,7 @@ def sweep(calibration: Sequence[Record], test: Sequence[Record], methods: Sequen
                 "set_size": s["set_size"], "help_rate": s["help_rate"]["value"],
                 "help_rate_trial": s["help_rate_trial"]["value"],
                 "coverage": s["coverage"]["value"] if s["coverage"] else None,
-                "qhat": s.get("qhat"), "n_test": s["n"],
+                "qhat": s.get("qhat"), "act_threshold": s.get("act_threshold"), "n_test": s["n"],
             })
             progress()
     return rows

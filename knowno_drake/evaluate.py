@@ -210,6 +210,8 @@ def _summary(outcomes: list[RecordOutcome], rule, epsilon: float) -> dict:
     artifact = getattr(rule, "artifact", None)
     if artifact is not None:
         s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat, truth=artifact.truth)
+        if artifact.act_risk is not None:
+            s.update(act_risk=artifact.act_risk, act_threshold=artifact.act_threshold)
     return s
 
 

@@ -17,7 +17,9 @@ def test_calibrate_predict_roundtrip(tmp_path, capsys):
     assert main(["calibrate", str(EXAMPLE), "--epsilon", "0.15", "--delta", "0.01", "--out", str(cal)]) == 0
     art = json.loads(cal.read_text())
     assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method", "score_field", "truth",
-                        "coverage_guarantee", "dataset_sha256", "created_by", "provenance"}
+                        "coverage_guarantee", "dataset_sha256", "created_by", "provenance",
+                        "act_risk", "act_threshold"}
+    assert art["act_risk"] is None and art["act_threshold"] is None
     assert art["n"] == 300 and art["provenance"] is None  # synthetic records have none and art["epsilon_hat"] < 0.15
     assert "eps_hat=" in capsys.readouterr().out
     sets = tmp_path / "sets.jsonl"
@@ -26,6 +28,30 @@ def test_calibrate_predict_roundtrip(tmp_path, capsys):
     assert len(lines) == 300 and set(lines[0]) == {"id", "steps", "help", "covered"}
     assert sum(l["covered"] for l in lines) / 300 >= 0.85 - 0.05  # in-sample, sanity only
     assert "coverage=" in capsys.readouterr().out
+
+
+def test_risk_controlled_acting_end_to_end(tmp_path, capsys):
+    cal = tmp_path / "risk.json"
+    assert main(["calibrate", str(EXAMPLE), "--epsilon", "0.2", "--delta", "0.01", "--method", "risk",
+                 "--out", str(cal)]) == 0
+    art = json.loads(cal.read_text())
+    out = capsys.readouterr().out
+    assert art["method"] == "risk" and art["act_risk"] == 0.1 and 0 < art["act_threshold"] < 1
+    assert f"scoring >= {art['act_threshold']:.4g} (tau)" in out and "Learn-then-Test" in out
+    sets = tmp_path / "sets.jsonl"
+    assert main(["predict", str(EXAMPLE), "--calibration", str(cal), "--out", str(sets)]) == 0
+    lines = [json.loads(l) for l in sets.read_text().splitlines()]
+    records = [json.loads(l) for l in EXAMPLE.read_text().splitlines()]
+    for line, rec in zip(lines, records):
+        scores = rec["steps"][0]["scores"]
+        top = max(scores, key=scores.get)
+        if scores[top] >= art["act_threshold"] and top != rec["steps"][0]["not_listed"]:
+            assert line["steps"][0] == {"set": [top], "help": False}
+    assert f"tau={art['act_threshold']:.6g}" in capsys.readouterr().out
+    assert main(["sweep", str(EXAMPLE), "--epsilons", "0.1,0.2", "--methods", "knowno,risk",
+                 "--out", str(tmp_path / "sweep")]) == 0
+    rows = (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[3].startswith("risk,0.1,") and "act_threshold" in rows[0]
 
 
 def test_sweep_writes_csv_and_plots(tmp_path):

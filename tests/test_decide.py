@@ -108,10 +108,11 @@ def _without_top_action(r: Record) -> Record:
     return r.model_copy(update={"steps": steps})
 
 
+@pytest.mark.parametrize("method", ["knowno", "risk"])
 @pytest.mark.parametrize("setting", ["tabletop", "bimanual", "kitchen", "sorting"])
-def test_online_and_offline_decide_alike(setting):
+def test_online_and_offline_decide_alike(setting, method):
     records = load_records(RECORDS / f"{setting}-cal.jsonl")[:PER_SETTING]
-    art = ConformalCalibrator(0.15).fit(records)
+    art = ConformalCalibrator(0.15, method=method).fit(records)
     online, rule = OnlinePlanner(setting, art), ConformalRule(art)
     cases = [r if i % 3 else _without_top_action(r) for i, r in enumerate(records)]
     kinds = set()
@@ -120,5 +121,9 @@ def test_online_and_offline_decide_alike(setting):
             offline = rule.decide(step)
             assert online.decide(setting, step) == (offline.set, offline.help, offline.chosen), r.id
             kinds.add((offline.help, offline.why))
-    assert (False, "one option, an action") in kinds and (True, "one option, which is not an action") in kinds
-    assert len(cases) >= 200
+    assert (True, "one option, which is not an action") in kinds and len(cases) >= 200
+    if method == "knowno":
+        assert (False, "one option, an action") in kinds
+    else:  # acting alone on the top score, as in calibration.methods.decide
+        assert art.act_threshold is not None
+        assert any(not asked and why.endswith(f">= tau {art.act_threshold:.3g}") for asked, why in kinds)

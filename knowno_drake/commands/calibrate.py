@@ -42,6 +42,9 @@ def run(args) -> int:
     print(f"calibrated {artifact.method} on N={artifact.n} records: epsilon={artifact.epsilon:g} "
           f"eps_hat={artifact.epsilon_hat:.4g} qhat={artifact.qhat:.6g}")
     print(f"provenance: {describe(artifact.provenance)}")
+    if artifact.act_threshold is not None:
+        print(f"the top option is acted on alone when it is an action scoring >= "
+              f"{artifact.act_threshold:.4g} (tau); otherwise:")
     print(f"options with score >= {1 - artifact.qhat:.4g} enter the prediction set")
     print(artifact.coverage_guarantee)
     print(f"wrote {args.out}")

@@ -44,7 +44,8 @@ def run(args) -> int:
             line = {"id": rec.id, "steps": [{"set": list(d.set), "help": d.help} for d in decisions],
                     "help": any(d.help for d in decisions), "covered": covered}
             f.write(json.dumps(line) + "\n")
-    print(f"wrote {len(records)} prediction sets to {args.out} (qhat={artifact.qhat:.6g})")
+    tau = "" if artifact.act_threshold is None else f", tau={artifact.act_threshold:.6g}"
+    print(f"wrote {len(records)} prediction sets to {args.out} (qhat={artifact.qhat:.6g}{tau})")
     if outcomes:
         s = summarize(outcomes, artifact.epsilon)
         print(f"coverage={s['coverage']['value']:.3f} (target {1 - artifact.epsilon:.3f}) "

@@ -15,7 +15,7 @@ from knowno_drake.progress import progress_bar
 
 PLOTS = ("success_vs_set_size.png", "success_vs_help.png")
 COLUMNS = ["method", "epsilon", "task_success", "plan_success", "set_size", "help_rate",
-           "help_rate_trial", "coverage", "qhat", "n_test"]
+           "help_rate_trial", "coverage", "qhat", "act_threshold", "n_test"]
 
 
 def register(sub) -> None:
