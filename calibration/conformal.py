@@ -145,6 +145,16 @@ def risk_threshold(wrong_top: np.ndarray, alpha: float, delta: float | None) -> 
     return None if run == 0 else float(taus[run - 1])
 
 
+class GroupFit(BaseModel):
+    """The thresholds fitted on one group's records (Mondrian CP) or on all of them."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    qhat: Unit
+    epsilon_hat: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    n: Annotated[int, Field(ge=1)]
+    act_threshold: Unit | None = None
+
+
 class CalibrationArtifact(BaseModel):
     """The result of calibration (docs/design.md "Calibration artifact"), with the provenance of
     the records it was fitted on (None for records without one)."""
@@ -166,6 +176,10 @@ class CalibrationArtifact(BaseModel):
     # never acts on the top score alone; the set decides, as KnowNo).
     act_risk: Level | None = None
     act_threshold: Unit | None = None
+    # Mondrian CP: the meta key calibrated by and each value's thresholds; the top-level
+    # ones are then those that meet every group's guarantee (the largest qhat and tau).
+    by: str | None = None
+    groups: dict[str, GroupFit] | None = None
 
     @field_validator("epsilon_hat")
     @classmethod
@@ -204,11 +218,21 @@ class CalibrationArtifact(BaseModel):
         if not risk and (self.act_risk, self.act_threshold) != (None, None):
             raise ValueError(f"act_risk and act_threshold belong to risk-controlled acting, not "
                              f"to method {self.method!r}")
+        if (self.by is None) != (self.groups is None):
+            raise ValueError("'by' and 'groups' go together (Mondrian calibration)")
         return self
 
-    def thresholds(self) -> tuple[float, float | None]:
-        """``(qhat, tau)``: the set's threshold and the top score to act alone at (or None)."""
-        return self.qhat, self.act_threshold
+    def thresholds(self, group: str | None = None) -> tuple[float, float | None]:
+        """``(qhat, tau)``: the set's threshold and the top score to act alone at (or None),
+        of ``group`` (the value of ``meta[by]``) when calibrated by groups; without a group,
+        the thresholds that meet every group's guarantee."""
+        if self.groups is None or group is None:
+            return self.qhat, self.act_threshold
+        fit = self.groups.get(group)
+        if fit is None:
+            raise InputError(f"the artifact has no calibration for {self.by}={group!r}; it has "
+                             f"{', '.join(self.groups)}", field=f"meta.{self.by}")
+        return fit.qhat, fit.act_threshold
 
     def prediction_set(self, scores: Mapping[str, float]) -> list[str]:
         return prediction_set(scores, self.qhat)
@@ -232,26 +256,35 @@ class ConformalCalibrator:
 
     For risk-controlled acting (method ``risk``) epsilon and delta are split: alpha =
     ACT_SHARE * epsilon with delta/2 for acting alone (:func:`risk_threshold`), the rest of
-    epsilon with delta/2 for the set."""
+    epsilon with delta/2 for the set. With ``by`` (a ``meta`` key), Mondrian CP: each value
+    of ``meta[by]`` is calibrated on its own records."""
 
     def __init__(self, epsilon: float, delta: float | None = None, method: str = "knowno",
-                 truth: str = "plan"):
+                 truth: str = "plan", by: str | None = None):
         self.epsilon = _check_level("epsilon", epsilon)
         self.delta = None if delta is None else _check_level("delta", delta)
         if method not in calibrated_methods():
             raise InputError(f"unknown conformal method {method!r}; choose from {sorted(calibrated_methods())}")
         if truth not in TRUTHS:
             raise InputError(f"unknown truth {truth!r}; choose from {', '.join(TRUTHS)}", field="truth")
-        self.method, self.truth, self.field = method, truth, METHODS[method].field
+        if by is not None and not by:
+            raise InputError("the meta key to calibrate by is empty", field="by")
+        self.method, self.truth, self.field, self.by = method, truth, METHODS[method].field, by
         risk = METHODS[method].rule == "risk"
         self.act_risk = ACT_SHARE * self.epsilon if risk else None
-        # the set's level and confidence
+        # the set's level and confidence (delta is split evenly with acting alone)
         self.set_epsilon = self.epsilon - (self.act_risk or 0.0)
         self.set_delta = self.delta / 2 if risk and self.delta is not None else self.delta
 
     def min_records(self) -> int:
-        """The smallest number of calibration records this calibration needs."""
+        """The smallest number of calibration records this calibration needs (per group)."""
         return min_calibration_size(self.set_epsilon, self.set_delta)
+
+    def _level(self) -> str:
+        level = f"epsilon={self.epsilon:g}{_with_delta(self.delta)}"
+        if self.act_risk is None:
+            return level
+        return f"{level} (its set at epsilon={self.set_epsilon:g}{_with_delta(self.set_delta)})"
 
     def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
         need = [self.field] + (["executes"] if self.truth == "execution" else [])
@@ -270,7 +303,24 @@ class ConformalCalibrator:
         if self.act_risk is not None:
             wrong_top = np.fromiter((r.wrong_top_score(self.field, self.truth) for r in records),
                                     float, len(records))
-        return self.fit_nonconformity(kappa, dataset_sha256(records), provenance, wrong_top)
+        if self.by is None:
+            return self.fit_nonconformity(kappa, dataset_sha256(records), provenance, wrong_top)
+        keys = np.array([r.group(self.by) for r in records], dtype=object)
+        groups = {g: np.flatnonzero(keys == g) for g in sorted(set(keys))}
+        small = [g for g, ix in groups.items() if ix.size < self.min_records()]
+        if small:
+            g = min(small, key=lambda g: groups[g].size)
+            raise InputError(f"group {self.by}={g!r} has {groups[g].size} calibration records, too "
+                             f"few for {self._level()}: need at least {self.min_records()} "
+                             f"({len(small)} of {len(groups)} groups have fewer)", field=f"meta.{self.by}")
+        fits = {g: self._fit(kappa[ix], None if wrong_top is None else wrong_top[ix])
+                for g, ix in groups.items()}
+        taus = [f.act_threshold for f in fits.values()]
+        # Without a group, the thresholds that meet every group's guarantee.
+        joint = GroupFit(qhat=max(f.qhat for f in fits.values()),
+                         epsilon_hat=min(f.epsilon_hat for f in fits.values()), n=len(records),
+                         act_threshold=None if None in taus or self.act_risk is None else max(taus))
+        return self._artifact(joint, dataset_sha256(records), provenance, fits)
 
     def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str,
                           provenance: dict | None = None,
@@ -278,12 +328,13 @@ class ConformalCalibrator:
         """The artifact from each record's nonconformity (and, for risk-controlled acting,
         its :meth:`Record.wrong_top_score`)."""
         kappa = np.asarray(nonconformity, dtype=float)
+        if self.act_risk is not None and kappa.size < self.min_records():
+            raise InputError(f"{kappa.size} calibration records are too few for method "
+                             f"{self.method!r} at {self._level()}: need at least {self.min_records()}")
+        return self._artifact(self._fit(kappa, wrong_top), sha256, provenance)
+
+    def _fit(self, kappa: np.ndarray, wrong_top: np.ndarray | None) -> GroupFit:
         n = kappa.size
-        if self.act_risk is not None and n < self.min_records():
-            raise InputError(f"{n} calibration records are too few for method {self.method!r} "
-                             f"at epsilon={self.epsilon:g}{_with_delta(self.delta)} (its set at "
-                             f"epsilon={self.set_epsilon:g}{_with_delta(self.set_delta)}): need "
-                             f"at least {self.min_records()}")
         eps_hat = (self.set_epsilon if self.set_delta is None else
                    conditional_epsilon(n, self.set_epsilon, self.set_delta))
         qhat = conformal_quantile(kappa, eps_hat)
@@ -292,48 +343,62 @@ class ConformalCalibrator:
             raise InputError(f"{empty} of {n} calibration scenarios have no true option (truth "
                              f"{self.truth!r}), more than epsilon_hat={eps_hat:.4g} allows: no "
                              f"prediction set reaches {1 - self.set_epsilon:.4g}", field="epsilon")
-        tau = None
-        if self.act_risk is not None:
-            tau = risk_threshold(wrong_top, self.act_risk, self.set_delta)  # delta split evenly
-        return CalibrationArtifact(
-            qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
-            method=self.method, score_field=self.field, truth=self.truth,
-            coverage_guarantee=self._guarantee(n, eps_hat, tau),
-            dataset_sha256=sha256, created_by=_package_version(), provenance=provenance,
-            act_risk=self.act_risk, act_threshold=tau)
+        tau = None if self.act_risk is None else risk_threshold(wrong_top, self.act_risk, self.set_delta)
+        return GroupFit(qhat=qhat, epsilon_hat=eps_hat, n=n, act_threshold=tau)
 
-    def _guarantee(self, n: int, eps_hat: float, tau: float | None) -> str:
+    def _artifact(self, fit: GroupFit, sha256: str, provenance: dict | None,
+                  groups: dict[str, GroupFit] | None = None) -> CalibrationArtifact:
+        guarantee = self._guarantee(fit.n, fit.epsilon_hat, fit.act_threshold)
+        if groups is not None:
+            sizes = ", ".join(f"{g} {f.n}" for g, f in groups.items())
+            guarantee = (f"Mondrian, by meta.{self.by} ({len(groups)} groups, each calibrated on "
+                         f"its own records: {sizes}). Within each group, with that group's "
+                         f"records and thresholds: {self._guarantee(None, None, None)}")
+        return CalibrationArtifact(
+            qhat=fit.qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=fit.epsilon_hat,
+            n=fit.n, method=self.method, score_field=self.field, truth=self.truth,
+            coverage_guarantee=guarantee, dataset_sha256=sha256, created_by=_package_version(),
+            provenance=provenance, act_risk=self.act_risk, act_threshold=fit.act_threshold,
+            by=self.by, groups=groups)
+
+    def _guarantee(self, n: int | None, eps_hat: float | None, tau: float | None) -> str:
+        """The guarantee in words; ``n`` None: of one Mondrian group (no figures of its own)."""
         option = ("an acceptable option" if self.truth == "plan" else
                   "an acceptable option that executes physically")
+        scenarios = "the calibration scenarios" if n is None else f"the {n} calibration scenarios"
+        sets = "calibration sets" if n is None else f"calibration sets of {n}"
         if self.act_risk is None:
             success = f"{1 - self.epsilon:.4g}"
             if self.delta is None:
-                return (f"Marginal: over new scenarios and calibration sets of {n} drawn from the same "
+                return (f"Marginal: over new scenarios and {sets} drawn from the same "
                         f"distribution, the prediction set contains {option} with "
                         f"probability at least {success}.")
-            return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over the "
-                    f"{n} calibration scenarios, the prediction set contains {option} for "
-                    f"at least {success} of new scenarios from the same distribution "
-                    f"(calibrated at eps_hat={eps_hat:.4g}).")
+            level = "" if eps_hat is None else f" (calibrated at eps_hat={eps_hat:.4g})"
+            return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over "
+                    f"{scenarios}, the prediction set contains {option} for "
+                    f"at least {success} of new scenarios from the same distribution{level}.")
         unacceptable = ("an option that is not acceptable" if self.truth == "plan" else
                         "an option that is not acceptable or does not execute physically")
-        acts = ("it never acts on the top score alone (no threshold passed the test), so it "
+        acts = ("it acts alone on the top option when its score is at least the group's tau"
+                if n is None else
+                "it never acts on the top score alone (no threshold passed the test), so it "
                 "decides as KnowNo" if tau is None else
                 f"it acts alone on the top option when its score is at least tau={tau:.4g}")
         alpha, cover = f"{self.act_risk:.4g}", f"{1 - self.set_epsilon:.4g}"
         if self.delta is None:
-            return (f"Risk-controlled acting, marginal: {acts}. Over new scenarios and calibration "
-                    f"sets of {n} drawn from the same distribution, the robot acts alone on "
+            return (f"Risk-controlled acting, marginal: {acts}. Over new scenarios and {sets} "
+                    f"drawn from the same distribution, the robot acts alone on "
                     f"{unacceptable} at some step with probability at most {alpha} (conformal "
                     f"risk control), and otherwise asks with a prediction set that contains "
                     f"{option} with probability at least {cover}: task success is at least "
                     f"{1 - self.epsilon:.4g}.")
+        level = "" if eps_hat is None else f"eps_hat={eps_hat:.4g}, "
         return (f"Risk-controlled acting, dataset-conditional: {acts}. With probability at least "
-                f"{1 - self.delta:.4g} over the {n} calibration scenarios, on new scenarios from "
+                f"{1 - self.delta:.4g} over {scenarios}, on new scenarios from "
                 f"the same distribution the robot acts alone on {unacceptable} at some step in "
                 f"at most {alpha} of them (Learn-then-Test, binomial p-values, at delta/2), and "
                 f"otherwise asks with a prediction set that contains {option} for at least "
-                f"{cover} of them (eps_hat={eps_hat:.4g}, at delta/2): task success is at least "
+                f"{cover} of them ({level}at delta/2): task success is at least "
                 f"{1 - self.epsilon:.4g}.")
 
 

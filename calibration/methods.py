@@ -58,16 +58,18 @@ def act_or_ask(pred: Sequence[str] | None, options: Mapping[str, Any], *,
     return StepDecision(pred, True, None, reason)
 
 
-def decide(scores: Scores, artifact: CalibrationArtifact, options: Mapping[str, Any]) -> StepDecision:
+def decide(scores: Scores, artifact: CalibrationArtifact, options: Mapping[str, Any],
+           group: str | None = None) -> StepDecision:
     """The conformal decision on the scores the artifact was fitted on (scores of another
-    field are an InputError). Risk-controlled acting first acts alone on the top option
-    (the set is that option) when it is an action scoring at least the artifact's tau;
-    otherwise, and for every other method, the set ``{y : f(y) >= 1 - qhat}`` goes
-    through :func:`act_or_ask`."""
+    field are an InputError), with the thresholds of ``group`` when the artifact was
+    calibrated by groups (CalibrationArtifact.thresholds). Risk-controlled acting first
+    acts alone on the top option (the set is that option) when it is an action scoring at
+    least tau; otherwise, and for every other method, the set ``{y : f(y) >= 1 - qhat}``
+    goes through :func:`act_or_ask`."""
     if scores.field != artifact.score_field:
         raise InputError(f"the artifact ({artifact.method}) was fitted on '{artifact.score_field}'"
                          f" scores, not '{scores.field}'", field="score_field")
-    qhat, tau = artifact.thresholds()
+    qhat, tau = artifact.thresholds(group)
     if tau is not None:
         top = max(scores.values, key=scores.values.__getitem__)
         if scores.values[top] >= tau and options.get(top) is not None:
@@ -96,7 +98,8 @@ class RecordOutcome:
 class SetRule(Protocol):
     name: str
 
-    def decide(self, step: Step) -> StepDecision: ...
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
+        """The decision at ``step`` of ``record`` (None: a step on its own)."""
 
 
 def _required(step: Step, field: str, method: str):
@@ -117,9 +120,13 @@ class ConformalRule:
     def name(self) -> str:
         return self.artifact.method
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
+        """With an artifact calibrated by groups, the thresholds of the record's group (of
+        none: those that meet every group's guarantee)."""
         _required(step, self.artifact.score_field, self.name)
-        return decide(scores_of(step, self.artifact.score_field), self.artifact, step_options(step))
+        by = self.artifact.by
+        group = record.group(by) if by is not None and record is not None else None
+        return decide(scores_of(step, self.artifact.score_field), self.artifact, step_options(step), group)
 
 
 @dataclass(frozen=True)
@@ -130,7 +137,7 @@ class CumulativeRule:
     epsilon: float
     field: str
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         scores = _required(step, self.field, self.name)
         chosen, mass = [], 0.0
         for label in sorted(scores, key=lambda y: -scores[y]):
@@ -147,7 +154,7 @@ class PromptSetRule:
 
     name: str = "prompt"
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         return act_or_ask(_required(step, "prompt_set", self.name), step_options(step))
 
 
@@ -157,7 +164,7 @@ class BinaryRule:
 
     name: str = "binary"
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         answer = _required(step, "binary", self.name)
         if answer.uncertain:
             return act_or_ask(None, {}, why="the LLM said it is uncertain")
@@ -171,7 +178,7 @@ class NoHelpRule:
 
     name: str = "nohelp"
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         best = max(step.scores, key=step.scores.__getitem__)
         return StepDecision(None, False, best, "never asks")
 
@@ -187,30 +194,32 @@ def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
 
 
 def _fitted(m: Method, epsilon: float, delta: float | None, calibration: Sequence[Record],
-            truth: str) -> ConformalRule:
-    return ConformalRule(ConformalCalibrator(epsilon, delta, method=m.name, truth=truth).fit(calibration))
+            truth: str, by: str | None) -> ConformalRule:
+    return ConformalRule(ConformalCalibrator(epsilon, delta, method=m.name, truth=truth, by=by)
+                         .fit(calibration))
 
 
 # Each set rule (registry.Method.rule) built for a method: (method, epsilon, delta,
-# calibration records, truth) -> SetRule.
+# calibration records, truth, the meta key of its groups) -> SetRule.
 RULES: dict[str, Callable[..., SetRule]] = {
     "conformal": _fitted,
     "risk": _fitted,
-    "cumulative": lambda m, epsilon, delta, calibration, truth: CumulativeRule(m.name, epsilon, m.field),
-    "prompt": lambda m, epsilon, delta, calibration, truth: PromptSetRule(),
-    "binary": lambda m, epsilon, delta, calibration, truth: BinaryRule(),
-    "nohelp": lambda m, epsilon, delta, calibration, truth: NoHelpRule(),
+    "cumulative": lambda m, epsilon, delta, calibration, truth, by: CumulativeRule(m.name, epsilon, m.field),
+    "prompt": lambda m, epsilon, delta, calibration, truth, by: PromptSetRule(),
+    "binary": lambda m, epsilon, delta, calibration, truth, by: BinaryRule(),
+    "nohelp": lambda m, epsilon, delta, calibration, truth, by: NoHelpRule(),
 }
 
 
 def make_rule(method: str, *, epsilon: float, delta: float | None = None,
-              calibration: Sequence[Record] = (), truth: str = "plan") -> SetRule:
+              calibration: Sequence[Record] = (), truth: str = "plan", by: str | None = None) -> SetRule:
     """The rule for ``method``; calibrated methods are fitted on ``calibration`` (with the
-    true sets of ``truth``: acceptable, or acceptable and executing)."""
+    true sets of ``truth``: acceptable, or acceptable and executing; by the groups of
+    ``meta[by]`` when given)."""
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
     m: Method = METHODS[method]
-    return RULES[m.rule](m, epsilon, delta, calibration, truth)
+    return RULES[m.rule](m, epsilon, delta, calibration, truth, by)
 
 
 def human_pick(step: Step, d: StepDecision) -> str | None:
@@ -236,7 +245,7 @@ def _step_success(step: Step, d: StepDecision) -> bool:
 def judge(record: Record, rule: SetRule) -> RecordOutcome:
     """Apply ``rule`` causally along the record's steps and judge plan success. The
     outcome's steps are those reached: a trial ends at its first failed step."""
-    decisions = tuple(rule.decide(step) for step in record.steps)
+    decisions = tuple(rule.decide(step, record) for step in record.steps)
     ok = [_step_success(s, d) for s, d in zip(record.steps, decisions)]
     reached = decisions[:ok.index(False) + 1] if False in ok else decisions
     has_sets = all(d.set is not None for d in decisions)

@@ -51,3 +51,11 @@ def summarize(outcomes: Sequence[RecordOutcome], epsilon: float | None = None) -
         out["deviation"] = {"value": ts["value"] - target, "low": ts["low"] - target,
                             "high": ts["high"] - target}
     return out
+
+
+def summarize_by(outcomes: Sequence[RecordOutcome], groups: Sequence[str],
+                 epsilon: float | None = None) -> dict[str, dict]:
+    """:func:`summarize` of the outcomes of each group (``groups[i]`` is outcome i's), by
+    group name in sorted order: conditional coverage, which the marginal guarantee hides."""
+    return {g: summarize([o for o, k in zip(outcomes, groups) if k == g], epsilon)
+            for g in sorted(set(groups))}

@@ -230,6 +230,16 @@ class Record(BaseModel):
                 worst = max(worst, scores[top])
         return worst
 
+    def group(self, by: str) -> str:
+        """The record's value of ``meta[by]`` as a group name (Mondrian calibration): a
+        string, or a number or boolean in its JSON spelling."""
+        value = self.meta.get(by)
+        if value is None or isinstance(value, (dict, list)):
+            what = "has none" if value is None else f"is a {type(value).__name__}"
+            raise InputError(f"record {self.id!r} is grouped by meta.{by}, which {what}",
+                             line=self.line, field=f"meta.{by}")
+        return value if isinstance(value, str) else json.dumps(value)
+
     @property
     def execution(self) -> dict | None:
         """How the ``executes`` fields were made (code version, judge), or None."""

@@ -22,7 +22,7 @@ from calibration.atomic import atomic_write
 from calibration.errors import InputError
 from calibration.methods import (RecordOutcome, StepDecision, check_fields, executed_label, judge,
                                  make_rule)
-from calibration.metrics import summarize
+from calibration.metrics import summarize, summarize_by
 from calibration.records import Record, dataset_sha256
 from calibration.registry import METHODS
 from calibration.sweep import split, sweep
@@ -127,14 +127,16 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
              physics_executor=None, test_records: Sequence[Record] | None = None,
              scenarios: dict[str, Task] | None = None, cache: str | Path | None = None,
-             truth: str = "plan", chunk: int | None = None, plots: bool = True,
-             progress: Callable[[int], None] = lambda n=1: None,
+             truth: str = "plan", by: str | None = None, chunk: int | None = None,
+             plots: bool = True, progress: Callable[[int], None] = lambda n=1: None,
              physics_progress: Callable[[int], None] = lambda n=1: None) -> dict:
     """Judge every method on the test records; write and return the summary keyed by method.
 
     The test records are the rest of the seeded split of ``records``, or ``test_records``.
     Conformal methods calibrate with the true sets of ``truth`` ("plan": acceptable;
-    "execution": acceptable and executing, from the records' ``executes`` fields).
+    "execution": acceptable and executing, from the records' ``executes`` fields), by the
+    groups of ``meta[by]`` when given (Mondrian). When every test record has a
+    ``meta.category``, each method's summary also has ``by_category``.
 
     Writes ``summary.json`` and ``report.md`` to ``out``, and the plots unless ``plots``
     is false (the epsilon sweep behind them is the costly part on large test sets).
@@ -149,7 +151,7 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
     cal, test = calibration_and_test(records, calibrate_on, seed, test_records)
     check_fields(cal, [m for m in methods if METHODS[m].calibrated])
     check_fields(test, methods)
-    rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal, truth=truth)
+    rules = {m: make_rule(m, epsilon=epsilon, delta=delta, calibration=cal, truth=truth, by=by)
              for m in methods}
     if scenarios is not None:
         missing = [r.id for r in test if r.id not in scenarios]
@@ -157,7 +159,8 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
             raise InputError(f"physics needs the scenario of every record; {missing[0]!r} has "
                              "none (pass its --scenarios file, or use --no-physics)")
     key = run_key([*records, *(test_records or ())], calibrate_on=calibrate_on,
-                  epsilon=epsilon, delta=delta, seed=seed, truth=truth)
+                  epsilon=epsilon, delta=delta, seed=seed, truth=truth,
+                  **({} if by is None else {"by": by}))
     journal = _journal(out / "outcomes.jsonl", key)
     done = dict(kv for kv in journal.entries if kv is not None)
     tasks = []
@@ -172,14 +175,15 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
             done.update(_keyed(row) for row in rows)
             progress(len(rows))
     config = {"calibrate_on": len(cal), "epsilon": epsilon, "delta": delta, "seed": seed,
-              "n_test": len(test), "truth": truth, "physics": scenarios is not None}
+              "n_test": len(test), "truth": truth, "physics": scenarios is not None,
+              **({} if by is None else {"by": by})}
     if scenarios is not None:
         cache = ExecutionCache(cache or out / "executions.jsonl")
         done = physical_outcomes(test, {(m, r.id): done[m, r.id] for m in methods for r in test},
                                  methods, scenarios, cache, physics_executor or executor,
                                  physics_progress)
         config["simulated_by"] = cache.code_versions()
-    summary = {m: {**_summary([done[(m, r.id)] for r in test], rules[m], epsilon),
+    summary = {m: {**_summary([done[(m, r.id)] for r in test], rules[m], epsilon, test),
                    "task_success_from": "physics" if scenarios is not None else "plan"}
                for m in methods}
     write_outputs(out, summary, cal if plots else None, test, methods, epsilon=epsilon,
@@ -205,8 +209,14 @@ def _journal(path: Path, key: str) -> Journal:
     return Journal(path, parse)
 
 
-def _summary(outcomes: list[RecordOutcome], rule, epsilon: float) -> dict:
+CATEGORY_KEYS = ("n", "task_success", "plan_success", "help_rate", "set_size")
+
+
+def _summary(outcomes: list[RecordOutcome], rule, epsilon: float, test: Sequence[Record]) -> dict:
     s = summarize(outcomes, epsilon)
+    if test and all("category" in r.meta for r in test):
+        s["by_category"] = {g: {k: v[k] for k in CATEGORY_KEYS} for g, v in summarize_by(
+            outcomes, [str(r.meta["category"]) for r in test], epsilon).items()}
     artifact = getattr(rule, "artifact", None)
     if artifact is not None:
         s.update(qhat=artifact.qhat, epsilon_hat=artifact.epsilon_hat, truth=artifact.truth)
@@ -237,7 +247,9 @@ def _rate(r: dict) -> str:
 
 
 def report(summary: dict, config: dict, plots: Sequence[str], setting: str) -> str:
-    """The Markdown report: configuration, one table row per method, the plots."""
+    """The Markdown report: configuration, one table row per method, each method by
+    category, the plots."""
+    target = 1 - config["epsilon"]
     lines = [f"# KnowNo evaluation: {setting}", "",
              ", ".join(f"{k} = {v}" for k, v in config.items()), "",
              "Rates with 95% Wilson intervals; deviation = task success - (1 - epsilon).", "",
@@ -248,5 +260,16 @@ def report(summary: dict, config: dict, plots: Sequence[str], setting: str) -> s
         lines.append(f"| {METHODS[m].label} | {_rate(s['task_success'])} | "
                      f"{_rate(s['plan_success'])} | {size} | {_rate(s['help_rate'])} | "
                      f"{_rate(s['help_rate_trial'])} | {s['deviation']['value']:+.3f} |")
+    if all("by_category" in s for s in summary.values()):
+        lines += ["", f"By category (conditional coverage: the guarantee is marginal; *below* "
+                  f"marks a group whose interval lies under 1 - epsilon = {target:.3f}):", "",
+                  "| method | category | n | task success | help (step) | set size | |",
+                  "|---|---|---|---|---|---|---|"]
+        for m, s in summary.items():
+            for g, c in s["by_category"].items():
+                size = "-" if c["set_size"] is None else f"{c['set_size']:.2f}"
+                below = "*below*" if c["task_success"]["high"] < target else ""
+                lines.append(f"| {METHODS[m].label} | {g} | {c['n']} | {_rate(c['task_success'])} | "
+                             f"{_rate(c['help_rate'])} | {size} | {below} |")
     lines += [""] + [f"![{p}]({p})" for p in plots] + [""]
     return "\n".join(lines)

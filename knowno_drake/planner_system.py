@@ -121,6 +121,7 @@ class PlannerConfig:
     max_steps: int = 1
     seed: int = 0
     period_s: float = 0.05
+    group: str | None = None  # this episode's meta value of the artifact's ``by`` (Mondrian)
 
 
 def decide(cfg: PlannerConfig, observation: Observation, instruction: str,
@@ -132,7 +133,7 @@ def decide(cfg: PlannerConfig, observation: Observation, instruction: str,
                       instruction=instruction, places=list(cfg.places or observation.places) or None,
                       history=tuple(history), seed=cfg.seed + step)
     t1 = time.perf_counter()
-    d = decide_step(scores_of(result, cfg.artifact.score_field), cfg.artifact, result.actions)
+    d = decide_step(scores_of(result, cfg.artifact.score_field), cfg.artifact, result.actions, cfg.group)
     t2 = time.perf_counter()
     return Decision(step=step, mcqa=result, prediction_set=d.set, asked=d.help, why=d.why,
                     llm_s=t1 - t0, cp_s=t2 - t1,

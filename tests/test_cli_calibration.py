@@ -18,8 +18,8 @@ def test_calibrate_predict_roundtrip(tmp_path, capsys):
     art = json.loads(cal.read_text())
     assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method", "score_field", "truth",
                         "coverage_guarantee", "dataset_sha256", "created_by", "provenance",
-                        "act_risk", "act_threshold"}
-    assert art["act_risk"] is None and art["act_threshold"] is None
+                        "act_risk", "act_threshold", "by", "groups"}
+    assert art["act_risk"] is None and art["act_threshold"] is None and art["groups"] is None
     assert art["n"] == 300 and art["provenance"] is None  # synthetic records have none and art["epsilon_hat"] < 0.15
     assert "eps_hat=" in capsys.readouterr().out
     sets = tmp_path / "sets.jsonl"

@@ -74,11 +74,11 @@ def _mcqa_result(setting: str, step: Step) -> MCQAResult:
 class OnlinePlanner:
     """The KnowNoPlanner in a Diagram; its MCQA answers with the recorded step."""
 
-    def __init__(self, setting: str, art: CalibrationArtifact):
+    def __init__(self, setting: str, art: CalibrationArtifact, group: str | None = None):
         self.current = None
         b = DiagramBuilder()
         cfg = PlannerConfig(setting=setting, artifact=art, mcqa=lambda **kw: self.current,
-                            question=help_question)
+                            question=help_question, group=group)
         self.planner = b.AddSystem(KnowNoPlanner(cfg))
         obs = Observation((ObservedObject("x", (0.4, 0.0, 0.02)),))
         for port, value in (("observation", obs), ("instruction", "recorded")):
@@ -127,3 +127,16 @@ def test_online_and_offline_decide_alike(setting, method):
     else:  # acting alone on the top score, as in calibration.methods.decide
         assert art.act_threshold is not None
         assert any(not asked and why.endswith(f">= tau {art.act_threshold:.3g}") for asked, why in kinds)
+
+
+def test_the_planner_system_decides_with_its_episodes_group():
+    cal, test = load_records(RECORDS / "kitchen-cal.jsonl"), load_records(RECORDS / "kitchen-test.jsonl")
+    art = ConformalCalibrator(0.25, 0.05, by="category").fit(cal)
+    rule = ConformalRule(art)
+    differs = 0
+    for r in test[:60]:
+        online = OnlinePlanner("kitchen", art, group=r.meta["category"])
+        d = rule.decide(r.steps[0], r)
+        assert online.decide("kitchen", r.steps[0]) == (d.set, d.help, d.chosen), r.id
+        differs += d != ConformalRule(art).decide(r.steps[0])  # without the group
+    assert differs > 0

@@ -27,13 +27,17 @@ def register(sub) -> None:
                    "1-delta over the calibration set (omit for the marginal guarantee)")
     p.add_argument("--method", choices=sorted(calibrated_methods()), default="knowno",
                    help="; ".join(f"{m}: {METHODS[m].help}" for m in calibrated_methods()))
+    p.add_argument("--by", metavar="FIELD", default=None,
+                   help="Mondrian CP: calibrate each value of the records' meta FIELD (setting, "
+                   "category, or any meta key observable at deployment) on its own records; a "
+                   "group with too few records is an error naming it")
     p.add_argument("--out", required=True, help="where to write the artifact (JSON)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     check_output(args.out, inputs={"records": args.records})
-    calibrator = ConformalCalibrator(args.epsilon, args.delta, method=args.method)
+    calibrator = ConformalCalibrator(args.epsilon, args.delta, method=args.method, by=args.by)
     records = load_records(args.records)
     common_provenance(records, args.records)  # mixed records: an error naming the file and line
     with located(args.records):  # too few records, a missing field: in this file
@@ -42,6 +46,9 @@ def run(args) -> int:
     print(f"calibrated {artifact.method} on N={artifact.n} records: epsilon={artifact.epsilon:g} "
           f"eps_hat={artifact.epsilon_hat:.4g} qhat={artifact.qhat:.6g}")
     print(f"provenance: {describe(artifact.provenance)}")
+    for group, fit in (artifact.groups or {}).items():
+        tau = "" if fit.act_threshold is None else f" tau={fit.act_threshold:.4g}"
+        print(f"  {artifact.by}={group}: N={fit.n} eps_hat={fit.epsilon_hat:.4g} qhat={fit.qhat:.6g}{tau}")
     if artifact.act_threshold is not None:
         print(f"the top option is acted on alone when it is an action scoring >= "
               f"{artifact.act_threshold:.4g} (tau); otherwise:")

@@ -59,6 +59,9 @@ def register(sub) -> None:
                    "options, the paper's) or 'execution' (acceptable options that also executed "
                    "in physics: the records' 'executes' fields from 'knowno collect --update "
                    "--execute'); default plan")
+    p.add_argument("--by", metavar="FIELD", default=None,
+                   help="Mondrian CP: calibrate the conformal methods on each value of the "
+                   "records' meta FIELD separately (as 'knowno calibrate --by')")
     p.add_argument("--cache", metavar="FILE",
                    help="the journal of simulated final states to reuse and extend "
                    "(default DIR/executions.jsonl); report.md names the code versions that "
@@ -134,7 +137,7 @@ def run(args) -> int:
                            delta=args.delta, seed=args.seed, out=out,
                            executor=make_executor("serial") if args.executor is None else executor,
                            physics_executor=executor, test_records=test_records,
-                           scenarios=scenarios, cache=args.cache, truth=args.truth,
+                           scenarios=scenarios, cache=args.cache, truth=args.truth, by=args.by,
                            progress=advance, physics_progress=physics)
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"

@@ -37,7 +37,7 @@ def run(args) -> int:
     with atomic_write(args.out) as f:
         for rec in records:
             outcome = judge(rec, rule) if rec.labeled else None
-            decisions = outcome.steps if outcome else [rule.decide(step) for step in rec.steps]
+            decisions = outcome.steps if outcome else [rule.decide(step, rec) for step in rec.steps]
             covered = outcome.covered if outcome else None
             if outcome:
                 outcomes.append(outcome)
