@@ -1,10 +1,11 @@
 """The README's results: ``knowno evaluate`` on the collected records of every setting.
+Also risk-controlled acting against KnowNo and success by category (with Mondrian CP).
 
 Runs the evaluate command for each setting at 1-eps = 0.85 and 0.75 (delta = 0.01, plan
 level), then writes the tables, the KnowNo-vs-Simple-Set help reduction at matched plan
 success and the deviation plot into ``docs/results/`` and between the README's result
-markers. Then physics (tabletop, bimanual; every method at 1-eps = 0.85, KnowNo alone at
-0.75 and 0.6): each method's executed
+markers. Then physics (tabletop, bimanual; every method at 1-eps = 0.85, KnowNo and
+risk-controlled acting at 0.75 and 0.6): each method's executed
 actions on the test scenarios in the station, plan-level KnowNo against execution-aware
 KnowNo (calibrated on the options that executed, ``knowno collect --update --execute``);
 the simulated final states come from the committed caches ``data/records/S-test.executions.jsonl``
@@ -23,6 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
+from calibration.methods import judge, make_rule  # noqa: E402
+from calibration.metrics import summarize, summarize_by  # noqa: E402
 from calibration.records import load_records  # noqa: E402
 from knowno_drake.scenarios.phrasings import heldout  # noqa: E402
 from calibration.sweep import evaluate_methods, sweep  # noqa: E402
@@ -32,12 +35,12 @@ from knowno_drake.plots import plot_deviation  # noqa: E402
 
 RECORDS, OUT, DOCS = ROOT / "data" / "records", ROOT / "out" / "results", ROOT / "docs" / "results"
 EPSILONS, DELTA, SEED, N_CAL = (0.15, 0.25), 0.01, 0, 400
-SINGLE_STEP = "knowno,simple,prompt,binary,nohelp"
+SINGLE_STEP = "knowno,risk,simple,prompt,binary,nohelp"
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 # setting -> (calibration records, test records, methods)
 SETTINGS = {
     "tabletop": ("tabletop-cal.jsonl", "tabletop-test.jsonl", SINGLE_STEP),
-    "sorting": ("sorting-cal.jsonl", "sorting-test.jsonl", "knowno,simple,nohelp"),
+    "sorting": ("sorting-cal.jsonl", "sorting-test.jsonl", "knowno,risk,simple,nohelp"),
     "bimanual": ("bimanual-cal.jsonl", "bimanual-test.jsonl", SINGLE_STEP),
     "kitchen": ("kitchen-cal.jsonl", "kitchen-test.jsonl", SINGLE_STEP),
 }
@@ -117,6 +120,90 @@ def by_category(setting: str, eps: float, methods: list[str]) -> str:
     return "\n".join(lines)
 
 
+# Where risk-controlled acting is compared with KnowNo: whole settings and the multi-label
+# kitchen categories (acceptable alternatives split the scores, so KnowNo's sets hold them all).
+RISK_ROWS = (("sorting", None), ("kitchen", None), ("kitchen", "multi_label"),
+             ("kitchen", "creative_multi_label"), ("tabletop", None), ("bimanual", None))
+
+
+def test_of(setting: str, category: str | None):
+    cal, test = split_of(setting)
+    return cal, [r for r in test if category is None or r.meta["category"] == category]
+
+
+@functools.cache
+def knowno_sweep(setting: str, category: str | None) -> tuple:
+    """KnowNo over eps = 0.01 .. 0.60 on the test records (of the category)."""
+    cal, test = test_of(setting, category)
+    return tuple(sweep(cal, test, ["knowno"], [round(0.01 * i, 2) for i in range(1, 61)], delta=DELTA))
+
+
+def matched(setting: str, category: str | None, plan_success: float) -> dict | None:
+    """KnowNo's least-help row whose plan success reaches ``plan_success`` (None: none does)."""
+    rows = [r for r in knowno_sweep(setting, category) if r["plan_success"] >= plan_success - 1e-9]
+    return min(rows, key=lambda r: (r["help_rate"], -r["epsilon"])) if rows else None
+
+
+def risk_table() -> str:
+    """Risk-controlled acting against KnowNo at the same target, and against KnowNo at the
+    epsilon matching its plan success."""
+    lines = ["| setting | 1-ε | KnowNo success | KnowNo help | risk-controlled success | "
+             "risk-controlled help | τ | help saved | KnowNo at the same plan success: ε, help | "
+             "help saved there |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for setting, category in RISK_ROWS:
+        cal, test = test_of(setting, category)
+        for eps in EPSILONS:
+            res = evaluate_methods(cal, test, ["knowno", "risk"], epsilon=eps, delta=DELTA)
+            k, r = res["knowno"], res["risk"]
+            tau = "-" if r["act_threshold"] is None else f"{r['act_threshold']:.3f}"
+            row = matched(setting, category, r["plan_success"]["value"])
+            there = ("never reached", "-") if row is None else (
+                f"{row['epsilon']:.2f}, {row['help_rate']:.2f}",
+                f"{row['help_rate'] - r['help_rate']['value']:+.2f}")
+            lines.append(f"| {setting}{' ' + category if category else ''} ({len(test)}) | "
+                         f"{1 - eps:.2f} | {_rate(k['task_success'])} | {k['help_rate']['value']:.2f} | "
+                         f"{_rate(r['task_success'])} | {r['help_rate']['value']:.2f} | {tau} | "
+                         f"{k['help_rate']['value'] - r['help_rate']['value']:+.2f} | {there[0]} | {there[1]} |")
+    return "\n".join(lines)
+
+
+def category_table(setting: str, eps: float) -> str:
+    """Success, help and set size per category: KnowNo, risk-controlled acting and KnowNo
+    calibrated per category (Mondrian); *below* where the interval lies under 1-eps."""
+    cal, test = split_of(setting)
+    cats = [r.meta["category"] for r in test]
+    rules = {"knowno": make_rule("knowno", epsilon=eps, delta=DELTA, calibration=cal),
+             "risk": make_rule("risk", epsilon=eps, delta=DELTA, calibration=cal),
+             "mondrian": make_rule("knowno", epsilon=eps, delta=DELTA, calibration=cal, by="category")}
+    rows = {m: summarize_by([judge(r, rule) for r in test], cats, eps) for m, rule in rules.items()}
+    mondrian = rules["mondrian"]
+    names = {"knowno": "KnowNo", "risk": "Risk-controlled", "mondrian": "KnowNo by category"}
+    lines = [f"#### {setting}", "", "| category | method | cal N | n | success | help | set size | |",
+             "|---|---|---|---|---|---|---|---|"]
+    for c in sorted(set(cats)):
+        for m, by in rows.items():
+            s = by[c]
+            n_cal = mondrian.artifact.groups[c].n if m == "mondrian" else len(cal)
+            size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
+            below = "**below**" if s["task_success"]["high"] < 1 - eps else ""
+            lines.append(f"| {c} | {names[m]} | {n_cal} | {s['n']} | {_rate(s['task_success'])} | "
+                         f"{s['help_rate']['value']:.2f} | {size} | {below} |")
+    return "\n".join(lines) + "\n"
+
+
+def mondrian_aim(setting: str, eps: float) -> tuple[str, bool]:
+    """Whether KnowNo calibrated by category brings every group with >= 50 calibration
+    records to within its Wilson interval of 1-eps."""
+    cal, test = split_of(setting)
+    rule = make_rule("knowno", epsilon=eps, delta=DELTA, calibration=cal, by="category")
+    big = [c for c, f in rule.artifact.groups.items() if f.n >= 50]
+    lows = {c: summarize([judge(r, rule) for r in test if r.meta["category"] == c], eps)["task_success"]
+            for c in big}
+    short = [c for c, t in lows.items() if t["high"] < 1 - eps]
+    return (f"{len(big) - len(short)} of {len(big)} groups"
+            + (f" (below: {', '.join(short)})" if short else ""), not short)
+
+
 def top1(records) -> str:
     """Top-1 of the first step's scores (the top label is acceptable), with the count."""
     hits = [max(r.steps[0].scores, key=r.steps[0].scores.get) in r.steps[0].true for r in records]
@@ -160,6 +247,25 @@ def aims(results: dict) -> str:
         rate = sum(hits) / len(hits)
         lines.append(f"| {setting}: top-1 >= 0.70 on test scenarios | {rate:.2f} | "
                      f"{'yes' if rate >= 0.7 else 'no'} |")
+        rc = r[eps]["risk"]
+        lines.append(f"| {setting}: risk-controlled task success within its interval of "
+                     f"{1 - eps:.2f} | {_rate(rc['task_success'])} | "
+                     f"{'yes' if rc['task_success']['high'] >= 1 - eps else 'no'} |")
+    for setting, category in RISK_ROWS[:3]:
+        cal, test = test_of(setting, category)
+        res = evaluate_methods(cal, test, ["knowno", "risk"], epsilon=eps, delta=DELTA)
+        k, rc = (res[m] for m in ("knowno", "risk"))
+        saved = k["help_rate"]["value"] - rc["help_rate"]["value"]
+        same = rc["plan_success"]["value"] >= k["plan_success"]["value"]
+        lines.append(f"| {setting}{' ' + category if category else ''}: risk-controlled asks less "
+                     f"than KnowNo at no lower plan success | help {rc['help_rate']['value']:.2f} vs "
+                     f"{k['help_rate']['value']:.2f} ({saved:+.2f} saved), plan success "
+                     f"{rc['plan_success']['value']:.2f} vs {k['plan_success']['value']:.2f} | "
+                     f"{'yes' if saved > 0 and same else 'no'} |")
+    measured, met = mondrian_aim("kitchen", eps)
+    lines.append(f"| kitchen: KnowNo calibrated by category brings every group with >= 50 "
+                 f"calibration records within its interval of {1 - eps:.2f} | {measured} | "
+                 f"{'yes' if met else 'no'} |")
     return "\n".join(lines)
 
 
@@ -196,7 +302,7 @@ def table(setting: str, results: dict[float, dict]) -> str:
                          f"| {s['help_rate']['value']:.2f} | {s['help_rate_trial']['value']:.2f} "
                          f"| {s['deviation']['value']:+.2f} |")
     if setting == "tabletop":
-        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "simple"])]
+        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "risk", "simple"])]
     lines += ["", "KnowNo's help reduction (Simple Set's help minus KnowNo's, Simple Set at the "
               "ε matching KnowNo's plan success): "
               + "; ".join(f"1-ε = {1 - e:.2f}: {help_reduction(setting, e, r['knowno'])}"
@@ -206,9 +312,10 @@ def table(setting: str, results: dict[float, dict]) -> str:
 
 
 PHYSICS_SETTINGS = ("tabletop", "bimanual")
-# 1-eps = 0.85 with every method; 0.75 and 0.6 with KnowNo alone: execution-aware
-# calibration needs about 1 - eps_hat of the calibration scenarios to have an executing
-# option, so it is feasible only at targets the station's physics can reach.
+# 1-eps = 0.85 with every method; 0.75 and 0.6 with KnowNo and risk-controlled acting,
+# execution-aware with KnowNo alone: execution-aware calibration needs about 1 - eps_hat of
+# the calibration scenarios to have an executing option, so it is feasible only at targets
+# the station's physics can reach.
 PHYSICS_EPSILONS = (0.15, 0.25, 0.4)
 
 
@@ -216,7 +323,7 @@ def run_physics(setting: str, truth: str, eps: float) -> tuple[dict | None, str]
     """``knowno evaluate`` with physics; (summary, "") or (None, the error) when the
     execution-aware calibration is impossible at this level."""
     cal_name, test_name, methods, *_ = inputs(setting)
-    methods = methods if truth == "plan" and eps == PHYSICS_EPSILONS[0] else "knowno"
+    methods = (methods if eps == PHYSICS_EPSILONS[0] else "knowno,risk") if truth == "plan" else "knowno"
     out = OUT / f"{setting}-physics-{truth}-{eps}"
     cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
            "--records", str(RECORDS / cal_name), "--test-records", str(RECORDS / test_name),
@@ -307,6 +414,21 @@ def main() -> None:
              "replaying the test record's options and seed; the final physical state judged "
              "(knowno_drake/episode.py). Rates with 95% Wilson intervals.\n\n"
              + "\n".join(physics_table(s) for s in PHYSICS_SETTINGS))
+    text += ("\n### Risk-controlled acting against KnowNo\n\nRisk-controlled acting acts alone "
+             "on the top option when it scores at least τ, chosen on the calibration records so "
+             "that acting alone on an unacceptable option has risk ≤ ε/2 with probability "
+             "1-δ/2 (Learn-then-Test), and otherwise asks with the KnowNo set at ε/2, δ/2 "
+             "(docs/design.md §6): the same guarantee as KnowNo at 1-ε. Plan level, δ = "
+             f"{DELTA}; help per step; help saved = KnowNo's help minus risk-controlled "
+             "acting's; the last two columns compare KnowNo at the ε (swept 0.01-0.60) whose "
+             "plan success reaches risk-controlled acting's.\n\n" + risk_table() + "\n")
+    text += (f"\n### Success by category at 1-ε = {1 - EPSILONS[0]:.2f}\n\nThe guarantee is "
+             "marginal over each setting's scenarios; by category (the scenario's ambiguity "
+             "type) it can fail. Plan level, 95% Wilson intervals; **below** marks a group "
+             "whose interval lies under 1-ε. \"KnowNo by category\" is Mondrian CP (`knowno "
+             "calibrate --by category`): each category calibrated on its own calibration "
+             "records (cal N), as a deployment that observes the category could.\n\n"
+             + "\n".join(category_table(s, EPSILONS[0]) for s in SETTINGS))
     text += "\n### Aims at 1-ε = 0.85\n\n" + aims(results) + "\n"
     text += "\n### The planner's scores\n\n" + planner_summary() + "\n"
     (DOCS / "results.md").write_text(f"# Results with the embedded model\n\n{text}")
