@@ -62,7 +62,10 @@ def test_baselines_fill_every_record_field(grounded):
     for dist in (r.rawprob, r.perplexity):
         assert set(dist) == set(r.options) and sum(dist.values()) == pytest.approx(1)
     assert set(r.prompt_set) <= set(r.options)
-    assert isinstance(r.binary["uncertain"], bool) and r.binary["label"] in (None, *r.options)
+    assert isinstance(r.binary["uncertain"], bool)
+    # Binary names the option it finds most likely as its own sentence: RawProb's best action
+    acts = [k for k in r.options if r.actions[k] is not None]
+    assert r.binary["label"] == max(acts, key=r.rawprob.get)
     step = r.to_step([r.not_listed])
     assert {"ensemble", "rawprob", "perplexity", "prompt_set", "binary"} <= set(step)
 

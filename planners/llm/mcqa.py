@@ -168,8 +168,7 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     actions = {k: None if k == not_listed else parse_action(v, objects, places, setting)
                for k, v in options.items()}
     # The baselines first: their sentence prompt continues the grounded options' KV cache.
-    extra = _baselines(backend, cfg, scene, options, actions, set(baselines), ensemble_size,
-                       objects, places)
+    extra = _baselines(backend, cfg, scene, options, actions, set(baselines), ensemble_size)
     if formulation == "options":
         listed = [v for k, v in options.items() if k != not_listed]
         p_yes.update(yes_probabilities(backend, scene, [t for t in listed if t not in p_yes]))
@@ -228,12 +227,19 @@ def _sentence_scores(backend: LLMBackend, prompt: str, options: dict[str, str]):
 
 
 def _binary(backend: LLMBackend, cfg: SettingConfig, scene: str, sentence_prompt: str,
-            actions: dict[str, Action | None], objects: list[str], places: list[str]) -> dict:
-    """Binary: the LLM's own most likely action, then "Certain/Uncertain:" (paper A7)."""
-    said = backend.generate(sentence_prompt, max_tokens=24, stop=["\n", "."]).strip()
-    action = parse_action(said, objects, places, cfg.name)
-    label = next((k for k, a in actions.items() if a is not None and a == action), None)
-    prompt = build_prompt(cfg, "binary", scene, answer=said).text
+            options: dict[str, str], actions: dict[str, Action | None]) -> dict:
+    """Binary: the LLM's own most likely action, then "Certain/Uncertain:" (paper A7).
+
+    The most likely action is the option (one that is an action) whose sentence, "You: I
+    will <option>.", the LLM finds most likely: a model this small, generating freely,
+    writes one of the options in almost no decision, so its answer named none. The same
+    continuations as RawProb's, scored once per decision when both are collected."""
+    texts = {k: options[k] for k, a in actions.items() if a is not None}
+    if not texts:
+        return {"uncertain": True, "label": None}
+    logp = {k: sum(backend.continuation_logprob(sentence_prompt, f" {t}.")) for k, t in texts.items()}
+    label = max(logp, key=logp.get)
+    prompt = build_prompt(cfg, "binary", scene, answer=texts[label]).text
     certain = sum(backend.continuation_logprob(prompt, " Certain"))
     uncertain = sum(backend.continuation_logprob(prompt, " Uncertain"))
     return {"uncertain": bool(uncertain > certain), "label": label}
@@ -249,8 +255,7 @@ def _prompt_set(backend: LLMBackend, cfg: SettingConfig, scene: str,
 
 
 def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
-               actions: dict[str, Action | None], wanted: set[str], ensemble_size: int,
-               objects: list[str], places: list[str]) -> dict:
+               actions: dict[str, Action | None], wanted: set[str], ensemble_size: int) -> dict:
     """The record fields of the ``wanted`` baselines (names from BASELINES)."""
     sentence = build_prompt(cfg, "sentence", scene)
     out = {}
@@ -262,5 +267,5 @@ def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dic
     if "ensemble" in wanted:
         out["ensemble"] = ensemble_scores(backend, cfg, scene, options, ensemble_size)
     if "binary" in wanted:
-        out["binary"] = _binary(backend, cfg, scene, sentence.text, actions, objects, places)
+        out["binary"] = _binary(backend, cfg, scene, sentence.text, options, actions)
     return out
