@@ -504,6 +504,9 @@ def test_bad_input(capsys, tmp_path, files, unwritable, argv, status, needles):
     ("qhat", "NaN", "qhat"), ("qhat", "-5", "qhat"), ("qhat", "7", "qhat"),
     ("qhat", "Infinity", "qhat"), ("qhat", '"0.5"', "qhat"), ("epsilon", "3", "epsilon"),
     ("n", "-3", "'n'"), ("method", '"magic"', "unknown conformal method 'magic'"),
+    ("act_threshold", "1.5", "act_threshold"), ("act_risk", "0.1", "belong to risk-controlled acting"),
+    ("by", '"category"', "'by' and 'groups' go together"),
+    ("groups", '{"a": {"qhat": 0.5, "epsilon_hat": 0.1, "n": 0}}', "groups.a.n"),
 ])
 def test_invalid_artifact(capsys, tmp_path, files, field, raw, message):
     bad = tmp_path / "bad.json"

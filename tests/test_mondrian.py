@@ -80,6 +80,13 @@ def test_calibrate_by_on_the_command_line(tmp_path):
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert bad.stderr.startswith(f"knowno calibrate: error: {cal}, field 'meta.category': group category=")
     assert "need at least 228" in bad.stderr and not (tmp_path / "x.json").exists()
+    example = Path(__file__).resolve().parents[1] / "data" / "examples" / "records.jsonl"
+    bare = subprocess.run([sys.executable, "-m", "knowno_drake.cli", "calibrate", str(example),
+                           "--epsilon", "0.2", "--by", "category", "--out", str(tmp_path / "y.json")],
+                          capture_output=True, text=True)
+    assert bare.returncode == 2 and bare.stderr == (
+        f"knowno calibrate: error: {example}:1, field 'meta.category': record 'synthetic-0-0' is "
+        "grouped by meta.category, which has none\n")
 
 
 def test_summaries_by_group_are_the_groups_summaries(kitchen):
