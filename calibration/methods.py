@@ -1,4 +1,5 @@
-"""The paper's set rules on calibration records: KnowNo and the baselines (section 4).
+"""The set rules on calibration records: KnowNo, the paper's baselines (section 4) and
+risk-controlled acting; :data:`RULES` implements each ``rule`` of calibration.registry.
 
 Each rule turns one step into a :class:`StepDecision` (the set shown to the human, or
 None where the method gives none, whether it asks, what it acts on otherwise, and why);
@@ -121,8 +122,8 @@ class ConformalRule:
         return self.artifact.method
 
     def decide(self, step: Step, record: Record | None = None) -> StepDecision:
-        """With an artifact calibrated by groups, the thresholds of the record's group (of
-        none: those that meet every group's guarantee)."""
+        """With an artifact calibrated by groups, the thresholds of the record's group
+        (without a record: those that meet every group's guarantee)."""
         _required(step, self.artifact.score_field, self.name)
         by = self.artifact.by
         group = record.group(by) if by is not None and record is not None else None

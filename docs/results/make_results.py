@@ -178,7 +178,7 @@ def category_table(setting: str, eps: float) -> str:
     rows = {m: summarize_by([judge(r, rule) for r in test], cats, eps) for m, rule in rules.items()}
     mondrian = rules["mondrian"]
     names = {"knowno": "KnowNo", "risk": "Risk-controlled", "mondrian": "KnowNo by category"}
-    lines = [f"#### {setting}", "", "| category | method | cal N | n | success | help | set size | |",
+    lines = [f"#### {setting}", "", "| category | method | cal N | n | success | help (step) | set size | |",
              "|---|---|---|---|---|---|---|---|"]
     for c in sorted(set(cats)):
         for m, by in rows.items():
@@ -187,7 +187,7 @@ def category_table(setting: str, eps: float) -> str:
             size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
             below = "**below**" if s["task_success"]["high"] < 1 - eps else ""
             lines.append(f"| {c} | {names[m]} | {n_cal} | {s['n']} | {_rate(s['task_success'])} | "
-                         f"{s['help_rate']['value']:.2f} | {size} | {below} |")
+                         f"{_rate(s['help_rate'])} | {size} | {below} |")
     return "\n".join(lines) + "\n"
 
 
