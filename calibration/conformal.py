@@ -19,12 +19,10 @@ from calibration.atomic import atomic_write, read_text
 from calibration.errors import InputError, describe_validation
 from calibration.provenance import Provenance, common_provenance
 from calibration.records import TRUTHS, Record, dataset_sha256
+from calibration.registry import METHODS, calibrated_methods
 
 # Scores equal to the threshold belong to the set; this absorbs 1 - (1 - s) != s rounding.
 INCLUSION_TOLERANCE = 1e-12
-
-# Which record field each conformal method calibrates on.
-SCORE_FIELDS = {"knowno": "scores", "rawprob": "rawprob", "perplexity": "perplexity"}
 
 
 def _check_level(name: str, value: float) -> float:
@@ -53,9 +51,8 @@ def min_calibration_size(epsilon: float, delta: float | None = None) -> int:
 
 
 def _too_few(n: int, epsilon: float, delta: float | None) -> InputError:
-    with_delta = "" if delta is None else f" with delta={delta:g}"
-    return InputError(f"{n} calibration records are too few for epsilon={epsilon:g}{with_delta}: "
-                      f"need at least {min_calibration_size(epsilon, delta)}")
+    return InputError(f"{n} calibration records are too few for epsilon={epsilon:g}"
+                      f"{_with_delta(delta)}: need at least {min_calibration_size(epsilon, delta)}")
 
 
 def quantile_rank(n: int, epsilon: float) -> int:
@@ -117,6 +114,45 @@ def _package_version() -> str:
 
 
 Level = Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]
+Unit = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+
+# Risk-controlled acting: alpha = ACT_SHARE * epsilon is the risk of acting alone on an
+# unacceptable option, the rest of epsilon the set's; delta is split alike (docs/design.md).
+ACT_SHARE = 0.5
+# The thresholds tau tested, in the fixed order Learn-then-Test tests them: 1, 0.999, ..., 0.
+TAU_GRID = tuple(round(1 - i / 1000, 3) for i in range(1001))
+
+
+def risk_threshold(wrong_top: np.ndarray, alpha: float, delta: float | None) -> float | None:
+    """The lowest tau of TAU_GRID at which acting alone on a top option scoring >= tau is
+    certified to act on an unacceptable one with risk <= alpha; None when even tau = 1 is not.
+
+    ``wrong_top[i]`` is record i's loss point (Record.wrong_top_score): it loses at every
+    tau <= it. With ``delta``: Learn-then-Test, the null "risk(tau) > alpha" rejected at
+    exact binomial p-value ``P(Binom(N, alpha) <= losses(tau)) <= delta``, tested from
+    tau = 1 down in fixed sequence until the first acceptance (the FWER is delta, so the
+    bound holds with probability 1-delta over the records). Without: conformal risk
+    control, the lowest tau of the descending run with ``(losses(tau) + 1)/(N + 1) <= alpha``
+    (the risk holds in expectation over the records)."""
+    from scipy.stats import binom  # imported on first use, as _beta_ppf
+
+    w = np.sort(np.asarray(wrong_top, dtype=float))
+    n = w.size
+    taus = np.asarray(TAU_GRID)
+    losses = n - np.searchsorted(w, taus, side="left")  # records with wrong_top >= tau
+    ok = (binom.cdf(losses, n, alpha) <= delta) if delta is not None else ((losses + 1) / (n + 1) <= alpha)
+    run = int(np.argmin(ok)) if not ok.all() else len(ok)  # the fixed sequence stops at the first failure
+    return None if run == 0 else float(taus[run - 1])
+
+
+class GroupFit(BaseModel):
+    """The thresholds fitted on one group's records (Mondrian CP) or on all of them."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    qhat: Unit
+    epsilon_hat: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    n: Annotated[int, Field(ge=1)]
+    act_threshold: Unit | None = None
 
 
 class CalibrationArtifact(BaseModel):
@@ -124,7 +160,7 @@ class CalibrationArtifact(BaseModel):
     the records it was fitted on (None for records without one)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-    qhat: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+    qhat: Unit
     epsilon: Level
     delta: Level | None
     epsilon_hat: Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -136,6 +172,14 @@ class CalibrationArtifact(BaseModel):
     dataset_sha256: str
     created_by: str
     provenance: Provenance | None = None
+    # Risk-controlled acting (method "risk"): the risk alpha of acting alone, and tau (None:
+    # never acts on the top score alone; the set decides, as KnowNo).
+    act_risk: Level | None = None
+    act_threshold: Unit | None = None
+    # Mondrian CP: the meta key calibrated by and each value's thresholds; the top-level
+    # ones are then those that meet every group's guarantee (the largest qhat and tau).
+    by: str | None = None
+    groups: dict[str, GroupFit] | None = None
 
     @field_validator("epsilon_hat")
     @classmethod
@@ -148,26 +192,47 @@ class CalibrationArtifact(BaseModel):
     @field_validator("method")
     @classmethod
     def _method(cls, v):
-        if v not in SCORE_FIELDS:
-            raise ValueError(f"unknown conformal method {v!r}; choose from {sorted(SCORE_FIELDS)}")
+        if v not in calibrated_methods():
+            raise ValueError(f"unknown conformal method {v!r}; choose from {sorted(calibrated_methods())}")
         return v
 
     @model_validator(mode="before")
     @classmethod
     def _field_of_method(cls, data):
         """Artifacts written before ``score_field`` existed were fitted on their method's."""
-        if isinstance(data, dict) and "score_field" not in data and data.get("method") in SCORE_FIELDS:
-            data = {**data, "score_field": SCORE_FIELDS[data["method"]]}
+        if isinstance(data, dict) and "score_field" not in data and data.get("method") in calibrated_methods():
+            data = {**data, "score_field": METHODS[data["method"]].field}
         return data
 
     @model_validator(mode="after")
     def _consistent(self):
-        if self.score_field != SCORE_FIELDS[self.method]:
+        field = METHODS[self.method].field
+        if self.score_field != field:
             raise ValueError(f"score_field {self.score_field!r} is not the field of method "
-                             f"{self.method!r} ({SCORE_FIELDS[self.method]!r})")
+                             f"{self.method!r} ({field!r})")
         if self.truth not in TRUTHS:
             raise ValueError(f"truth must be one of {', '.join(TRUTHS)}, got {self.truth!r}")
+        risk = METHODS[self.method].rule == "risk"
+        if risk and self.act_risk is None:
+            raise ValueError(f"method {self.method!r} needs act_risk (the risk of acting alone)")
+        if not risk and (self.act_risk, self.act_threshold) != (None, None):
+            raise ValueError(f"act_risk and act_threshold belong to risk-controlled acting, not "
+                             f"to method {self.method!r}")
+        if (self.by is None) != (self.groups is None):
+            raise ValueError("'by' and 'groups' go together (Mondrian calibration)")
         return self
+
+    def thresholds(self, group: str | None = None) -> tuple[float, float | None]:
+        """``(qhat, tau)``: the set's threshold and the top score to act alone at (or None),
+        of ``group`` (the value of ``meta[by]``) when calibrated by groups; without a group,
+        the thresholds that meet every group's guarantee."""
+        if self.groups is None or group is None:
+            return self.qhat, self.act_threshold
+        fit = self.groups.get(group)
+        if fit is None:
+            raise InputError(f"the artifact has no calibration for {self.by}={group!r}; it has "
+                             f"{', '.join(self.groups)}", field=f"meta.{self.by}")
+        return fit.qhat, fit.act_threshold
 
     def prediction_set(self, scores: Mapping[str, float]) -> list[str]:
         return prediction_set(scores, self.qhat)
@@ -187,21 +252,42 @@ class CalibrationArtifact(BaseModel):
 
 
 class ConformalCalibrator:
-    """MAPIE-style calibrator: ``ConformalCalibrator(eps, delta).fit(records)`` -> artifact."""
+    """MAPIE-style calibrator: ``ConformalCalibrator(eps, delta).fit(records)`` -> artifact.
+
+    For risk-controlled acting (method ``risk``) epsilon and delta are split: alpha =
+    ACT_SHARE * epsilon with delta/2 for acting alone (:func:`risk_threshold`), the rest of
+    epsilon with delta/2 for the set. With ``by`` (a ``meta`` key), Mondrian CP: each value
+    of ``meta[by]`` is calibrated on its own records."""
 
     def __init__(self, epsilon: float, delta: float | None = None, method: str = "knowno",
-                 truth: str = "plan"):
+                 truth: str = "plan", by: str | None = None):
         self.epsilon = _check_level("epsilon", epsilon)
         self.delta = None if delta is None else _check_level("delta", delta)
-        if method not in SCORE_FIELDS:
-            raise InputError(f"unknown conformal method {method!r}; choose from {sorted(SCORE_FIELDS)}")
+        if method not in calibrated_methods():
+            raise InputError(f"unknown conformal method {method!r}; choose from {sorted(calibrated_methods())}")
         if truth not in TRUTHS:
             raise InputError(f"unknown truth {truth!r}; choose from {', '.join(TRUTHS)}", field="truth")
-        self.method, self.truth = method, truth
+        if by is not None and not by:
+            raise InputError("the meta key to calibrate by is empty", field="by")
+        self.method, self.truth, self.field, self.by = method, truth, METHODS[method].field, by
+        risk = METHODS[method].rule == "risk"
+        self.act_risk = ACT_SHARE * self.epsilon if risk else None
+        # the set's level and confidence (delta is split evenly with acting alone)
+        self.set_epsilon = self.epsilon - (self.act_risk or 0.0)
+        self.set_delta = self.delta / 2 if risk and self.delta is not None else self.delta
+
+    def min_records(self) -> int:
+        """The smallest number of calibration records this calibration needs (per group)."""
+        return min_calibration_size(self.set_epsilon, self.set_delta)
+
+    def _level(self) -> str:
+        level = f"epsilon={self.epsilon:g}{_with_delta(self.delta)}"
+        if self.act_risk is None:
+            return level
+        return f"{level} (its set at epsilon={self.set_epsilon:g}{_with_delta(self.set_delta)})"
 
     def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
-        field = SCORE_FIELDS[self.method]
-        need = [field] + (["executes"] if self.truth == "execution" else [])
+        need = [self.field] + (["executes"] if self.truth == "execution" else [])
         for name in need:
             missing = [r.id for r in records if any(getattr(s, name) is None for s in r.steps)]
             if missing:
@@ -211,35 +297,110 @@ class ConformalCalibrator:
         provenance = common_provenance(records)
         if self.truth == "execution":
             check_execution(records)
-        kappa = np.fromiter((r.nonconformity(field, self.truth) for r in records), float, len(records))
-        return self.fit_nonconformity(kappa, dataset_sha256(records), provenance)
+        kappa = np.fromiter((r.nonconformity(self.field, self.truth) for r in records), float,
+                            len(records))
+        wrong_top = None
+        if self.act_risk is not None:
+            wrong_top = np.fromiter((r.wrong_top_score(self.field, self.truth) for r in records),
+                                    float, len(records))
+        if self.by is None:
+            return self.fit_nonconformity(kappa, dataset_sha256(records), provenance, wrong_top)
+        keys = np.array([r.group(self.by) for r in records], dtype=object)
+        groups = {g: np.flatnonzero(keys == g) for g in sorted(set(keys))}
+        small = [g for g, ix in groups.items() if ix.size < self.min_records()]
+        if small:
+            g = min(small, key=lambda g: groups[g].size)
+            raise InputError(f"group {self.by}={g!r} has {groups[g].size} calibration records, too "
+                             f"few for {self._level()}: need at least {self.min_records()} "
+                             f"({len(small)} of {len(groups)} groups have fewer)", field=f"meta.{self.by}")
+        fits = {g: self._fit(kappa[ix], None if wrong_top is None else wrong_top[ix])
+                for g, ix in groups.items()}
+        taus = [f.act_threshold for f in fits.values()]
+        # Without a group, the thresholds that meet every group's guarantee.
+        joint = GroupFit(qhat=max(f.qhat for f in fits.values()),
+                         epsilon_hat=min(f.epsilon_hat for f in fits.values()), n=len(records),
+                         act_threshold=None if None in taus or self.act_risk is None else max(taus))
+        return self._artifact(joint, dataset_sha256(records), provenance, fits)
 
     def fit_nonconformity(self, nonconformity: Iterable[float], sha256: str,
-                          provenance: dict | None = None) -> CalibrationArtifact:
+                          provenance: dict | None = None,
+                          wrong_top: np.ndarray | None = None) -> CalibrationArtifact:
+        """The artifact from each record's nonconformity (and, for risk-controlled acting,
+        its :meth:`Record.wrong_top_score`)."""
         kappa = np.asarray(nonconformity, dtype=float)
+        if self.act_risk is not None and kappa.size < self.min_records():
+            raise InputError(f"{kappa.size} calibration records are too few for method "
+                             f"{self.method!r} at {self._level()}: need at least {self.min_records()}")
+        return self._artifact(self._fit(kappa, wrong_top), sha256, provenance)
+
+    def _fit(self, kappa: np.ndarray, wrong_top: np.ndarray | None) -> GroupFit:
         n = kappa.size
-        eps_hat = self.epsilon if self.delta is None else conditional_epsilon(n, self.epsilon, self.delta)
+        eps_hat = (self.set_epsilon if self.set_delta is None else
+                   conditional_epsilon(n, self.set_epsilon, self.set_delta))
         qhat = conformal_quantile(kappa, eps_hat)
         if not math.isfinite(qhat):
             empty = int(np.sum(~np.isfinite(kappa)))
             raise InputError(f"{empty} of {n} calibration scenarios have no true option (truth "
                              f"{self.truth!r}), more than epsilon_hat={eps_hat:.4g} allows: no "
-                             f"prediction set reaches {1 - self.epsilon:.4g}", field="epsilon")
-        return CalibrationArtifact(
-            qhat=qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=eps_hat, n=n,
-            method=self.method, score_field=SCORE_FIELDS[self.method], truth=self.truth,
-            coverage_guarantee=self._guarantee(n, eps_hat),
-            dataset_sha256=sha256, created_by=_package_version(), provenance=provenance)
+                             f"prediction set reaches {1 - self.set_epsilon:.4g}", field="epsilon")
+        tau = None if self.act_risk is None else risk_threshold(wrong_top, self.act_risk, self.set_delta)
+        return GroupFit(qhat=qhat, epsilon_hat=eps_hat, n=n, act_threshold=tau)
 
-    def _guarantee(self, n: int, eps_hat: float) -> str:
-        success = f"{1 - self.epsilon:.4g}"
+    def _artifact(self, fit: GroupFit, sha256: str, provenance: dict | None,
+                  groups: dict[str, GroupFit] | None = None) -> CalibrationArtifact:
+        guarantee = self._guarantee(fit.n, fit.epsilon_hat, fit.act_threshold)
+        if groups is not None:
+            sizes = ", ".join(f"{g} {f.n}" for g, f in groups.items())
+            guarantee = (f"Mondrian, by meta.{self.by} ({len(groups)} groups, each calibrated on "
+                         f"its own records: {sizes}). Within each group, with that group's "
+                         f"records and thresholds: {self._guarantee(None, None, None)}")
+        return CalibrationArtifact(
+            qhat=fit.qhat, epsilon=self.epsilon, delta=self.delta, epsilon_hat=fit.epsilon_hat,
+            n=fit.n, method=self.method, score_field=self.field, truth=self.truth,
+            coverage_guarantee=guarantee, dataset_sha256=sha256, created_by=_package_version(),
+            provenance=provenance, act_risk=self.act_risk, act_threshold=fit.act_threshold,
+            by=self.by, groups=groups)
+
+    def _guarantee(self, n: int | None, eps_hat: float | None, tau: float | None) -> str:
+        """The guarantee in words; ``n`` None: of one Mondrian group (no figures of its own)."""
         option = ("an acceptable option" if self.truth == "plan" else
                   "an acceptable option that executes physically")
+        scenarios = "the calibration scenarios" if n is None else f"the {n} calibration scenarios"
+        sets = "calibration sets" if n is None else f"calibration sets of {n}"
+        if self.act_risk is None:
+            success = f"{1 - self.epsilon:.4g}"
+            if self.delta is None:
+                return (f"Marginal: over new scenarios and {sets} drawn from the same "
+                        f"distribution, the prediction set contains {option} with "
+                        f"probability at least {success}.")
+            level = "" if eps_hat is None else f" (calibrated at eps_hat={eps_hat:.4g})"
+            return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over "
+                    f"{scenarios}, the prediction set contains {option} for "
+                    f"at least {success} of new scenarios from the same distribution{level}.")
+        unacceptable = ("an option that is not acceptable" if self.truth == "plan" else
+                        "an option that is not acceptable or does not execute physically")
+        acts = ("it acts alone on the top option when its score is at least the group's tau"
+                if n is None else
+                "it never acts on the top score alone (no threshold passed the test), so it "
+                "decides as KnowNo" if tau is None else
+                f"it acts alone on the top option when its score is at least tau={tau:.4g}")
+        alpha, cover = f"{self.act_risk:.4g}", f"{1 - self.set_epsilon:.4g}"
         if self.delta is None:
-            return (f"Marginal: over new scenarios and calibration sets of {n} drawn from the same "
-                    f"distribution, the prediction set contains {option} with "
-                    f"probability at least {success}.")
-        return (f"Dataset-conditional: with probability at least {1 - self.delta:.4g} over the "
-                f"{n} calibration scenarios, the prediction set contains {option} for "
-                f"at least {success} of new scenarios from the same distribution "
-                f"(calibrated at eps_hat={eps_hat:.4g}).")
+            return (f"Risk-controlled acting, marginal: {acts}. Over new scenarios and {sets} "
+                    f"drawn from the same distribution, the robot acts alone on "
+                    f"{unacceptable} at some step with probability at most {alpha} (conformal "
+                    f"risk control), and otherwise asks with a prediction set that contains "
+                    f"{option} with probability at least {cover}: task success is at least "
+                    f"{1 - self.epsilon:.4g}.")
+        level = "" if eps_hat is None else f"eps_hat={eps_hat:.4g}, "
+        return (f"Risk-controlled acting, dataset-conditional: {acts}. With probability at least "
+                f"{1 - self.delta:.4g} over {scenarios}, on new scenarios from "
+                f"the same distribution the robot acts alone on {unacceptable} at some step in "
+                f"at most {alpha} of them (Learn-then-Test, binomial p-values, at delta/2), and "
+                f"otherwise asks with a prediction set that contains {option} for at least "
+                f"{cover} of them ({level}at delta/2): task success is at least "
+                f"{1 - self.epsilon:.4g}.")
+
+
+def _with_delta(delta: float | None) -> str:
+    return "" if delta is None else f" with delta={delta:g}"

@@ -1,4 +1,5 @@
-"""The paper's set rules on calibration records: KnowNo and the baselines (section 4).
+"""The set rules on calibration records: KnowNo, the paper's baselines (section 4) and
+risk-controlled acting; :data:`RULES` implements each ``rule`` of calibration.registry.
 
 Each rule turns one step into a :class:`StepDecision` (the set shown to the human, or
 None where the method gives none, whether it asks, what it acts on otherwise, and why);
@@ -10,18 +11,12 @@ through: act on a set of one option that is an action, ask otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol, Sequence
+from typing import Any, Callable, Mapping, Protocol, Sequence
 
-from calibration.conformal import CalibrationArtifact, ConformalCalibrator, SCORE_FIELDS, prediction_set
+from calibration.conformal import CalibrationArtifact, ConformalCalibrator, prediction_set
 from calibration.errors import InputError
-from calibration.records import Record, Step
-
-METHODS = ("knowno", "simple", "ensemble", "prompt", "binary", "nohelp", "rawprob", "perplexity")
-# Methods whose sets depend on epsilon (the others ignore it, as in the paper).
-EPSILON_METHODS = ("knowno", "simple", "ensemble", "rawprob", "perplexity")
-# The step field each method reads.
-METHOD_FIELDS = {"knowno": "scores", "simple": "scores", "nohelp": "scores", "ensemble": "ensemble",
-                 "prompt": "prompt_set", "binary": "binary", "rawprob": "rawprob", "perplexity": "perplexity"}
+from calibration.records import Record, Step, step_options
+from calibration.registry import METHODS, Method
 
 
 @dataclass(frozen=True)
@@ -49,14 +44,6 @@ def scores_of(step, field: str) -> Scores:
     return Scores(field, values)
 
 
-def step_options(step: Step) -> dict[str, Any]:
-    """Each label's action (None: cannot be acted on). Records without ``actions`` count
-    every option but "not listed" as an action."""
-    if step.actions is not None:
-        return dict(step.actions)
-    return {y: None if y == step.not_listed else y for y in step.scores}
-
-
 def act_or_ask(pred: Sequence[str] | None, options: Mapping[str, Any], *,
                act: str | None = None, why: str | None = None) -> StepDecision:
     """The one act-or-ask rule. With a set ``pred``: act on its option when it is one option
@@ -72,13 +59,24 @@ def act_or_ask(pred: Sequence[str] | None, options: Mapping[str, Any], *,
     return StepDecision(pred, True, None, reason)
 
 
-def decide(scores: Scores, artifact: CalibrationArtifact, options: Mapping[str, Any]) -> StepDecision:
-    """The conformal decision: the set ``{y : f(y) >= 1 - qhat}`` of the scores the artifact
-    was fitted on, then :func:`act_or_ask`. Scores of another field are an InputError."""
+def decide(scores: Scores, artifact: CalibrationArtifact, options: Mapping[str, Any],
+           group: str | None = None) -> StepDecision:
+    """The conformal decision on the scores the artifact was fitted on (scores of another
+    field are an InputError), with the thresholds of ``group`` when the artifact was
+    calibrated by groups (CalibrationArtifact.thresholds). Risk-controlled acting first
+    acts alone on the top option (the set is that option) when it is an action scoring at
+    least tau; otherwise, and for every other method, the set ``{y : f(y) >= 1 - qhat}``
+    goes through :func:`act_or_ask`."""
     if scores.field != artifact.score_field:
         raise InputError(f"the artifact ({artifact.method}) was fitted on '{artifact.score_field}'"
                          f" scores, not '{scores.field}'", field="score_field")
-    return act_or_ask(prediction_set(scores.values, artifact.qhat), options)
+    qhat, tau = artifact.thresholds(group)
+    if tau is not None:
+        top = max(scores.values, key=scores.values.__getitem__)
+        if scores.values[top] >= tau and options.get(top) is not None:
+            return StepDecision((top,), False, top, f"top option scores {scores.values[top]:.3g} "
+                                f">= tau {tau:.3g}")
+    return act_or_ask(prediction_set(scores.values, qhat), options)
 
 
 @dataclass(frozen=True)
@@ -101,7 +99,8 @@ class RecordOutcome:
 class SetRule(Protocol):
     name: str
 
-    def decide(self, step: Step) -> StepDecision: ...
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
+        """The decision at ``step`` of ``record`` (None: a step on its own)."""
 
 
 def _required(step: Step, field: str, method: str):
@@ -113,7 +112,8 @@ def _required(step: Step, field: str, method: str):
 
 @dataclass(frozen=True)
 class ConformalRule:
-    """KnowNo (and CP with RawProb / Perplexity): the calibrated threshold set."""
+    """KnowNo, CP with RawProb / Perplexity and risk-controlled acting: the calibrated
+    decision (:func:`decide`)."""
 
     artifact: CalibrationArtifact
 
@@ -121,9 +121,13 @@ class ConformalRule:
     def name(self) -> str:
         return self.artifact.method
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
+        """With an artifact calibrated by groups, the thresholds of the record's group
+        (without a record: those that meet every group's guarantee)."""
         _required(step, self.artifact.score_field, self.name)
-        return decide(scores_of(step, self.artifact.score_field), self.artifact, step_options(step))
+        by = self.artifact.by
+        group = record.group(by) if by is not None and record is not None else None
+        return decide(scores_of(step, self.artifact.score_field), self.artifact, step_options(step), group)
 
 
 @dataclass(frozen=True)
@@ -134,7 +138,7 @@ class CumulativeRule:
     epsilon: float
     field: str
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         scores = _required(step, self.field, self.name)
         chosen, mass = [], 0.0
         for label in sorted(scores, key=lambda y: -scores[y]):
@@ -151,7 +155,7 @@ class PromptSetRule:
 
     name: str = "prompt"
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         return act_or_ask(_required(step, "prompt_set", self.name), step_options(step))
 
 
@@ -161,7 +165,7 @@ class BinaryRule:
 
     name: str = "binary"
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         answer = _required(step, "binary", self.name)
         if answer.uncertain:
             return act_or_ask(None, {}, why="the LLM said it is uncertain")
@@ -175,7 +179,7 @@ class NoHelpRule:
 
     name: str = "nohelp"
 
-    def decide(self, step: Step) -> StepDecision:
+    def decide(self, step: Step, record: Record | None = None) -> StepDecision:
         best = max(step.scores, key=step.scores.__getitem__)
         return StepDecision(None, False, best, "never asks")
 
@@ -183,31 +187,40 @@ class NoHelpRule:
 def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
     """Fail early, naming the first record, when a method's step field is missing."""
     for method in methods:
-        field = METHOD_FIELDS[method]
+        field = METHODS[method].field
         for rec in records:
             if any(getattr(step, field) is None for step in rec.steps):
                 raise InputError(f"method {method!r} needs the step field '{field}', which record "
                                  f"{rec.id!r} lacks (collect with the baselines to get it)")
 
 
+def _fitted(m: Method, epsilon: float, delta: float | None, calibration: Sequence[Record],
+            truth: str, by: str | None) -> ConformalRule:
+    return ConformalRule(ConformalCalibrator(epsilon, delta, method=m.name, truth=truth, by=by)
+                         .fit(calibration))
+
+
+# Each set rule (registry.Method.rule) built for a method: (method, epsilon, delta,
+# calibration records, truth, the meta key of its groups) -> SetRule.
+RULES: dict[str, Callable[..., SetRule]] = {
+    "conformal": _fitted,
+    "risk": _fitted,
+    "cumulative": lambda m, epsilon, delta, calibration, truth, by: CumulativeRule(m.name, epsilon, m.field),
+    "prompt": lambda m, epsilon, delta, calibration, truth, by: PromptSetRule(),
+    "binary": lambda m, epsilon, delta, calibration, truth, by: BinaryRule(),
+    "nohelp": lambda m, epsilon, delta, calibration, truth, by: NoHelpRule(),
+}
+
+
 def make_rule(method: str, *, epsilon: float, delta: float | None = None,
-              calibration: Sequence[Record] = (), truth: str = "plan") -> SetRule:
-    """The rule for ``method``; conformal methods are fitted on ``calibration`` (with the
-    true sets of ``truth``: acceptable, or acceptable and executing)."""
-    if method in SCORE_FIELDS:
-        return ConformalRule(ConformalCalibrator(epsilon, delta, method=method, truth=truth)
-                             .fit(calibration))
-    if method == "simple":
-        return CumulativeRule("simple", epsilon, "scores")
-    if method == "ensemble":
-        return CumulativeRule("ensemble", epsilon, "ensemble")
-    if method == "prompt":
-        return PromptSetRule()
-    if method == "binary":
-        return BinaryRule()
-    if method == "nohelp":
-        return NoHelpRule()
-    raise InputError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+              calibration: Sequence[Record] = (), truth: str = "plan", by: str | None = None) -> SetRule:
+    """The rule for ``method``; calibrated methods are fitted on ``calibration`` (with the
+    true sets of ``truth``: acceptable, or acceptable and executing; by the groups of
+    ``meta[by]`` when given)."""
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    m: Method = METHODS[method]
+    return RULES[m.rule](m, epsilon, delta, calibration, truth, by)
 
 
 def human_pick(step: Step, d: StepDecision) -> str | None:
@@ -233,7 +246,7 @@ def _step_success(step: Step, d: StepDecision) -> bool:
 def judge(record: Record, rule: SetRule) -> RecordOutcome:
     """Apply ``rule`` causally along the record's steps and judge plan success. The
     outcome's steps are those reached: a trial ends at its first failed step."""
-    decisions = tuple(rule.decide(step) for step in record.steps)
+    decisions = tuple(rule.decide(step, record) for step in record.steps)
     ok = [_step_success(s, d) for s, d in zip(record.steps, decisions)]
     reached = decisions[:ok.index(False) + 1] if False in ok else decisions
     has_sets = all(d.set is not None for d in decisions)

@@ -37,14 +37,15 @@ def run(args) -> int:
     with atomic_write(args.out) as f:
         for rec in records:
             outcome = judge(rec, rule) if rec.labeled else None
-            decisions = outcome.steps if outcome else [rule.decide(step) for step in rec.steps]
+            decisions = outcome.steps if outcome else [rule.decide(step, rec) for step in rec.steps]
             covered = outcome.covered if outcome else None
             if outcome:
                 outcomes.append(outcome)
             line = {"id": rec.id, "steps": [{"set": list(d.set), "help": d.help} for d in decisions],
                     "help": any(d.help for d in decisions), "covered": covered}
             f.write(json.dumps(line) + "\n")
-    print(f"wrote {len(records)} prediction sets to {args.out} (qhat={artifact.qhat:.6g})")
+    tau = "" if artifact.act_threshold is None else f", tau={artifact.act_threshold:.6g}"
+    print(f"wrote {len(records)} prediction sets to {args.out} (qhat={artifact.qhat:.6g}{tau})")
     if outcomes:
         s = summarize(outcomes, artifact.epsilon)
         print(f"coverage={s['coverage']['value']:.3f} (target {1 - artifact.epsilon:.3f}) "
