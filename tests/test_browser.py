@@ -15,16 +15,27 @@ from planners.actions import Action
 from planners.llm.questions import help_question
 from knowno_drake.episode import run_episode
 from knowno_drake.meshcat_human import NONE_OF_THESE, HelpPage, MeshcatHuman
-from test_episode import SCENARIO, artifact, fixed_mcqa
+from conftest import make_artifact, require
+from test_episode import SCENARIO, fixed_mcqa
+
+try:
+    from playwright import sync_api as playwright
+except ImportError:  # the test extra: pip install playwright
+    playwright = None
 
 CHROMIUM = shutil.which("chromium")
-playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install playwright)")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium browser (.ci/run installs Debian's)")
 
 OPTIONS = {"A": Action(("Coke can",), "right bin", "right"), "B": Action(("Coke can",), "left bin", "left"),
            "C": Action(("mango",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"), "E": None}
 SCORES = {"A": 0.4, "B": 0.35, "C": 0.1, "D": 0.1, "E": 0.05}
 TIMEOUT_MS = 60_000
+
+
+@pytest.fixture(autouse=True)
+def browser():
+    """Every case here drives chromium: skipped without it, failed under KNOWNO_REQUIRE_ALL=1."""
+    require(playwright is not None, "playwright is not installed (pip install playwright)")
+    require(CHROMIUM is not None, "no chromium browser (.ci/run installs Debian's)")
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +70,7 @@ def _episode_answered_in_browser(page: HelpPage, person) -> tuple:
             page.typed.put((-1, ""))
     t = threading.Thread(target=browse, daemon=True)
     t.start()
-    r = run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question,
+    r = run_episode(SCENARIO, artifact=make_artifact(0.7), mcqa=mcqa, question=help_question,
                     human=human, meshcat=page.meshcat)
     t.join(timeout=120)
     if "error" in seen:
@@ -110,10 +121,10 @@ def test_report_html_opens_offline_with_every_recording(tmp_path):
     from knowno_drake.report import write_reports
 
     mcqa, _ = fixed_mcqa(OPTIONS, SCORES)
-    results = [run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question,
+    results = [run_episode(SCENARIO, artifact=make_artifact(0.7), mcqa=mcqa, question=help_question,
                            human=ScriptedHuman(script), meshcat=Meshcat(),
                            recording=tmp_path / f"episode-{i}.html") for i, script in ((1, ["B"]), (2, [None]))]
-    write_reports(tmp_path, "Test episodes.", results, {"bimanual": artifact(0.7)})
+    write_reports(tmp_path, "Test episodes.", results, {"bimanual": make_artifact(0.7)})
     errors = []
     with playwright.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])

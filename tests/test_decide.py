@@ -16,6 +16,7 @@ from calibration.conformal import CalibrationArtifact, ConformalCalibrator
 from calibration.errors import InputError
 from calibration.methods import ConformalRule, Scores, act_or_ask, decide, make_rule, judge
 from calibration.records import Record, Step, load_records
+from conftest import make_artifact
 from planners.actions import Action, Observation, ObservedObject
 from planners.llm.mcqa import MCQAResult
 from planners.llm.questions import help_question
@@ -35,20 +36,14 @@ def test_act_or_ask():
     assert act_or_ask(None, {}).help and not act_or_ask(None, {}, act="A").help
 
 
-def artifact(**kw) -> CalibrationArtifact:
-    return CalibrationArtifact(qhat=0.5, epsilon=0.2, delta=None, epsilon_hat=0.2, n=10,
-                               coverage_guarantee="test", dataset_sha256="0" * 64,
-                               created_by="test", **kw)
-
-
 def test_an_artifact_applies_only_to_its_score_field():
     scores = {"A": 0.9, "B": 0.1}
-    assert decide(Scores("scores", scores), artifact(), {"A": 1, "B": 1}).chosen == "A"
+    assert decide(Scores("scores", scores), make_artifact(), {"A": 1, "B": 1}).chosen == "A"
     with pytest.raises(InputError, match="fitted on 'rawprob' scores, not 'scores'"):
-        decide(Scores("scores", scores), artifact(method="rawprob", score_field="rawprob"), {})
+        decide(Scores("scores", scores), make_artifact(method="rawprob", score_field="rawprob"), {})
     with pytest.raises(ValueError, match="not the field of method 'knowno'"):
-        artifact(score_field="perplexity")
-    old = artifact(method="perplexity").model_dump()  # written before score_field existed
+        make_artifact(score_field="perplexity")
+    old = make_artifact(method="perplexity").model_dump()  # written before score_field existed
     del old["score_field"]
     assert CalibrationArtifact.model_validate(old).score_field == "perplexity"
 

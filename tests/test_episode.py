@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from calibration.conformal import CalibrationArtifact
 from calibration.errors import InputError
+from conftest import make_artifact
 from planners.actions import Action
 from planners.llm.grammar import render_action
 from planners.llm.mcqa import MCQAResult
@@ -36,12 +36,6 @@ def fixed_mcqa(options: dict[str, Action | None], scores: dict[str, float]):
     return mcqa, calls
 
 
-def artifact(qhat: float) -> CalibrationArtifact:
-    return CalibrationArtifact(qhat=qhat, epsilon=0.2, delta=None, epsilon_hat=0.2, n=10,
-                               coverage_guarantee="fixed for the test", dataset_sha256="0" * 64,
-                               created_by="test")
-
-
 SCENARIO = Task(id="test-bin", setting="bimanual", objects=("Coke can", "mango", "red block"),
                     instruction="Put the Coke can in the bin.",
                     acceptable=[{"object": "Coke can", "target": "left bin"}], category="closer_bin",
@@ -53,7 +47,7 @@ def test_asked_episode_puts_the_object_in_the_expected_bin():
                "C": Action(("mango",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"),
                "E": None}
     mcqa, calls = fixed_mcqa(options, {"A": 0.4, "B": 0.35, "C": 0.1, "D": 0.1, "E": 0.05})
-    r = run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question)
+    r = run_episode(SCENARIO, artifact=make_artifact(0.7), mcqa=mcqa, question=help_question)
     assert [d.prediction_set for d in r.decisions] == [("A", "B")] and r.asked
     (query, answer), = r.answers
     assert query.ranked == ("A", "B") and answer.label == "B"  # the acceptable one, not the top one
@@ -72,7 +66,7 @@ def test_failed_plan_is_reported_not_raised():
                "C": Action(("red block",), "right bin", "right"), "D": Action(("mango",), "hand-over", "right"),
                "E": None}
     mcqa, _ = fixed_mcqa(options, {"A": 0.8, "B": 0.05, "C": 0.05, "D": 0.05, "E": 0.05})
-    r = run_episode(SCENARIO, artifact=artifact(0.5), mcqa=mcqa, question=help_question)
+    r = run_episode(SCENARIO, artifact=make_artifact(0.5), mcqa=mcqa, question=help_question)
     assert not r.asked and r.plans[0].success is False and r.plans[0].reason == "unreachable"
     assert r.finish_reason.startswith("execution failed: unreachable")
     assert r.decisions[0].outcome.startswith("failed: unreachable")

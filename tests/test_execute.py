@@ -7,7 +7,7 @@ import json
 import pytest
 
 from planners.actions import Action
-from knowno_drake.episode import goal_reached, state_satisfies
+from conftest import judge
 from knowno_drake.execute import ExecTask, ExecutionCache, execute
 from knowno_drake.scenarios.base import Task
 from knowno_drake.executors import make_executor
@@ -32,16 +32,16 @@ def cache(tmp_path_factory):
 def test_an_object_put_in_the_bin_is_in_the_bin(cache):
     c, (to_bin, _, _) = cache
     state = c.state(to_bin)
-    assert state.completed and goal_reached(SCENARIO, to_bin.actions, state)
-    assert not state_satisfies(state, {"object": "Coke can", "target": "right bin"})
+    assert state.completed and judge.goal_reached(SCENARIO, to_bin.actions, state)
+    assert not judge.state_satisfies(state, {"object": "Coke can", "target": "right bin"})
 
 
 def test_an_object_held_out_is_not_in_the_bin(cache):
     c, (_, held, _) = cache
     state = c.state(held)
     assert state.completed and state.objects["Coke can"].held_by == "left"
-    assert state_satisfies(state, {"object": "Coke can", "target": "hand-over"})
-    assert not goal_reached(SCENARIO, held.actions, state)  # the scenario asks for the bin
+    assert judge.state_satisfies(state, {"object": "Coke can", "target": "hand-over"})
+    assert not judge.goal_reached(SCENARIO, held.actions, state)  # the scenario asks for the bin
 
 
 def test_the_cache_resumes_without_simulating(cache):
@@ -71,8 +71,8 @@ BANANA = Task(id="test-banana", setting="bimanual", objects=("banana", "mango"),
 def test_objects_that_need_their_own_grasp_reach_the_goal(task, action):
     state, _ = execute(task, (action,), 3)
     assert state.completed, state.finish
-    assert goal_reached(task, (action,), state)
-    assert not state_satisfies(state, {"object": action.objects[0], "target": "right bin"
+    assert judge.goal_reached(task, (action,), state)
+    assert not judge.state_satisfies(state, {"object": action.objects[0], "target": "right bin"
                                        if task is BANANA else "right of blue block"})
 
 
@@ -85,5 +85,5 @@ def test_a_can_grasped_from_the_side_is_put_down_upright(monkeypatch):
     action = Action(("Coke can",), "front of table", "left")
     state, _ = execute(SCENARIO, (action,), 0)
     assert state.completed, state.finish
-    assert state_satisfies(state, {"object": "Coke can", "target": "front of table", "arm": "left"})
-    assert not state_satisfies(state, {"object": "Coke can", "target": "left bin"})
+    assert judge.state_satisfies(state, {"object": "Coke can", "target": "front of table", "arm": "left"})
+    assert not judge.state_satisfies(state, {"object": "Coke can", "target": "left bin"})

@@ -9,7 +9,6 @@ import math
 import pytest
 
 from calibration.errors import InputError
-from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.finetune.examples import make_decisions
 from knowno_drake.finetune.export import export_adapter
 from knowno_drake.finetune.train import TrainConfig, check_run_dir, decision_loss, train
@@ -27,7 +26,7 @@ CONFIG = TrainConfig(settings=("kitchen",), n_per_setting=1, epochs=2, decisions
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
+def trained(tmp_path_factory, gguf_read_once):
     run_dir = tmp_path_factory.mktemp("finetune")
     return run_dir, train(CONFIG, packaged_model_path(), run_dir)
 
@@ -102,12 +101,11 @@ def test_training_decisions_skip_held_out_phrasings_and_label_candidates():
 PER_SETTING = 3
 
 
-def test_shipped_adapter_beats_the_bare_models_letters():
+def test_shipped_adapter_beats_the_bare_models_letters(tuned_backend, base_backend):
     """Top-1 (the highest-scored label is acceptable) on 12 fresh scenarios, 3 per setting
     at the validation seed: the shipped planner's option scores against the bare model's
     MCQA letter scores, the old default (docs/results/accuracy.md measures 30 per setting)."""
-    tuned = backend_for(backend_config("embedded"))
-    bare = backend_for(backend_config("embedded-base"))
+    tuned, bare = tuned_backend, base_backend
     hits = {"options": 0, "letters": 0}
     for setting, module in SETTINGS.items():
         for s in sample(setting, PER_SETTING, SEEDS["validation"].start):

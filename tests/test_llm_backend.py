@@ -22,13 +22,7 @@ PROMPT = PREFIX + ("We: On the table there are Pepsi, orange, sponge.\nWe: Bring
                    "We: Which option is correct? Answer with a single letter.\nYou:")
 
 
-@pytest.fixture(scope="module")
-def backend():
-    # One thread: on this shared 2-core machine two threads are several times slower.
-    return EmbeddedBackend(n_threads=1)
-
-
-def test_scores_equal_a_direct_llama_cpp_evaluation(backend):
+def test_scores_equal_a_direct_llama_cpp_evaluation(base_backend):
     # llama.cpp's logits depend on the batch split; Llama.eval with n_batch=GRID runs the
     # same batches as the backend's fixed grid, so the numbers must agree.
     llm = Llama(model_path=packaged_model_path(), n_ctx=512, n_batch=GRID, n_threads=1,
@@ -39,47 +33,47 @@ def test_scores_equal_a_direct_llama_cpp_evaluation(backend):
     ids = [llm.tokenize(f" {x}".encode(), add_bos=False)[0] for x in LABELS]
     direct = np.exp(logits[ids] - logits[ids].max())
     direct /= direct.sum()
-    scores = backend.score_labels(PROMPT, LABELS)
+    scores = base_backend.score_labels(PROMPT, LABELS)
     assert list(scores) == LABELS and math.isclose(sum(scores.values()), 1, abs_tol=1e-9)
     assert np.allclose([scores[x] for x in LABELS], direct, atol=1e-6)
 
 
-def test_cached_prefix_equals_uncached(backend):
-    backend.reset()
-    uncached = backend.score_labels(PROMPT, LABELS)
-    before = backend.decoded_tokens
-    backend.cache_prefix(PREFIX)
-    backend.score_labels(PREFIX + "We: unrelated text", LABELS)  # moves the KV cache away
-    cached_start = backend.decoded_tokens
-    cached = backend.score_labels(PROMPT, LABELS)
-    n_prefix, n_all = len(backend.tokenize(PREFIX)), len(backend.tokenize(PROMPT))
-    assert backend.decoded_tokens - cached_start < n_all - n_prefix + GRID  # only the suffix ran
+def test_cached_prefix_equals_uncached(base_backend):
+    base_backend.reset()
+    uncached = base_backend.score_labels(PROMPT, LABELS)
+    before = base_backend.decoded_tokens
+    base_backend.cache_prefix(PREFIX)
+    base_backend.score_labels(PREFIX + "We: unrelated text", LABELS)  # moves the KV cache away
+    cached_start = base_backend.decoded_tokens
+    cached = base_backend.score_labels(PROMPT, LABELS)
+    n_prefix, n_all = len(base_backend.tokenize(PREFIX)), len(base_backend.tokenize(PROMPT))
+    assert base_backend.decoded_tokens - cached_start < n_all - n_prefix + GRID  # only the suffix ran
     assert cached_start > before
     assert max(abs(cached[x] - uncached[x]) for x in LABELS) < 1e-4
 
 
-def test_continuation_logprob_matches_label_logprob(backend):
-    one = backend.continuation_logprob(PROMPT, " C")
+def test_continuation_logprob_matches_label_logprob(base_backend):
+    one = base_backend.continuation_logprob(PROMPT, " C")
     assert len(one) == 1
-    assert one[0] == pytest.approx(backend.label_logprobs(PROMPT, ["C"])["C"], abs=1e-6)
-    many = backend.continuation_logprob(PROMPT, " C\n\nWe:")
+    assert one[0] == pytest.approx(base_backend.label_logprobs(PROMPT, ["C"])["C"], abs=1e-6)
+    many = base_backend.continuation_logprob(PROMPT, " C\n\nWe:")
     assert len(many) >= 3 and many[0] == pytest.approx(one[0], abs=1e-4)
     assert all(v <= 0 for v in many)
 
 
-def test_generation_is_deterministic_with_a_seed(backend):
+def test_generation_is_deterministic_with_a_seed(base_backend):
     prompt = PREFIX + "We: On the table there are Sprite, banana.\nWe: Bring me a fruit.\nYou:"
-    a = backend.generate(prompt, max_tokens=6, temperature=1.0, seed=7)
-    b = backend.generate(prompt, max_tokens=6, temperature=1.0, seed=7)
-    greedy = backend.generate(prompt, max_tokens=6, temperature=0.0, stop=["\n"])
+    a = base_backend.generate(prompt, max_tokens=6, temperature=1.0, seed=7)
+    b = base_backend.generate(prompt, max_tokens=6, temperature=1.0, seed=7)
+    greedy = base_backend.generate(prompt, max_tokens=6, temperature=0.0, stop=["\n"])
     assert a == b and isinstance(a, str)
-    assert greedy == backend.generate(prompt, max_tokens=6, temperature=0.0, stop=["\n"])
+    assert greedy == base_backend.generate(prompt, max_tokens=6, temperature=0.0, stop=["\n"])
     assert "\n" not in greedy
 
 
-def test_bad_inputs_are_clear_errors(backend, tmp_path):
+def test_bad_inputs_are_clear_errors(base_backend, tmp_path):
     with pytest.raises(BackendError, match="not a single token"):
-        backend.score_labels(PROMPT, ["A", "zebra crossing"])
+        base_backend.score_labels(PROMPT, ["A", "zebra crossing"])
     with pytest.raises(BackendError, match="model file not found"):
         EmbeddedBackend(model_path=str(tmp_path / "missing.gguf"))
     bad = tmp_path / "bad.gguf"
@@ -90,12 +84,12 @@ def test_bad_inputs_are_clear_errors(backend, tmp_path):
         BackendConfig(kind="openai")
 
 
-def test_config_and_model_hash(backend):
+def test_config_and_model_hash(base_backend):
     other = make_backend(BackendConfig(kind="openai", base_url="http://127.0.0.1:9", model="m"))
     assert other.describe()["backend"] == "openai"
     sha = model_sha256()
     assert len(sha) == 64 and sha == model_sha256(packaged_model_path())
-    assert backend.describe()["model_sha256"] == sha
+    assert base_backend.describe()["model_sha256"] == sha
 
 
 def test_score_command(tmp_path, capsys):

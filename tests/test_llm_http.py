@@ -10,7 +10,8 @@ import urllib.request
 
 import pytest
 
-from planners.llm.backends import BackendError, EmbeddedBackend, OpenAIBackend
+from conftest import free_port
+from planners.llm.backends import BackendError, OpenAIBackend
 from planners.llm.backends.embedded import GRID, packaged_model_path
 
 KEY_ENV, KEY = "KNOWNO_TEST_LLM_KEY", "sekret-test-key-123"
@@ -28,15 +29,9 @@ PROMPT = ("We: On the table there are Coke, apple.\nWe: Bring me a drink.\n"
 SHORT = "We: Which option is correct?\nYou:"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def server():
-    port = _free_port()
+    port = free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "llama_cpp.server", "--model", packaged_model_path(),
          "--logits_all", "true", "--host", "127.0.0.1", "--port", str(port), "--n_ctx", "512",
@@ -64,27 +59,22 @@ def server():
             proc.kill()
 
 
-@pytest.fixture(scope="module")
-def local():
-    return EmbeddedBackend(n_threads=1)
-
-
 @pytest.fixture()
 def backend(server, monkeypatch):
     monkeypatch.setenv(KEY_ENV, KEY)
     return OpenAIBackend(server, "gemma", api_key_env=KEY_ENV, timeout_s=120, retries=1)
 
 
-def test_same_label_distribution_as_embedded(backend, local):
+def test_same_label_distribution_as_embedded(backend, base_backend):
     http = backend.score_labels(PROMPT, LABELS)
-    mine = local.score_labels(PROMPT, LABELS)
+    mine = base_backend.score_labels(PROMPT, LABELS)
     assert abs(sum(http.values()) - 1) < 1e-9
     assert max(abs(http[x] - mine[x]) for x in LABELS) < 0.02, (http, mine)
 
 
-def test_continuation_logprob_and_generation(backend, local):
+def test_continuation_logprob_and_generation(backend, base_backend):
     lp = backend.continuation_logprob(SHORT, " C\n")
-    mine = local.continuation_logprob(SHORT, " C\n")
+    mine = base_backend.continuation_logprob(SHORT, " C\n")
     assert len(lp) == len(mine) == 2 and all(v <= 0 for v in lp)
     assert lp == pytest.approx(mine, abs=0.05)
     assert isinstance(backend.generate(SHORT, max_tokens=3, stop=["\n"]), str)
@@ -104,7 +94,7 @@ def test_wrong_key_is_a_clear_error_without_the_key(server, monkeypatch):
 
 def test_server_down_is_a_clear_error(monkeypatch):
     monkeypatch.setenv(KEY_ENV, KEY)
-    url = f"http://127.0.0.1:{_free_port()}"
+    url = f"http://127.0.0.1:{free_port()}"
     b = OpenAIBackend(url, "gemma", api_key_env=KEY_ENV, retries=2, backoff_s=0.01)
     with pytest.raises(BackendError, match="cannot connect.*after 2 attempt") as err:
         b.score_labels(PROMPT, LABELS)

@@ -26,17 +26,12 @@ KITCHEN_PLACES = ["top drawer", "bottom drawer", "recycling bin", "compost bin",
 
 
 @pytest.fixture(scope="module")
-def backend():
-    return EmbeddedBackend(n_threads=1)
-
-
-@pytest.fixture(scope="module")
-def grounded(backend):
-    return run_mcqa(backend, **KITCHEN, seed=3, formulation="letters", baselines=BASELINES,
+def grounded(base_backend):
+    return run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters", baselines=BASELINES,
                     ensemble_size=2)
 
 
-def test_grounded_options_scores_and_record(backend, grounded):
+def test_grounded_options_scores_and_record(base_backend, grounded):
     r = grounded
     assert list(r.options) == list("ABCDE") and r.options[r.not_listed] == "an option not listed here"
     assert r.actions[r.not_listed] is None
@@ -44,7 +39,7 @@ def test_grounded_options_scores_and_record(backend, grounded):
                for k, a in r.actions.items() if k != r.not_listed)
     assert abs(sum(r.scores.values()) - 1) < 1e-9
     assert r.prompt.endswith("You:") and r.prompt_sha256 == hashlib.sha256(r.prompt.encode()).hexdigest()
-    assert backend.score_labels(r.prompt, list(r.options)) == pytest.approx(r.scores, abs=1e-9)
+    assert base_backend.score_labels(r.prompt, list(r.options)) == pytest.approx(r.scores, abs=1e-9)
     assert Action(("Coke",), "pick-up") in r.actions.values()
     true = r.true_labels([{"object": "Coke", "target": "pick-up"},
                           {"object": "Pepsi", "target": "pick-up"}])
@@ -67,25 +62,25 @@ def test_baselines_fill_every_record_field(grounded):
     assert {"ensemble", "rawprob", "perplexity", "prompt_set", "binary"} <= set(step)
 
 
-def test_sentence_baselines_alone_reuse_the_grounded_scores(backend, grounded):
-    before = backend.decoded_tokens
-    r = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters", baselines=("rawprob",))
+def test_sentence_baselines_alone_reuse_the_grounded_scores(base_backend, grounded):
+    before = base_backend.decoded_tokens
+    r = run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters", baselines=("rawprob",))
     assert r.ensemble is None and r.prompt_set is None and r.binary is None
     assert r.rawprob == pytest.approx(grounded.rawprob, abs=1e-9)
     assert r.perplexity == pytest.approx(grounded.perplexity, abs=1e-9)
-    plain = backend.decoded_tokens
-    run_mcqa(backend, **KITCHEN, seed=3, formulation="letters")
+    plain = base_backend.decoded_tokens
+    run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters")
     # only "an option not listed here" is scored beyond the grounded options' own calls
-    assert plain - before - (backend.decoded_tokens - plain) <= 2 * 32
+    assert plain - before - (base_backend.decoded_tokens - plain) <= 2 * 32
 
 
-def test_option_scores_are_each_options_p_yes(backend):
+def test_option_scores_are_each_options_p_yes(base_backend):
     """The options formulation: the four candidates with the highest P(yes) are the options,
     each scored in proportion to its P(yes), "not listed" to prod(1 - P(yes))."""
     cfg = load_setting("kitchen")
-    r = run_mcqa(backend, **KITCHEN, places=KITCHEN_PLACES, seed=3)
+    r = run_mcqa(base_backend, **KITCHEN, places=KITCHEN_PLACES, seed=3)
     scene = scene_text(cfg, KITCHEN["objects"], KITCHEN["instruction"])
-    p = yes_probabilities(backend, scene, candidate_actions(
+    p = yes_probabilities(base_backend, scene, candidate_actions(
         cfg, KITCHEN["instruction"], KITCHEN["objects"], KITCHEN_PLACES))
     listed = {k: v for k, v in r.options.items() if k != r.not_listed}
     assert sorted(listed.values()) == sorted(sorted(p, key=p.get, reverse=True)[:4])
@@ -100,13 +95,13 @@ def test_option_scores_are_each_options_p_yes(backend):
     fresh.close()
 
 
-def test_cyclic_letters_average_the_label_positions(backend):
-    plain = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters")
-    cyclic = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters-cyclic")
+def test_cyclic_letters_average_the_label_positions(base_backend):
+    plain = run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters")
+    cyclic = run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters-cyclic")
     assert cyclic.options == plain.options and sum(cyclic.scores.values()) == pytest.approx(1)
     assert cyclic.scores != pytest.approx(plain.scores, abs=1e-6)
     with pytest.raises(InputError, match="formulation"):
-        run_mcqa(backend, **KITCHEN, formulation="essay")
+        run_mcqa(base_backend, **KITCHEN, formulation="essay")
 
 
 def test_baseline_names_are_checked():
@@ -116,14 +111,14 @@ def test_baseline_names_are_checked():
         parse_baselines("ensemble,sentence")
 
 
-def test_same_seed_same_decision(backend, grounded):
-    again = run_mcqa(backend, **KITCHEN, seed=3, formulation="letters")
+def test_same_seed_same_decision(base_backend, grounded):
+    again = run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters")
     assert again.options == grounded.options and again.prompt == grounded.prompt
     assert again.scores == pytest.approx(grounded.scores, abs=1e-9)
 
 
-def test_generated_options_are_parsed_or_marked_not_executable(backend):
-    r = run_mcqa(backend, setting="sorting", objects=["corn", "pretzel", "apple"],
+def test_generated_options_are_parsed_or_marked_not_executable(base_backend):
+    r = run_mcqa(base_backend, setting="sorting", objects=["corn", "pretzel", "apple"],
                  instruction="Can you sort things I like and dislike in blue and green plates?",
                  history=["put the corn in the blue plate"], options_mode="generate")
     assert len(r.options) == 5 and sum(r.scores.values()) == pytest.approx(1)
@@ -135,15 +130,15 @@ def test_generated_options_are_parsed_or_marked_not_executable(backend):
                              and a.target in ("blue plate", "green plate"))
 
 
-def test_bad_inputs_name_the_field(backend):
+def test_bad_inputs_name_the_field(base_backend):
     with pytest.raises(InputError, match="objects"):
-        run_mcqa(backend, setting="kitchen", objects=[], instruction="x")
+        run_mcqa(base_backend, setting="kitchen", objects=[], instruction="x")
     with pytest.raises(InputError, match="instruction"):
-        run_mcqa(backend, setting="kitchen", objects=["Coke"], instruction=" ")
+        run_mcqa(base_backend, setting="kitchen", objects=["Coke"], instruction=" ")
     with pytest.raises(InputError, match="unknown setting"):
-        run_mcqa(backend, setting="garage", objects=["Coke"], instruction="x")
+        run_mcqa(base_backend, setting="garage", objects=["Coke"], instruction="x")
     with pytest.raises(InputError, match="options_mode"):
-        run_mcqa(backend, **KITCHEN, options_mode="magic")
+        run_mcqa(base_backend, **KITCHEN, options_mode="magic")
 
 
 def test_option_order_is_seeded():
@@ -205,9 +200,9 @@ def test_help_questions_say_what_differs():
         "Which arm should I use: the left one or the right one?"
 
 
-def test_llm_phrased_question_is_one_question(backend, grounded):
+def test_llm_phrased_question_is_one_question(base_backend, grounded):
     labels = [k for k in grounded.options if k != grounded.not_listed][:2]
-    q = llm_help_question(backend, labels, grounded.options, grounded.actions)
+    q = llm_help_question(base_backend, labels, grounded.options, grounded.actions)
     assert isinstance(q, str) and q.endswith("?") and "\n" not in q
 
 
@@ -220,7 +215,7 @@ def test_mcqa_command_rejects_bad_input(capsys):
 
 
 @pytest.mark.parametrize("scenario_id", ["tabletop-0-0", "tabletop-0-2", "tabletop-0-7"])
-def test_tabletop_options_hold_an_acceptable_action(backend, scenario_id):
+def test_tabletop_options_hold_an_acceptable_action(base_backend, scenario_id):
     """Attribute, numeric (two blocks on a block) and spatial goals: among the 210-400
     grammar actions of the scene, the four options hold one the person accepts."""
     from knowno_drake.collect import CollectTask, label_scenario
@@ -228,7 +223,7 @@ def test_tabletop_options_hold_an_acceptable_action(backend, scenario_id):
 
     s = next(s for s in sample("tabletop", 8, 0) if s.id == scenario_id)
     line = label_scenario(CollectTask(s, backend="", seed=0),
-                          mcqa=lambda **kw: run_mcqa(backend, **kw))
+                          mcqa=lambda **kw: run_mcqa(base_backend, **kw))
     step, = parse_record(line).steps
     assert step.true and step.not_listed not in step.true
 

@@ -8,7 +8,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from planners.actions import Action
 from planners.motion.verify import verify
 from station.scenario import parse_scenario
-from knowno_drake.episode import state_satisfies
+from conftest import judge
 from knowno_drake.execute import run_actions
 from knowno_drake.executive import object_sizes
 from planners.motion.planner import MotionState, planner_for
@@ -50,5 +50,5 @@ def test_distractor_in_the_straight_path_is_avoided(station_name):
     assert not straight.ok and DISTRACTOR in straight.reason
     run = run_action(station_name, objects, action)
     assert run.finish == "all steps done", run.finish
-    assert state_satisfies(run.final_state(), {"object": action.objects[0], "target": action.target})
+    assert judge.state_satisfies(run.final_state(), {"object": action.objects[0], "target": action.target})
     assert run.moved(DISTRACTOR) < 0.01, f"the distractor moved {run.moved(DISTRACTOR):.3f} m"

@@ -20,9 +20,10 @@ from knowno_drake.episode import backend_mcqa
 from knowno_drake.human import ScriptedHuman
 from knowno_drake.planner_system import (ExecutionStatus, KnowNoPlanner, PlannerConfig,
                                          decisions_to_record)
-from knowno_drake.collect import backend_config, backend_for, scenario_seed
+from knowno_drake.collect import scenario_seed
 from knowno_drake.scenarios import get_setting, sample
-from test_episode import artifact, fixed_mcqa
+from conftest import make_artifact
+from test_episode import fixed_mcqa
 
 
 class Harness:
@@ -61,8 +62,8 @@ ARTIFACT = ConformalCalibrator(0.15, 0.01).fit(CAL)
 
 
 @pytest.fixture(scope="module")
-def llm():
-    return backend_mcqa(backend_for(backend_config("embedded")))
+def llm(tuned_backend):
+    return backend_mcqa(tuned_backend)
 
 
 def first_record(asks: bool):
@@ -114,7 +115,7 @@ SCORES = {"A": 0.45, "B": 0.4, "C": 0.05, "D": 0.05, "E": 0.05}
 
 def fixed_config(qhat: float, steps: int):
     mcqa, calls = fixed_mcqa(OPTIONS, SCORES)
-    return PlannerConfig(setting="bimanual", artifact=artifact(qhat), mcqa=mcqa, question=help_question,
+    return PlannerConfig(setting="bimanual", artifact=make_artifact(qhat), mcqa=mcqa, question=help_question,
                          max_steps=steps, seed=5), calls
 
 

@@ -14,11 +14,11 @@ import knowno_drake.commands.collect as collect_command
 from calibration.conformal import ConformalCalibrator
 from calibration.errors import InputError
 from calibration.provenance import check_same, common_provenance
-from calibration.records import Record, Step, load_records
+from calibration.records import Record, load_records
 from calibration.synthetic import synthetic_records
+from conftest import collect_fake, fake_label
 from knowno_drake.cli import main
 from knowno_drake.collect import collect, label_scenario
-from knowno_drake.executors import make_executor
 from knowno_drake.provenance import code_version
 from knowno_drake.scenarios import sample, sorting
 from knowno_drake.scenarios.io import write_scenarios
@@ -179,21 +179,6 @@ def test_evaluate_refuses_mixed_calibration_records_and_accepts_matching(tmp_pat
 
 # --- collect ---------------------------------------------------------------------------
 
-def fake_label(provenance: dict | None):
-    """collect's ``label``: a one-step record with ``provenance``, no LLM."""
-    def label(task):
-        step = Step(scores={"A": 0.7, "B": 0.3}, true=["A"])
-        meta = {"setting": task.scenario.setting,
-                **({} if provenance is None else {"provenance": provenance})}
-        return Record(id=task.scenario.id, steps=[step], meta=meta).to_json_line()
-    return label
-
-
-def run_collect(out: Path, label, n: int = 3) -> int:
-    return collect(sample("sorting", n, 0), out, backend="embedded",
-                   executor=make_executor("serial"), label=label)
-
-
 def cli_collect(monkeypatch, out: Path, label, *extra: str) -> int:
     monkeypatch.setattr(collect_command, "collect", functools.partial(collect, label=label))
     return main(["collect", "--setting", "sorting", "--executor", "serial", "--baselines", "none",
@@ -205,7 +190,7 @@ def test_collect_refuses_to_resume_a_journal_of_another_provenance(tmp_path, cap
                                                                   monkeypatch, key):
     value, ours, theirs = OTHER[key]
     out = tmp_path / "rec.jsonl"
-    assert run_collect(out, fake_label(PROV), n=2) == 2
+    assert collect_fake(out, fake_label(PROV), n=2) == 2
     before = out.read_bytes()
     assert cli_collect(monkeypatch, out, fake_label(prov(key, value))) == 2
     error = [l for l in capsys.readouterr().err.splitlines() if ": error: " in l]
@@ -216,10 +201,10 @@ def test_collect_refuses_to_resume_a_journal_of_another_provenance(tmp_path, cap
 
 def test_collect_refuses_new_records_with_provenance_on_an_old_journal(tmp_path):
     out = tmp_path / "rec.jsonl"
-    run_collect(out, fake_label(None), n=2)
+    collect_fake(out, fake_label(None), n=2)
     before = out.read_bytes()
     with pytest.raises(InputError, match=f"it is None in {out} but model=aaaaaaaaaaaa"):
-        run_collect(out, fake_label(PROV))
+        collect_fake(out, fake_label(PROV))
     assert out.read_bytes() == before
 
 
@@ -231,14 +216,14 @@ def test_collect_new_journal_follows_its_first_record(tmp_path):
 
     with pytest.raises(InputError, match="formulation is options in the new record "
                                          "'sorting-0-0' but letters in the new record 'sorting-0-2'"):
-        run_collect(out, label)
+        collect_fake(out, label)
     assert [r.id for r in load_records(out)] == ["sorting-0-0", "sorting-0-1"]
 
 
 def test_collect_resumes_a_journal_of_the_same_provenance(tmp_path):
     out = tmp_path / "rec.jsonl"
-    assert run_collect(out, fake_label(PROV), n=2) == 2
-    assert run_collect(out, fake_label(PROV), n=3) == 1
+    assert collect_fake(out, fake_label(PROV), n=2) == 2
+    assert collect_fake(out, fake_label(PROV), n=3) == 1
     assert common_provenance(load_records(out), str(out)) == PROV
 
 
@@ -274,18 +259,18 @@ def test_collected_records_carry_provenance_code_version_and_sampler_seed(tmp_pa
 
 def test_a_last_line_without_newline_is_kept(tmp_path):
     out = tmp_path / "rec.jsonl"
-    run_collect(out, fake_label(PROV), n=2)
+    collect_fake(out, fake_label(PROV), n=2)
     out.write_bytes(out.read_bytes().rstrip(b"\n"))
-    assert run_collect(out, fake_label(PROV)) == 1
+    assert collect_fake(out, fake_label(PROV)) == 1
     assert [r.id for r in load_records(out)] == ["sorting-0-0", "sorting-0-1", "sorting-0-2"]
 
 
 def test_a_torn_last_line_is_dropped_and_reported(tmp_path, capsys):
     out = tmp_path / "rec.jsonl"
-    run_collect(out, fake_label(PROV), n=1)
+    collect_fake(out, fake_label(PROV), n=1)
     with open(out, "a") as f:
         f.write('{"id": "sorting-0-1", "ste')
-    assert run_collect(out, fake_label(PROV)) == 2
+    assert collect_fake(out, fake_label(PROV)) == 2
     assert f"{out}:2: dropped a torn last line" in capsys.readouterr().err
     assert [r.id for r in load_records(out)] == ["sorting-0-0", "sorting-0-1", "sorting-0-2"]
 

@@ -10,7 +10,7 @@ import pytest
 from planners.actions import Action
 from planners.motion.planner import _Failure, _Step, planner_for
 from station.layout import planning_scene
-from knowno_drake.episode import state_satisfies
+from conftest import judge
 from tests.test_motion_clutter import _state, run_action
 
 OBJECTS = {"red block": (0.45, 0.3), "green block": (0.42, -0.32), "bottled water": (0.5, 0.0)}
@@ -37,12 +37,12 @@ def test_two_picks_run_at_once_and_succeed_in_physics(planner):
     assert run.timings["sim_time_s"] < one_by_one  # done in less simulated time than the phases one by one take
     final = run.final_state()
     entry = {"object": list(ACTION.objects), "target": ACTION.target}
-    assert state_satisfies(final, entry)
+    assert judge.state_satisfies(final, entry)
     # Negative cases: a block left where it stood is not "in the bins"; either bin counts for each.
     left_out = {**final.objects, "green block": replace(final.objects["green block"], position=run.start["green block"])}
-    assert not state_satisfies(replace(final, objects=left_out), entry)
+    assert not judge.state_satisfies(replace(final, objects=left_out), entry)
     one_bin = {**final.objects, "green block": final.objects["red block"]}
-    assert state_satisfies(replace(final, objects=one_bin), entry)
+    assert judge.state_satisfies(replace(final, objects=one_bin), entry)
     assert run.moved("bottled water") < 0.01
 
 
@@ -59,7 +59,7 @@ def test_a_rod_no_arm_alone_can_carry_is_handed_from_arm_to_arm_in_physics(plann
     assert not at["let go", "iiwa_left"].gripper
     run = run_action("bimanual", objects, action)
     assert run.finish == "all steps done", run.finish
-    assert state_satisfies(run.final_state(), {"object": "banana", "target": "right bin"})
+    assert judge.state_satisfies(run.final_state(), {"object": "banana", "target": "right bin"})
     assert run.moved("red block") < 0.01
 
 
