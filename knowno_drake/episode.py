@@ -235,11 +235,15 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
 
 def goal_reached(scenario: Task, actions: tuple[Action, ...], state: FinalState) -> bool:
     """Task success of carrying out ``actions``: all were done, and the final state meets
-    the goal of each of their steps."""
+    the goal of each of their steps, each step by an entry about other objects than the
+    other steps' (one item on its plate cannot stand for two sorting steps)."""
     setting = get_setting(scenario.setting)
-    return state.completed and all(
-        any(state_satisfies(state, e) for e in setting.acceptable_at(scenario, actions[:t]))
-        for t in range(len(actions)))
+    met = [[frozenset(entry_objects(e)) for e in setting.acceptable_at(scenario, actions[:t])
+            if state_satisfies(state, e)] for t in range(len(actions))]
+
+    def distinct(t: int, used: frozenset) -> bool:
+        return t == len(met) or any(distinct(t + 1, used | objs) for objs in met[t] if not objs & used)
+    return state.completed and distinct(0, frozenset())
 
 
 def _judge(scenario: Task, decisions: tuple[Decision, ...], history: tuple[Action, ...],

@@ -82,37 +82,47 @@ def test_nothing_acceptable_makes_not_listed_true_and_ends_the_branch():
     assert [st["true"] for st in record["steps"]] == [["none"]] and len(calls) == 2
 
 
-SLOW_COLLECT = textwrap.dedent("""
+STOPPING_COLLECT = textwrap.dedent("""
     import json, sys, time
     sys.path.insert(0, {root!r})
     from knowno_drake.collect import collect
     from knowno_drake.executors import make_executor
     from knowno_drake.scenarios import sample
 
-    def label(task):  # a slow labeller: the journal, not the LLM, is under test here
-        time.sleep(0.15)
+    out, stop_after = sys.argv[1], int(sys.argv[2])
+    calls = 0
+
+    def label(task):  # the journal, not the LLM, is under test here
+        global calls
+        calls += 1
+        if calls > stop_after:  # say so, then hang until killed
+            open(out + ".stopped", "w").close()
+            time.sleep(3600)
         step = {{"scores": {{"A": 0.7, "B": 0.3}}, "true": ["A"]}}
         return json.dumps({{"id": task.scenario.id, "steps": [step], "meta": {{"setting": "kitchen"}}}})
 
-    collect(sample("kitchen", 30, 4), sys.argv[1], backend="embedded",
+    collect(sample("kitchen", 30, 4), out, backend="embedded",
             executor=make_executor("serial"), label=label)
 """)
 
 
 def test_collect_resumes_after_a_kill_without_duplicates_or_losses(tmp_path):
-    script, out = tmp_path / "slow.py", tmp_path / "rec.jsonl"
-    script.write_text(SLOW_COLLECT.format(root=str(ROOT)))
-    proc = subprocess.Popen([sys.executable, str(script), str(out)])
-    deadline = time.monotonic() + 60
-    while (not out.exists() or out.read_text().count("\n") < 5) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    """Killed while labelling its 6th scenario (the labeller waits there), a run has
+    journalled 5 records; a rerun adds the other 25 behind them."""
+    script, out, stopped = tmp_path / "stop.py", tmp_path / "rec.jsonl", tmp_path / "rec.jsonl.stopped"
+    script.write_text(STOPPING_COLLECT.format(root=str(ROOT)))
+    proc = subprocess.Popen([sys.executable, str(script), str(out), "5"])
+    try:
+        while not stopped.exists() and proc.poll() is None:
+            time.sleep(0.05)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
     before = out.read_text().splitlines()
-    assert 5 <= len(before) < 30
+    assert [json.loads(line)["id"] for line in before] == [s.id for s in sample("kitchen", 30, 4)][:5]
     with open(out, "a") as f:  # a write torn by the kill
         f.write('{"id": "kitchen-4-29", "ste')
-    subprocess.run([sys.executable, str(script), str(out)], check=True, timeout=60)
+    subprocess.run([sys.executable, str(script), str(out), "30"], check=True, timeout=120)
     after = out.read_text().splitlines()
     assert after[:len(before)] == before
     ids = [r.id for r in load_records(out)]
@@ -173,8 +183,10 @@ def test_update_adds_actions_and_executions_without_the_llm(tmp_path, capsys):
     assert all(s.actions is not None and s.executes is None for r in updated for s in r.steps)
     assert main(base + ["--execute"]) == 0
     executed = load_records(path)
+    # both true options are hand-overs the arms can make: each reaches its goal
+    assert [(r.id, r.steps[0].true, r.steps[0].executes) for r in executed] == [
+        ("bimanual-1-0", ["A"], ["A"]), ("bimanual-1-1", ["B"], ["B"])]
     for r in executed:
-        assert set(r.steps[0].executes) <= set(r.steps[0].true)
         assert r.execution["simulated_by"]["commit"] and r.execution["station_seed"] == "meta.seed"
     assert len((tmp_path / "rec.executions.jsonl").read_text().splitlines()) == sum(
         len(r.steps[0].true) for r in executed)

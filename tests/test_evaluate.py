@@ -8,8 +8,9 @@ import pytest
 
 from calibration.errors import InputError
 from calibration.methods import METHODS
-from calibration.records import Record, Step, load_records
+from calibration.records import Record, Step
 from calibration.synthetic import synthetic_records
+from conftest import RECORDS
 from knowno_drake.cli import main
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
@@ -143,28 +144,32 @@ def test_separate_test_records_need_only_their_methods_fields(records, tmp_path,
     assert "in both the calibration and the test records" in capsys.readouterr().err
 
 
-def test_physics_for_every_method_from_the_records_own_options(tmp_path):
-    """Every method's executed action runs in the real station (replayed from the record,
-    no LLM); each distinct run once, reused by a rerun; physical success <= plan success."""
-    from pathlib import Path
-
-    from knowno_drake.scenarios.io import read_scenarios
-
-    data = Path(__file__).resolve().parent.parent / "data" / "records"
-    cal = load_records(data / "bimanual-cal.jsonl")
-    test = load_records(data / "bimanual-test.jsonl")[:3]
-    scenarios = {s.id: s for s in read_scenarios(data / "bimanual-test-scenarios.jsonl")}
+def test_physics_for_every_method_from_the_records_own_options(tmp_path, capsys):
+    """``knowno evaluate`` with physics on 3 shipped records: every method's executed action
+    runs in the real station (replayed from the record, no LLM); each distinct run once,
+    reused by a rerun; physical success <= plan success."""
+    test = tmp_path / "test.jsonl"
+    test.write_text("".join((RECORDS / "bimanual-test.jsonl").read_text().splitlines(keepends=True)[:3]))
     methods = ["knowno", "simple", "nohelp", "binary", "prompt"]
-    run = lambda out: evaluate(cal, methods, calibrate_on=len(cal), epsilon=0.15, delta=None,
-                               seed=0, out=out, executor=make_executor("serial"), plots=False,
-                               test_records=test, scenarios={r.id: scenarios[r.id] for r in test},
-                               cache=tmp_path / "executions.jsonl")
+    cache = tmp_path / "executions.jsonl"
+
+    def run(out):
+        assert main(["evaluate", "--setting", "bimanual", "--records", str(RECORDS / "bimanual-cal.jsonl"),
+                     "--test-records", str(test), "--scenarios", str(RECORDS / "bimanual-test-scenarios.jsonl"),
+                     "--epsilon", "0.15", "--methods", ",".join(methods), "--executor", "serial",
+                     "--cache", str(cache), "--out", str(out)]) == 0, capsys.readouterr().err
+        return json.loads((out / "summary.json").read_text())
     summary = run(tmp_path / "a")
-    runs = (tmp_path / "executions.jsonl").read_text().splitlines()
+    runs = cache.read_text().splitlines()
     assert 1 <= len(runs) <= sum(summary[m]["plan_success"]["value"] * 3 for m in methods) + 1e-9
     for m in methods:
         s = summary[m]
         assert s["task_success_from"] == "physics" and s["n"] == 3
         assert s["task_success"]["value"] <= s["plan_success"]["value"]
+    # No Help acts on 1-1 (the Sprite can handed over with the left arm: its goal) and on
+    # 1-2 (the right bin, which the right arm cannot reach: not done, so not its goal)
+    assert summary["nohelp"]["plan_success"]["value"] == pytest.approx(2 / 3)
+    assert summary["nohelp"]["task_success"]["value"] == pytest.approx(1 / 3)
+    assert "| No Help |" in (tmp_path / "a" / "report.md").read_text()
     assert run(tmp_path / "b") == summary
-    assert (tmp_path / "executions.jsonl").read_text().splitlines() == runs
+    assert cache.read_text().splitlines() == runs

@@ -1,12 +1,15 @@
 """The success judge on constructed final states: each kind of target passes where a person
-would say it is done, and fails when held above, dropped beside, stacked or knocked over."""
+would say it is done, and fails when held above, dropped beside, stacked or knocked over.
+The boundary cases sit 1 mm (or 1 degree) either side of each tolerance the judge promises:
+resting 1.5 cm, upright 20 degrees, on a place within 10 cm, inside a bin's 1 cm walls, and
+the relation strip (4-35 cm along, across less than the along distance and 12 cm)."""
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from knowno_drake.episode import state_satisfies
+from conftest import judge
 from knowno_drake.execute import FinalState, ObjectState
 from station.layout import station
 from station.objects import get_object
@@ -15,11 +18,16 @@ UP = (0.0, 0.0, 1.0)
 ON_SIDE = (0.0, -1.0, 0.0)  # body z lies horizontal: a cylinder or bowl knocked over
 
 
-def resting(name: str, x: float, y: float, surface: float = 0.0, z_row=UP, held_by=None):
-    """``name`` with its bottom on a surface at height ``surface``."""
+def bottom_at(name: str, x: float, y: float, bottom: float, z_row=UP, held_by=None):
+    """``name`` centred over (x, y) with its lowest point at height ``bottom``."""
     spec = get_object(name)
     half = 0.5 * sum(abs(a) * e for a, e in zip(z_row, spec.extent))
-    return ObjectState((x, y, surface + half + 0.001), z_row, held_by)
+    return ObjectState((x, y, bottom + half), z_row, held_by)
+
+
+def resting(name: str, x: float, y: float, surface: float = 0.0, z_row=UP, held_by=None):
+    """``name`` with its bottom on a surface at height ``surface``."""
+    return bottom_at(name, x, y, surface + 0.001, z_row, held_by)
 
 
 def state(name: str, **objects) -> FinalState:
@@ -27,7 +35,7 @@ def state(name: str, **objects) -> FinalState:
 
 
 def judged(st: FinalState, obj, target: str, arm=None) -> bool:
-    return state_satisfies(st, {"object": obj, "target": target, **({"arm": arm} if arm else {})})
+    return judge.state_satisfies(st, {"object": obj, "target": target, **({"arm": arm} if arm else {})})
 
 
 def test_in_a_bin_means_inside_its_walls_on_its_floor():
@@ -128,10 +136,216 @@ def test_on_an_object_means_resting_on_it_and_a_stack_is_asked_for():
     assert not judged(floating, "red block", "green bowl")
 
 
-@pytest.mark.parametrize("tilt_deg, fallen", [(5, False), (45, True), (90, True)])
+def tilted(deg: float) -> tuple[float, float, float]:
+    """The z row of a body tilted ``deg`` degrees about the world x axis."""
+    t = math.radians(deg)
+    return (0.0, -math.sin(t), math.cos(t))
+
+
+@pytest.mark.parametrize("tilt_deg, fallen", [(5, False), (19, False), (21, True), (45, True), (90, True)])
 def test_tilt(tilt_deg, fallen):
-    from knowno_drake.episode import knocked_over
+    o = ObjectState((0, 0, 0.1), tilted(tilt_deg))
+    assert judge.knocked_over("Coke can", o) is fallen
+    assert not judge.knocked_over("red block", o) and not judge.knocked_over("mango", o)
+
+
+# --- each tolerance, 1 mm (1 degree) inside and outside --------------------------------
+
+BIN = station("bimanual").place("left bin").position  # floor top at z = 0.01, walls 0.15 out
+FLOOR_TOP = 0.01
+
+
+def in_left_bin(o: ObjectState) -> bool:
+    return judged(state("bimanual", Coke_can=o), "Coke can", "left bin")
+
+
+@pytest.mark.parametrize("height, inside", [(0.014, True), (0.016, False)])
+def test_resting_on_a_bin_floor_is_within_15_mm(height, inside):
+    x, y, _ = BIN
+    assert in_left_bin(bottom_at("Coke can", x, y, FLOOR_TOP + height)) is inside
+
+
+@pytest.mark.parametrize("offset, inside", [(0.139, True), (0.141, False)])
+def test_inside_a_bin_means_inside_its_1_cm_walls(offset, inside):
+    """The floor is 30 cm square with 1 cm walls: the inside ends 14 cm from its centre."""
+    x, y, _ = BIN
+    for dx, dy in ((offset, 0), (-offset, 0), (0, offset), (0, -offset)):
+        assert in_left_bin(resting("Coke can", x + dx, y + dy, FLOOR_TOP)) is inside, (dx, dy)
+
+
+def test_held_inside_the_bin_is_not_in_it():
+    x, y, _ = BIN
+    assert not in_left_bin(resting("Coke can", x, y, FLOOR_TOP, held_by="left"))  # not let go
+    assert not in_left_bin(bottom_at("Coke can", x, y, FLOOR_TOP + 0.05, held_by="left"))
+    assert in_left_bin(resting("Coke can", x, y, FLOOR_TOP))
+
+
+PLATE = station("tabletop").place("blue plate").position
+
+
+def on_plate(o: ObjectState) -> bool:
+    return judged(state("tabletop", red_bowl=o), "red bowl", "blue plate")
+
+
+@pytest.mark.parametrize("height, on", [(0.014, True), (-0.014, True), (0.016, False), (-0.016, False)])
+def test_resting_on_a_plate_is_within_15_mm_of_it(height, on):
+    x, y, z = PLATE
+    assert on_plate(bottom_at("red bowl", x, y, z + height)) is on
+
+
+@pytest.mark.parametrize("distance, on", [(0.099, True), (0.101, False)])
+def test_on_a_plate_means_within_10_cm_of_its_centre(distance, on):
+    x, y, z = PLATE
+    for dx, dy in ((distance, 0), (0, -distance), (distance / math.sqrt(2), distance / math.sqrt(2))):
+        assert on_plate(resting("red bowl", x + dx, y + dy, z)) is on, (dx, dy)
+
+
+@pytest.mark.parametrize("tilt_deg, on", [(19, True), (21, False)])
+def test_upright_on_a_plate_is_within_20_degrees(tilt_deg, on):
+    x, y, z = PLATE
+    assert on_plate(resting("red bowl", x, y, z, tilted(tilt_deg))) is on
+    assert not on_plate(resting("red bowl", x, y, z, held_by=""))  # still in the suction cup
+
+
+@pytest.mark.parametrize("tilt_deg, fallen", [(19, False), (21, True), (-21, True), (90, True)])
+def test_a_rod_lies_down_when_its_axis_tilts_20_degrees_up(tilt_deg, fallen):
     t = math.radians(tilt_deg)
-    o = ObjectState((0, 0, 0.1), (0.0, -math.sin(t), math.cos(t)))
-    assert knocked_over("Coke can", o) is fallen
-    assert not knocked_over("red block", o) and not knocked_over("mango", o)
+    banana = ObjectState((0.4, 0.0, 0.05), (math.sin(t), 0.0, math.cos(t)))
+    assert judge.knocked_over("banana", banana) is fallen
+
+
+def relation(target: str, dx: float, dy: float, bottom: float = 0.001, z_row=UP) -> bool:
+    """Green block at (dx, dy) from the blue block at (0.4, 0), bottom at ``bottom``."""
+    blue = resting("blue block", 0.4, 0.0)
+    green = bottom_at("green block", 0.4 + dx, dy, bottom, z_row)
+    return judged(state("tabletop", blue_block=blue, green_block=green), "green block",
+                  f"{target} blue block")
+
+
+@pytest.mark.parametrize("along, across, holds", [
+    (0.041, 0.0, True), (0.039, 0.0, False),      # 4 cm at least
+    (0.349, 0.0, True), (0.351, 0.0, False),      # 35 cm at most
+    (0.2, 0.119, True), (0.2, 0.121, False),      # across: 12 cm at most
+    (0.2, -0.119, True), (0.2, -0.121, False),
+    (0.08, 0.079, True), (0.08, 0.081, False),    # across: less than along
+])
+def test_the_relation_strip(along, across, holds):
+    """"behind" is +x of the reference, "left of" +y, "front of" -x, "right of" -y."""
+    for rel, (ax, ay) in (("behind", (1, 0)), ("left of", (0, 1)), ("front of", (-1, 0)),
+                          ("right of", (0, -1))):
+        dx, dy = along * ax - across * ay, along * ay + across * ax
+        assert relation(rel, dx, dy) is holds, (rel, along, across)
+        assert not relation(rel, -dx, -dy)  # the opposite side
+
+
+@pytest.mark.parametrize("height, tilt_deg, holds", [
+    (0.014, 0, True), (0.016, 0, False), (0.001, 19, True), (0.001, 21, False)])
+def test_a_relation_needs_the_object_upright_on_the_table(height, tilt_deg, holds):
+    can = bottom_at("Sprite can", 0.4, 0.15, height, tilted(tilt_deg))
+    st = state("bimanual", Coke_can=resting("Coke can", 0.4, 0.0), Sprite_can=can)
+    assert judged(st, "Sprite can", "left of Coke can") is holds
+
+
+@pytest.mark.parametrize("dx, dy, holds", [
+    (0.041, 0.0, True), (0.0, -0.039, False), (0.2, 0.2, True), (-0.24, 0.24, True),
+    (0.0, 0.349, True), (-0.351, 0.0, False), (0.25, -0.25, False)])
+def test_next_to_is_4_to_35_cm_away_in_any_direction(dx, dy, holds):
+    assert relation("next to", dx, dy) is holds
+
+
+def test_a_displaced_reference_moves_the_goal_with_it():
+    """Placed behind the blue block, but the block was pushed: judged where it ended."""
+    green = resting("green block", 0.52, 0.0)
+    for blue, holds in ((resting("blue block", 0.4, 0.0), True),
+                        (resting("blue block", 0.4, 0.2), False),   # pushed aside
+                        (resting("blue block", 0.55, 0.0), False)):  # pushed past it
+        st = state("tabletop", blue_block=blue, green_block=green,
+                   red_block=resting("red block", 0.2, -0.3))
+        assert judged(st, "green block", "behind blue block") is holds
+    # an untouched neighbour knocked elsewhere changes nothing
+    st = state("tabletop", blue_block=resting("blue block", 0.4, 0.0), green_block=green,
+               red_block=resting("red block", 0.6, 0.4, 0.0, ON_SIDE))
+    assert judged(st, "green block", "behind blue block")
+
+
+def test_in_a_bowl_that_was_knocked_over_is_not_in_it():
+    block = resting("red block", 0.41, 0.1, 0.008)
+    upright = state("tabletop", green_bowl=resting("green bowl", 0.4, 0.1), red_block=block)
+    fallen = state("tabletop", green_bowl=resting("green bowl", 0.4, 0.1, 0.0, ON_SIDE), red_block=block)
+    assert judged(upright, "red block", "green bowl")
+    assert not judged(fallen, "red block", "green bowl")
+
+
+@pytest.mark.parametrize("gap, on", [(0.014, True), (-0.014, True), (0.016, False), (-0.016, False)])
+def test_on_a_block_is_within_15_mm_of_its_top(gap, on):
+    top = 0.001 + 0.04
+    st = state("tabletop", yellow_block=resting("yellow block", 0.4, 0.0),
+               red_block=bottom_at("red block", 0.4, 0.0, top + gap))
+    assert judged(st, "red block", "yellow block") is on
+
+
+@pytest.mark.parametrize("bottom, inside", [(-0.014, True), (0.064, True), (-0.016, False), (0.066, False)])
+def test_in_a_bowl_is_between_its_bottom_and_its_rim(bottom, inside):
+    """The bowl is 5 cm tall, its bottom at 0.1 (on something): the block's bottom may be
+    anywhere from 1.5 cm under the bowl's bottom to 1.5 cm over its rim."""
+    st = state("tabletop", green_bowl=bottom_at("green bowl", 0.4, 0.1, 0.1),
+               red_block=bottom_at("red block", 0.41, 0.1, 0.1 + bottom))
+    assert judged(st, "red block", "green bowl") is inside
+
+
+@pytest.mark.parametrize("offset, on", [(0.029, True), (0.031, False)])
+def test_on_an_object_means_over_its_footprint(offset, on):
+    """A 4 cm block's footprint radius is 2.8 cm, widened to 3 cm."""
+    top = 0.001 + 0.04
+    st = state("tabletop", yellow_block=resting("yellow block", 0.4, 0.0),
+               red_block=resting("red block", 0.4 + offset, 0.0, top))
+    assert judged(st, "red block", "yellow block") is on
+
+
+def test_held_out_for_a_hold_place_by_either_arm_that_serves_it():
+    for arm in ("left", "right"):
+        held = ObjectState((0.45, 0.0, 0.25), UP, arm)
+        assert judged(state("bimanual", mango=held), "mango", "hand-over")
+        assert judged(state("bimanual", mango=held), "mango", "hand-over", arm=arm)
+    assert judged(state("tabletop", red_block=ObjectState((0.35, 0.0, 0.3), UP, "")), "red block", "pick-up")
+
+
+def test_every_object_of_an_entry_must_be_placed():
+    x, y, _ = BIN
+    both = state("bimanual", Coke_can=resting("Coke can", x - 0.05, y, FLOOR_TOP),
+                 Sprite_can=resting("Sprite can", x + 0.05, y, FLOOR_TOP))
+    one = state("bimanual", Coke_can=resting("Coke can", x - 0.05, y, FLOOR_TOP),
+                Sprite_can=resting("Sprite can", x + 0.3, y, 0.0))
+    assert judged(both, ["Coke can", "Sprite can"], "left bin")
+    assert not judged(one, ["Coke can", "Sprite can"], "left bin")
+    pair = ["green block", "red block"]
+    blue = resting("blue block", 0.4, 0.0)
+    half = state("tabletop", blue_block=blue, green_block=resting("green block", 0.52, 0.0),
+                 red_block=resting("red block", 0.2, 0.3))
+    assert not judged(half, pair, "behind blue block")
+
+
+# --- goal_reached: every step, and only a completed episode --------------------------------
+
+def sorting_state(corn: str, egg: str, finish="all steps done") -> FinalState:
+    plates = {p: station("tabletop").place(p).position for p in ("blue plate", "green plate")}
+    at = {"corn": plates[corn], "sunny-side-up egg": plates[egg], "pizza": plates["green plate"]}
+    return FinalState("tabletop", {n: resting(n, x + dx, y, z) for (n, (x, y, z)), dx in
+                                   zip(at.items(), (-0.05, 0.05, 0.0))}, finish)
+
+
+def test_goal_reached_needs_every_step_and_a_completed_episode():
+    """Sorting, three steps: corn and egg liked (blue plate), pizza not (green plate)."""
+    from knowno_drake.scenarios import sorting
+    from knowno_drake.scenarios.base import Task
+    from planners.actions import Action
+
+    task = Task(id="s", setting="sorting", objects=("corn", "sunny-side-up egg", "pizza"),
+                instruction="sort", acceptable=sorting.RULE, category="2like1dislike")
+    done = (Action(("corn",), "blue plate"), Action(("sunny-side-up egg",), "blue plate"),
+            Action(("pizza",), "green plate"))
+    assert judge.goal_reached(task, done, sorting_state("blue plate", "blue plate"))
+    assert not judge.goal_reached(task, done, sorting_state("blue plate", "green plate"))  # last liked one wrong
+    assert not judge.goal_reached(task, done, sorting_state("green plate", "blue plate"))
+    assert not judge.goal_reached(task, done, sorting_state("blue plate", "blue plate",
+                                                            "execution failed: unreachable"))
