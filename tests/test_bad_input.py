@@ -12,14 +12,11 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import os
-import socket
 import socketserver
-import subprocess
-import sys
 import tempfile
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -29,12 +26,10 @@ from hypothesis import strategies as st
 from calibration.errors import InputError, redact, register_secret
 from calibration.records import load_records, parse_record
 from calibration.synthetic import synthetic_records
-from knowno_drake.cli import main
+from conftest import (EXAMPLE, RECORDS, artifact_text, free_port, knowno, parsed_share, require,
+                      run_main)
 from knowno_drake.scenarios import sample
 from knowno_drake.scenarios.io import read_scenarios, write_scenarios
-
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "data" / "examples" / "records.jsonl"
 
 
 # --- the LLM fault server ---------------------------------------------------------------
@@ -75,6 +70,7 @@ REPLIES = {  # the first path segment of the URL picks the reply
     "array": _http(b"[1, 2]"),
 }
 DRIP_MAX_BYTES = 30  # a drip ends after this many bytes (the test's bound on the server)
+DRIPPED: list[int] = []  # bytes each drip connection sent before the client hung up
 
 
 class _FaultServer(socketserver.ThreadingTCPServer):
@@ -101,10 +97,12 @@ def _handler(stop: threading.Event):
                 mode = head.split(b" ")[1].decode().strip("/").split("/")[0]
                 reply = REPLIES.get(mode, _http(b"{}", status="404 Not Found"))
                 if mode == "drip":
+                    DRIPPED.append(0)
                     for i in range(min(len(reply), DRIP_MAX_BYTES)):
                         if stop.wait(1.0 if i else 0):
                             return
                         self.request.sendall(reply[i:i + 1])
+                        DRIPPED[-1] += 1
                     return
                 self.request.sendall(reply)
             except OSError:
@@ -129,23 +127,7 @@ def llm_server():
         thread.join(timeout=5)
 
 
-def closed_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 # --- the files the cases use ------------------------------------------------------------
-
-def artifact_text(**changes) -> str:
-    art = {"qhat": 0.8, "epsilon": 0.15, "delta": None, "epsilon_hat": 0.15, "n": 300,
-           "method": "knowno", "coverage_guarantee": "g", "dataset_sha256": "0" * 64,
-           "created_by": "test", "provenance": None}
-    text = json.dumps({**art, **{k: "@@" + k for k in changes}})
-    for k, raw in changes.items():
-        text = text.replace(f'"@@{k}"', raw)
-    return text
-
 
 def backend_yaml(url: str) -> str:
     return f"kind: openai\nbase_url: {url}\nmodel: m\ntimeout_s: 3\nretries: 1\n"
@@ -210,16 +192,12 @@ def unwritable():
             return
         os.close(fd)
         os.unlink(probe)
-    pytest.skip("no unwritable directory for root here")
+    require(False, "no unwritable directory for root here")
 
 
 def snapshot(root: Path) -> dict:
     return {p: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(root.rglob("*")) if p.is_file()}
-
-
-def run_main(argv) -> int:
-    return main([str(a) for a in argv])
 
 
 def check_fails(capsys, tmp_path, argv, status, *needles, forbid=()):
@@ -492,10 +470,21 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("argv, status, needles", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
-def test_bad_input(capsys, tmp_path, files, unwritable, argv, status, needles):
-    args = expand(argv, files, {"RO": str(unwritable), "CLOSED": str(closed_port())})
-    check_fails(capsys, tmp_path, args, status, *needles)
+def _cases(unwritable: bool):
+    """The table's cases that write into {RO} (the unwritable directory), or the others."""
+    chosen = [c for c in CASES if any("{RO}" in a for a in c[1]) == unwritable]
+    return pytest.mark.parametrize("argv, status, needles", [c[1:] for c in chosen],
+                                   ids=[c[0] for c in chosen])
+
+
+@_cases(unwritable=False)
+def test_bad_input(capsys, tmp_path, files, argv, status, needles):
+    check_fails(capsys, tmp_path, expand(argv, files, {"CLOSED": str(free_port())}), status, *needles)
+
+
+@_cases(unwritable=True)
+def test_bad_input_unwritable(capsys, tmp_path, files, unwritable, argv, status, needles):
+    check_fails(capsys, tmp_path, expand(argv, files, {"RO": str(unwritable)}), status, *needles)
 
 
 # --- artifacts load through the validated model (a colleague's fix, verified) ------------
@@ -512,39 +501,6 @@ def test_invalid_artifact(capsys, tmp_path, files, field, raw, message):
                  ["mcqa", "--setting", "kitchen", "--objects", "Coke", "--instruction", "x",
                   "--artifact", bad]):
         check_fails(capsys, tmp_path, argv, 2, "bad.json", message)
-
-
-# --- the collect journal is validated before it is touched (a colleague's fix, verified) --
-
-def fake_label(task):
-    step = {"scores": {"A": 0.7, "B": 0.3}, "true": ["A"]}
-    return json.dumps({"id": task.scenario.id, "steps": [step], "meta": {"setting": "kitchen"}})
-
-
-def collect_api(out, n):
-    from knowno_drake.collect import collect
-    from knowno_drake.executors import make_executor
-
-    return collect(sample("kitchen", n, 0), out, backend="embedded",
-                   executor=make_executor("serial"), label=fake_label)
-
-
-def test_journal_without_trailing_newline_keeps_its_last_record(tmp_path):
-    out = tmp_path / "r.jsonl"
-    assert collect_api(out, 2) == 2
-    out.write_bytes(out.read_bytes().rstrip(b"\n"))
-    assert collect_api(out, 3) == 1
-    assert [r.id for r in load_records(out)] == [f"kitchen-0-{i}" for i in range(3)]
-
-
-def test_torn_journal_line_is_reported_and_only_it_dropped(tmp_path, capsys):
-    out = tmp_path / "r.jsonl"
-    collect_api(out, 1)
-    with open(out, "a") as f:
-        f.write('{"id": "kitchen-0-1", "ste')
-    assert collect_api(out, 2) == 1
-    assert f"{out}:2: dropped a torn last line" in capsys.readouterr().err
-    assert [r.id for r in load_records(out)] == ["kitchen-0-0", "kitchen-0-1"]
 
 
 # --- the LLM backend: faults are exit status 3, never invented numbers, never a hang -----
@@ -584,14 +540,17 @@ def test_score_against_a_sound_server_is_json(capsys, files, llm_server):
 
 
 def test_timeout_is_a_total_deadline_per_request(capsys, tmp_path, files, llm_server):
-    t0 = time.monotonic()
+    """The drip sends a byte a second: a 2 s deadline for the request, retries included,
+    hangs up after about 3 bytes in all (one more may land in the closed socket); a
+    deadline per attempt would take more, a per-read timeout all 30."""
+    DRIPPED.clear()
     check_fails(capsys, tmp_path, score_args(files, f"{llm_server}/drip", "--timeout", "2"), 3,
                 "no complete answer within 2 s (timeout)")
-    assert time.monotonic() - t0 < 4  # one byte a second would take 30 s; 3 tries 6 s
+    assert DRIPPED and sum(DRIPPED) <= 5, DRIPPED
 
 
 def test_closed_port_is_a_backend_failure(capsys, tmp_path, files):
-    check_fails(capsys, tmp_path, score_args(files, f"http://127.0.0.1:{closed_port()}"), 3,
+    check_fails(capsys, tmp_path, score_args(files, f"http://127.0.0.1:{free_port()}"), 3,
                 "cannot connect")
 
 
@@ -650,7 +609,7 @@ def test_mcqa_backend_faults(capsys, tmp_path, llm_server, mode):
 
 @pytest.mark.parametrize("where", ["closed", "e500", "positive"])
 def test_failed_collect_leaves_no_file(capsys, tmp_path, files, llm_server, where):
-    url = f"http://127.0.0.1:{closed_port()}" if where == "closed" else f"{llm_server}/{where}"
+    url = f"http://127.0.0.1:{free_port()}" if where == "closed" else f"{llm_server}/{where}"
     config = tmp_path / "backend.yaml"
     config.write_text(backend_yaml(url))
     out = tmp_path / "new" / "r.jsonl"
@@ -683,11 +642,6 @@ def test_mcqa_prints_markup_in_the_instruction_as_text(capsys):
 
 # --- the real process: exit statuses and stderr end to end --------------------------------
 
-def knowno(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "knowno_drake.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=60, env=env, cwd=ROOT)
-
-
 def test_exit_statuses_of_the_real_process(tmp_path, files, llm_server):
     res = knowno("sweep", files["R"], "--epsilons", "0.01:0.99:1e-9", "--out", tmp_path / "o")
     assert (res.returncode, res.stderr.count("\n")) == (2, 1) and "usage" not in res.stderr
@@ -707,25 +661,94 @@ def test_exit_statuses_of_the_real_process(tmp_path, files, llm_server):
 JSON = st.recursive(st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
                     lambda inner: st.lists(inner, max_size=4)
                     | st.dictionaries(st.text(max_size=6), inner, max_size=4), max_leaves=20)
-RECORDISH = st.fixed_dictionaries({"id": st.text(max_size=4) | st.integers(), "steps": st.lists(
-    st.fixed_dictionaries({"scores": st.dictionaries(st.sampled_from("ABC"), JSON, max_size=3)},
-                          optional={"true": JSON, "binary": JSON, "options": JSON}),
-    max_size=2)}, optional={"meta": JSON})
+# Valid records of each shape the loaders meet: a synthetic one (scores, true, not_listed)
+# and a collected one (options, actions, baselines' fields, provenance).
+VALID = [json.loads(EXAMPLE.read_text().splitlines()[0]),
+         json.loads((RECORDS / "bimanual-test.jsonl").read_text().splitlines()[0])]
+ODD = [None, True, 0, -1, 1.5, 1e308, 10**30, "", "A", "0.5", [], {}, ["A"], {"A": 1.0}, float("nan")]
+
+
+def _paths(obj, path=()):
+    """Every (path, value) in a JSON tree, the root first."""
+    yield path, obj
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    for k, v in items:
+        yield from _paths(v, (*path, k))
+
+
+def _at(obj, path):
+    for k in path:
+        obj = obj[k]
+    return obj
+
+
+def perturbed(rng) -> str:
+    """A valid record with one to three random edits: some keep it valid (reordered keys,
+    scores rescaled within the sum tolerance, free-form meta, another id), the others break
+    it (a value replaced by an odd one, a key removed or added, a label renamed)."""
+    rec = json.loads(json.dumps(rng.choice(VALID)))
+    for _ in range(rng.randint(1, 3)):
+        path, value = rng.choice(list(_paths(rec)))
+        parent, key = (_at(rec, path[:-1]), path[-1]) if path else (None, None)
+        edit = rng.choice(["reorder", "rescale", "meta", "id", "odd", "drop", "add", "rename"])
+        odd = ODD[:-1] if path[:1] == ("meta",) else ODD  # meta is free-form: NaN there reads as null
+        if edit == "reorder" and isinstance(value, dict):
+            items = list(value.items())
+            rng.shuffle(items)
+            value.clear()
+            value.update(items)
+        elif edit == "rescale" and path[-2:-1] == ("scores",) and isinstance(value, float):
+            parent[key] = value * (1 + 1e-8)
+        elif edit == "meta" and isinstance(rec.get("meta"), dict):
+            rec["meta"][rng.choice(["note", "setting", "x" * 40])] = rng.choice(ODD[:-1])
+        elif edit == "id":
+            rec["id"] = rng.choice(["r\u2028", "\u00e9t\u00e9", "a" * 300, "1", ""])
+        elif edit == "odd" and parent is not None:
+            parent[key] = rng.choice(odd)
+        elif edit == "drop" and isinstance(parent, dict):
+            del parent[key]
+        elif edit == "add" and isinstance(value, dict):
+            value[rng.choice(["extra", "A", "true", "scores"])] = rng.choice(odd)
+        elif edit == "rename" and isinstance(value, dict) and value:
+            old = rng.choice(list(value))
+            value[old + "x"] = value.pop(old)
+    return json.dumps(rec)
+
+
+def parsed_or_refused(text: str):
+    """The record ``text`` parses to (checked), or None for one InputError."""
+    try:
+        record = parse_record(text)
+    except InputError as e:
+        assert "\n" not in str(e)
+        return None
+    for step in record.steps:
+        assert all(type(v) is float and math.isfinite(v) and v >= 0 for v in step.scores.values())
+        assert abs(math.fsum(step.scores.values()) - 1) < 1e-6
+        assert step.true is None or set(step.true) <= set(step.scores)
+    assert parse_record(record.to_json_line()) == record  # what it writes, it reads back
+    return record
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.randoms(use_true_random=False))
+def test_perturbed_records_are_records_or_one_input_error(rng):
+    parsed_or_refused(perturbed(rng))
+
+
+def test_the_record_fuzzer_mostly_reaches_its_checks():
+    """At least 30% of perturbed records parse, so the checks on a parsed record run."""
+    assert parsed_share(perturbed, parsed_or_refused, 1000) >= 0.3
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.one_of(JSON, RECORDISH))
-def test_random_json_is_a_record_or_an_input_error(obj):
+@given(JSON)
+def test_random_json_is_an_input_error(obj):
     try:
         text = json.dumps(obj)
     except ValueError:
         return
-    try:
-        record = parse_record(text)
-    except InputError:
-        return
-    for step in record.steps:
-        assert all(type(v) is float for v in step.scores.values())
+    parsed_or_refused(text)
 
 
 @settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -1,7 +1,13 @@
 """Fuzzing the option parser and the action grammar: random and hostile text never crashes
-and never yields an action with an object, place or arm outside the scene."""
+and never yields an action with an object, place or arm outside the scene. Most fuzzed
+texts are the grammar's own renderings with edits: harmless ones (case, punctuation, an
+option label, spacing, politeness) must read back as the rendered action, negations and
+two arms or places as no action, foreign objects and garbled text never outside the scene."""
+import random
+
 from hypothesis import given, settings, strategies as st
 
+from conftest import parsed_share
 from planners.actions import RELATIONS
 from planners.llm.grammar import enumerate_actions, parse_action, render_action
 from planners.llm.options import parse_generated
@@ -40,6 +46,66 @@ def _check(action, cfg, objects, places):
     assert base in places or base in objects, action
     assert base not in action.objects
     assert action.arm is None or cfg.arms
+
+
+HARMLESS = [str.upper, str.lower, str.capitalize, lambda s: s + ".", lambda s: s + " !",
+            lambda s: "B) " + s, lambda s: "3. " + s, lambda s: "(c) " + s, lambda s: "  ".join(s.split()),
+            lambda s: "please " + s, lambda s: s + ", please", lambda s: "Robot, " + s,
+            lambda s: s.replace("the ", ""), lambda s: s.replace(" the ", " a ")]
+REFUSED = [lambda s, cfg, places, a: "don't " + s, lambda s, cfg, places, a: s + ", not now",
+           lambda s, cfg, places, a: "never " + s,
+           lambda s, cfg, places, a: s + " with the left arm and the right arm" if cfg.arms else None,
+           lambda s, cfg, places, a: next((f"{s} or in the {q}" for q in places if q != a.target), None)
+           if a.target in places and a.target in s else None]  # (a place named by an alias is not counted)
+
+
+def fuzzed_option(rng: random.Random):
+    """(setting, objects, places, rendered action, text, what the parser must give): the
+    action itself, None, or anything inside the scene ("scene")."""
+    setting = rng.choice(SETTINGS)
+    cfg = load_setting(setting)
+    objects = rng.sample(cfg.objects, rng.randint(2, 4))
+    places = rng.sample(cfg.places, rng.randint(1, len(cfg.places))) if cfg.places else []
+    action = rng.choice(enumerate_actions(setting, objects, places))
+    text = render_action(action, setting)
+    kind = rng.random()
+    if kind < 0.55:
+        for edit in rng.sample(HARMLESS, rng.randint(1, 3)):
+            text = edit(text)
+        return setting, objects, places, action, text, action
+    if kind < 0.75:
+        refused = rng.choice(REFUSED)(text, cfg, places, action)
+        if refused is not None:
+            return setting, objects, places, action, refused, None
+    if kind < 0.85:
+        foreign = rng.choice([o for o in cfg.objects if o not in objects] + ["knife", "the cat"])
+        return setting, objects, places, action, text.replace(rng.choice(action.objects), foreign), "scene"
+    chars = list(text)
+    for _ in range(rng.randint(1, 6)):  # garbled: characters dropped, doubled or replaced
+        i = rng.randrange(len(chars))
+        chars[i] = rng.choice(["", chars[i] * 2, rng.choice("aeiou ,.;()-'\n")])
+    return setting, objects, places, action, "".join(chars), "scene"
+
+
+def _expect(example):
+    setting, objects, places, action, text, expected = example
+    cfg = load_setting(setting)
+    got = parse_action(text, objects, places, setting)
+    _check(got, cfg, objects, places)
+    if expected != "scene":
+        assert got == expected, (setting, objects, places, text, got)
+    return got
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.randoms(use_true_random=False))
+def test_fuzzed_renderings_read_back_or_are_refused(rng):
+    _expect(fuzzed_option(rng))
+
+
+def test_the_option_fuzzer_mostly_reaches_its_checks():
+    """At least 30% of the fuzzed options parse to an action (and are checked)."""
+    assert parsed_share(fuzzed_option, _expect, 1500) >= 0.3
 
 
 @settings(max_examples=300, deadline=None)
