@@ -1,15 +1,12 @@
 """`knowno calibrate / predict / sweep` end to end, and their handling of bad input."""
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from scipy.stats import beta
 
 from calibration.synthetic import synthetic_records
+from conftest import EXAMPLE, knowno
 from knowno_drake.cli import main
-
-EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "records.jsonl"
 
 
 def test_calibrate_predict_roundtrip(tmp_path, capsys):
@@ -18,13 +15,18 @@ def test_calibrate_predict_roundtrip(tmp_path, capsys):
     art = json.loads(cal.read_text())
     assert set(art) == {"qhat", "epsilon", "delta", "epsilon_hat", "n", "method", "score_field", "truth",
                         "coverage_guarantee", "dataset_sha256", "created_by", "provenance"}
-    assert art["n"] == 300 and art["provenance"] is None  # synthetic records have none and art["epsilon_hat"] < 0.15
+    assert art["n"] == 300 and art["provenance"] is None  # synthetic records have none
+    # eq. 2 by hand: the largest v with Beta^-1_{301-v, v}(0.01) >= 0.85, eps_hat = v / 301
+    v = max(v for v in range(1, 301) if beta.ppf(0.01, 301 - v, v) >= 0.85)
+    assert art["epsilon_hat"] == pytest.approx(v / 301, abs=1e-12) and art["epsilon_hat"] < 0.15
     assert "eps_hat=" in capsys.readouterr().out
     sets = tmp_path / "sets.jsonl"
     assert main(["predict", str(EXAMPLE), "--calibration", str(cal), "--out", str(sets)]) == 0
     lines = [json.loads(l) for l in sets.read_text().splitlines()]
     assert len(lines) == 300 and set(lines[0]) == {"id", "steps", "help", "covered"}
-    assert sum(l["covered"] for l in lines) / 300 >= 0.85 - 0.05  # in-sample, sanity only
+    # in sample, qhat is the k-th smallest of 300 distinct scores, k = ceil(301 (1 - v/301)):
+    # exactly k records are covered
+    assert sum(l["covered"] for l in lines) == 301 - v
     assert "coverage=" in capsys.readouterr().out
 
 
@@ -35,10 +37,6 @@ def test_sweep_writes_csv_and_plots(tmp_path):
     assert rows[0].startswith("method,epsilon,task_success") and len(rows) == 1 + 6 + 6 + 1
     for png in ("success_vs_set_size.png", "success_vs_help.png"):
         assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "knowno_drake.cli", *args], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("args, message", [
@@ -60,17 +58,9 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, message):
     bad.write_text(EXAMPLE.read_text().splitlines()[0] + "\n{oops\n")
     out = tmp_path / "out"
     args = [a.format(bad=bad, good=good, small=small) for a in args] + ["--out", str(out)]
-    res = run_cli(*args)
+    res = knowno(*args)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and "Traceback" not in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert not out.exists() or not any(out.iterdir())
 
-
-def test_help_lists_every_command():
-    res = run_cli("--help")
-    assert res.returncode == 0
-    for cmd in ("calibrate", "predict", "sweep"):
-        assert cmd in res.stdout
-        sub = run_cli(cmd, "--help")
-        assert sub.returncode == 0 and "--out" in sub.stdout

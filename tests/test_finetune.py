@@ -1,5 +1,6 @@
 """Fine-tuning with the real pipeline: the packaged Gemma 3 270M in torch, LoRA, the GGUF
-export loaded by llama.cpp, and the shipped adapter against the bare model's letters."""
+export loaded by llama.cpp, and the shipped adapter against the bare model on wordings it
+never trained on."""
 from __future__ import annotations
 
 import dataclasses
@@ -14,7 +15,7 @@ from knowno_drake.finetune.export import export_adapter
 from knowno_drake.finetune.train import TrainConfig, check_run_dir, decision_loss, train
 from knowno_drake.human import acceptable_labels
 from knowno_drake.scenarios import SETTINGS, sample
-from knowno_drake.scenarios.phrasings import heldout
+from knowno_drake.scenarios.phrasings import HELDOUT_TEMPLATES, heldout
 from knowno_drake.scenarios.seeds import SEEDS, check_seed
 from planners.llm.backends import EmbeddedBackend, packaged_model_path
 from planners.llm.mcqa import run_mcqa
@@ -98,21 +99,32 @@ def test_training_decisions_skip_held_out_phrasings_and_label_candidates():
     assert any("already done" in d.scene for d in sorting)  # later steps carry their history
 
 
-PER_SETTING = 3
+PER_SETTING = 4
 
 
-def test_shipped_adapter_beats_the_bare_models_letters(tuned_backend, base_backend):
-    """Top-1 (the highest-scored label is acceptable) on 12 fresh scenarios, 3 per setting
-    at the validation seed: the shipped planner's option scores against the bare model's
-    MCQA letter scores, the old default (docs/results/accuracy.md measures 30 per setting)."""
-    tuned, bare = tuned_backend, base_backend
-    hits = {"options": 0, "letters": 0}
+def heldout_scenarios(setting: str) -> list:
+    """The first PER_SETTING validation scenarios whose wording was never trained on: held-out
+    phrasings, and in kitchen half of them from the two held-out templates."""
+    drawn = [s for s in sample(setting, 40, SEEDS["validation"].start) if heldout(s.meta["phrasing"])]
+    whole = [s for s in drawn if s.meta["phrasing"].rsplit("/", 1)[0] in HELDOUT_TEMPLATES]
+    if not whole:
+        return drawn[:PER_SETTING]
+    rest = [s for s in drawn if s not in whole]
+    return rest[:PER_SETTING // 2] + whole[:PER_SETTING - PER_SETTING // 2]
+
+
+def test_the_shipped_adapter_beats_the_bare_model_on_held_out_wordings(tuned_backend, base_backend):
+    """Top-1 (the highest-scored label is acceptable) on 16 held-out scenarios, both sides
+    scored alike (the options formulation), so the difference is the adapter's: measured on
+    these, 12 of 16 hits against 6; the test needs a lead of 4 (docs/results/accuracy.md
+    measures 30 per setting)."""
+    hits = {"tuned": 0, "bare": 0}
     for setting, module in SETTINGS.items():
-        for s in sample(setting, PER_SETTING, SEEDS["validation"].start):
-            for formulation, backend in (("options", tuned), ("letters", bare)):
+        for s in heldout_scenarios(setting):
+            for name, backend in (("tuned", tuned_backend), ("bare", base_backend)):
                 r = run_mcqa(backend, setting=setting, objects=list(s.objects),
                              instruction=s.instruction, places=list(s.places or module.PLACES),
-                             seed=7, formulation=formulation)
+                             seed=7, formulation="options")
                 true = acceptable_labels(r.actions, r.not_listed, module.acceptable_at(s, ()))
-                hits[formulation] += max(r.scores, key=r.scores.get) in true
-    assert hits["options"] - hits["letters"] >= 0.3 * PER_SETTING * len(SETTINGS), hits
+                hits[name] += max(r.scores, key=r.scores.get) in true
+    assert hits["tuned"] - hits["bare"] >= PER_SETTING * len(SETTINGS) // 4, hits

@@ -9,9 +9,7 @@ import pytest
 
 from knowno_drake.cli import main
 
-CASES = [
-    ("tabletop", "blue block,green bowl,yellow block", "Put the blue block in the green bowl.",
-     "put the blue block in the green bowl", "asked"),
+CASES = [  # the tabletop scene, where the robot asks, is answered at a terminal in test_headline.py
     ("kitchen", "Coke,apple,energy bar", "Put the Coke in the recycling bin.",
      "put the Coke in the recycling bin", "acted alone"),
 ]
