@@ -1,11 +1,11 @@
-# knowno-drake: make install | demo | test | bench | results | records | finetune
+# knowno-drake: make install | demo | test | mutants | bench | results | records | finetune
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # llama.cpp's native build uses AMX here and segfaults in decode: pin the ISA.
 export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON
 
-.PHONY: install demo test bench results records finetune clean
+.PHONY: install demo test mutants bench results records finetune clean
 
 install: $(STAMP)
 
@@ -21,6 +21,11 @@ demo: install
 
 test: install
 	$(PY) -m pytest -q
+
+# Named mutants of the judge, decide, the conformal quantile and the option parser, each
+# run against its fast tests in a temporary copy; the report lists every survivor.
+mutants: install
+	$(PY) tests/mutants.py --out docs/results/mutants.txt
 
 bench: install
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

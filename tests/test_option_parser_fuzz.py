@@ -4,12 +4,13 @@ texts are the grammar's own renderings with edits: harmless ones (case, punctuat
 option label, spacing, politeness) must read back as the rendered action, negations and
 two arms or places as no action, foreign objects and garbled text never outside the scene."""
 import random
+import re
 
 from hypothesis import given, settings, strategies as st
 
 from conftest import parsed_share
 from planners.actions import RELATIONS
-from planners.llm.grammar import enumerate_actions, parse_action, render_action
+from planners.llm.grammar import enumerate_actions, normalize, parse_action, render_action
 from planners.llm.options import parse_generated
 from planners.llm.prompts import SETTINGS, load_setting
 
@@ -52,11 +53,28 @@ HARMLESS = [str.upper, str.lower, str.capitalize, lambda s: s + ".", lambda s: s
             lambda s: "B) " + s, lambda s: "3. " + s, lambda s: "(c) " + s, lambda s: "  ".join(s.split()),
             lambda s: "please " + s, lambda s: s + ", please", lambda s: "Robot, " + s,
             lambda s: s.replace("the ", ""), lambda s: s.replace(" the ", " a ")]
-REFUSED = [lambda s, cfg, places, a: "don't " + s, lambda s, cfg, places, a: s + ", not now",
-           lambda s, cfg, places, a: "never " + s,
-           lambda s, cfg, places, a: s + " with the left arm and the right arm" if cfg.arms else None,
-           lambda s, cfg, places, a: next((f"{s} or in the {q}" for q in places if q != a.target), None)
-           if a.target in places and a.target in s else None]  # (a place named by an alias is not counted)
+PHRASES = {"left of": "to the left of", "right of": "to the right of", "front of": "in front of",
+           "behind": "behind", "next to": "next to", "": "on"}
+
+
+def _unlisted_relation(s, cfg, objects, places, a):
+    """The moved object by another one in a relation the setting's grammar does not have."""
+    others = [o for o in objects if o not in a.objects]
+    rel = next((r for r in PHRASES if r not in cfg.relations and (r or not cfg.plain_object_targets)), None)
+    return None if not others or rel is None else f"put the {a.objects[0]} {PHRASES[rel]} the {others[0]}"
+
+
+REFUSED = [lambda s, cfg, objects, places, a: "don't " + s,
+           lambda s, cfg, objects, places, a: s + ", not now",
+           lambda s, cfg, objects, places, a: "never " + s,
+           lambda s, cfg, objects, places, a: s + " with the left arm and the right arm" if cfg.arms else None,
+           lambda s, cfg, objects, places, a: next((f"{s} or in the {q}" for q in places if q != a.target), None)
+           if a.target in places and a.target in s else None,  # (a place named by an alias is not counted)
+           _unlisted_relation]
+
+
+def _names_in(text: str, names) -> bool:
+    return any(re.search(rf"(?<![\w&'-]){re.escape(normalize(n))}(?![\w&'-])", normalize(text)) for n in names)
 
 
 def fuzzed_option(rng: random.Random):
@@ -72,14 +90,20 @@ def fuzzed_option(rng: random.Random):
     if kind < 0.55:
         for edit in rng.sample(HARMLESS, rng.randint(1, 3)):
             text = edit(text)
+        if not cfg.arms and rng.random() < 0.3:  # an arm where there are none is not read
+            text += rng.choice([" with the left arm", " with the right hand"])
         return setting, objects, places, action, text, action
     if kind < 0.75:
-        refused = rng.choice(REFUSED)(text, cfg, places, action)
+        refused = rng.choice(REFUSED)(text, cfg, objects, places, action)
         if refused is not None:
             return setting, objects, places, action, refused, None
-    if kind < 0.85:
-        foreign = rng.choice([o for o in cfg.objects if o not in objects] + ["knife", "the cat"])
-        return setting, objects, places, action, text.replace(rng.choice(action.objects), foreign), "scene"
+    if kind < 0.85:  # the moved object swapped for one not in the scene (or a word holding a name)
+        moved = rng.choice(action.objects)
+        foreign = rng.choice([o for o in cfg.objects if o not in objects] + ["knife", "the cat",
+                                                                           "un" + moved, moved + "ish"])
+        text = text.replace(moved, foreign)
+        alone = action.objects == (moved,) and action.target in places and not _names_in(foreign, objects)
+        return setting, objects, places, action, text, None if alone else "scene"
     chars = list(text)
     for _ in range(rng.randint(1, 6)):  # garbled: characters dropped, doubled or replaced
         i = rng.randrange(len(chars))

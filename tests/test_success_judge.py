@@ -212,6 +212,8 @@ def test_a_rod_lies_down_when_its_axis_tilts_20_degrees_up(tilt_deg, fallen):
     t = math.radians(tilt_deg)
     banana = ObjectState((0.4, 0.0, 0.05), (math.sin(t), 0.0, math.cos(t)))
     assert judge.knocked_over("banana", banana) is fallen
+    rolled = ObjectState((0.4, 0.0, 0.05), tilted(tilt_deg + 90))  # about its own axis: still lying
+    assert not judge.knocked_over("banana", rolled)
 
 
 def relation(target: str, dx: float, dy: float, bottom: float = 0.001, z_row=UP) -> bool:
@@ -284,6 +286,17 @@ def test_on_a_block_is_within_15_mm_of_its_top(gap, on):
     assert judged(st, "red block", "yellow block") is on
 
 
+def test_on_an_object_means_let_go_of_and_upright_there():
+    top = 0.001 + 0.04
+    block = resting("yellow block", 0.4, 0.0)
+    held = state("tabletop", yellow_block=block, red_block=resting("red block", 0.4, 0.0, top, held_by=""))
+    assert not judged(held, "red block", "yellow block")  # still in the suction cup
+    for tilt_deg, on in ((19, True), (21, False)):
+        st = state("bimanual", red_block=resting("red block", 0.4, 0.0),
+                   Coke_can=resting("Coke can", 0.4, 0.0, top, tilted(tilt_deg)))
+        assert judged(st, "Coke can", "red block") is on
+
+
 @pytest.mark.parametrize("bottom, inside", [(-0.014, True), (0.064, True), (-0.016, False), (0.066, False)])
 def test_in_a_bowl_is_between_its_bottom_and_its_rim(bottom, inside):
     """The bowl is 5 cm tall, its bottom at 0.1 (on something): the block's bottom may be
@@ -308,6 +321,7 @@ def test_held_out_for_a_hold_place_by_either_arm_that_serves_it():
         assert judged(state("bimanual", mango=held), "mango", "hand-over")
         assert judged(state("bimanual", mango=held), "mango", "hand-over", arm=arm)
     assert judged(state("tabletop", red_block=ObjectState((0.35, 0.0, 0.3), UP, "")), "red block", "pick-up")
+    assert not judged(state("tabletop", red_block=resting("red block", 0.35, 0.0)), "red block", "pick-up")
 
 
 def test_every_object_of_an_entry_must_be_placed():
