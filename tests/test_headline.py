@@ -39,7 +39,7 @@ def test_help_lists_every_command_and_each_command_its_options(capsys):
                 assert flag in text, (name, flag)
 
 
-def test_demo_with_one_episode_per_setting_reports_what_happened(tmp_path, capsys, tuned_backend):
+def test_demo_with_one_episode_per_setting_reports_what_happened(tmp_path, capsys):
     from knowno_drake.demo import demo_scenarios
 
     out = tmp_path / "demo"
