@@ -197,8 +197,13 @@ def disturbed(task: Task, actions: tuple[Action, ...], state: FinalState, seed: 
 
 def goal_reached(task: Task, actions: tuple[Action, ...], state: FinalState, seed: int) -> bool:
     """Task success of carrying out ``actions`` in ``task``'s station placed with ``seed``:
-    all were done, nothing else moved, and the final state meets the goal of each step."""
+    all were done, nothing else moved, and the final state meets the goal of each step, each
+    step by an entry about other objects than the other steps' (one item on its plate cannot
+    stand for two sorting steps)."""
     setting = get_setting(task.setting)
-    return state.completed and not disturbed(task, actions, state, seed) and all(
-        any(state_satisfies(state, e) for e in setting.acceptable_at(task, actions[:t]))
-        for t in range(len(actions)))
+    met = [[frozenset(entry_objects(e)) for e in setting.acceptable_at(task, actions[:t])
+            if state_satisfies(state, e)] for t in range(len(actions))]
+
+    def distinct(t: int, used: frozenset) -> bool:
+        return t == len(met) or any(distinct(t + 1, used | objs) for objs in met[t] if not objs & used)
+    return state.completed and not disturbed(task, actions, state, seed) and distinct(0, frozenset())
