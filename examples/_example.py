@@ -4,11 +4,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pydrake.geometry import Meshcat
-
 from station.builder import Station, build_station
 from station.scenario import default_scenario, load_scenario
 from station.simulate import simulate
+from station.viewer import new_meshcat
 
 
 def parse_args(station: str, doc: str, duration: float = 3.0) -> argparse.Namespace:
@@ -29,7 +28,7 @@ def build(station: str, args: argparse.Namespace, **updates) -> Station:
     a new Meshcat, whose URL is printed."""
     config = load_scenario(*args.scenario) if args.scenario else \
         default_scenario(station).model_copy(update=updates)
-    meshcat = Meshcat()
+    meshcat = new_meshcat()
     print(f"meshcat: {meshcat.web_url()}")
     return build_station(config, meshcat=meshcat)
 

@@ -10,7 +10,6 @@ Run: python examples/knowno_episode.py            (a simulated person answers)
 import sys
 
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
@@ -27,6 +26,7 @@ from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
 from planners.llm.questions import help_question
 from station.builder import build_station
+from station.viewer import new_meshcat
 
 # The scene: objects at (across, away) table positions, the instruction, what is acceptable.
 scenario = Task(
@@ -37,7 +37,7 @@ scenario = Task(
 SEED = 1801138998  # the object placement and the LLM's sampling
 setting = get_setting(scenario.setting)
 
-meshcat = Meshcat()
+meshcat = new_meshcat()
 station = build_station(station_config(scenario, seed=SEED), meshcat=meshcat)
 backend = backend_for(backend_config("embedded"))  # the shipped model and adapter
 artifact = load_calibration(backend.describe())[scenario.setting]  # CP on the shipped records

@@ -1,6 +1,7 @@
 """The humans: appendix A4's choice rule, the one reader of typed answers, and the systems in a Diagram."""
 from __future__ import annotations
 
+import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -106,29 +107,170 @@ def test_typed_actions_are_read_by_the_grammar_of_the_scene():
     assert named_objects(q, scene["objects"]) == ["Coke can", "mango"]
 
 
-def test_help_page_takes_typed_answers_only_from_itself():
-    import json
-    import urllib.error
+# --- the help page: only the person answers ------------------------------------------
+
+def _request(page, method: str, path: str, *, body: bytes = b"", headers: dict | None = None,
+             raw: bytes | None = None) -> tuple[int, dict]:
+    """(status, headers) of one request to ``page`` over a raw socket (0: no reply)."""
+    import socket
+
+    port = int(page.url.rsplit(":", 1)[1].strip("/"))
+    head = {"Host": f"localhost:{port}", "Content-Length": str(len(body)), **(headers or {})}
+    data = raw if raw is not None else (f"{method} {path} HTTP/1.1\r\n" + "".join(
+        f"{k}: {v}\r\n" for k, v in head.items()) + "\r\n").encode("utf-8") + body
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
+        s.sendall(data)
+        reply = b""
+        while chunk := s.recv(65536):
+            reply += chunk
+    if not reply:
+        return 0, {}
+    lines = reply.split(b"\r\n\r\n")[0].decode("latin-1").split("\r\n")
+    return int(lines[0].split()[1]), dict(line.split(": ", 1) for line in lines[1:])
+
+
+def _token(page) -> str:
     import urllib.request
 
-    from pydrake.geometry import Meshcat
+    html = urllib.request.urlopen(page.url, timeout=10).read().decode()
+    return html.split('const TOKEN = "')[1].split('"')[0]
 
+
+@pytest.fixture(scope="module")
+def help_page():
+    from station.viewer import new_meshcat
     from knowno_drake.meshcat_human import HelpPage
 
-    def post(url, body):
-        req = urllib.request.Request(url + "answer", data=json.dumps(body).encode(),
-                                     headers={"Content-Type": "application/json"})
-        try:
-            return urllib.request.urlopen(req, timeout=10).status
-        except urllib.error.HTTPError as e:
-            return e.code
+    with HelpPage(new_meshcat()) as page:
+        yield page
 
-    with HelpPage(Meshcat()) as page:
-        html = urllib.request.urlopen(page.url, timeout=10).read().decode()
-        token = html.split('token: "')[1].split('"')[0]
-        assert post(page.url, {"query": 7, "text": "x"}) == 403  # another site cannot answer
-        assert post(page.url, {"query": 7, "text": "x", "token": "guess"}) == 403
-        assert post(page.url, {"query": "seven", "text": "x", "token": token}) == 400
-        assert page.typed.empty()
-        assert post(page.url, {"query": 7, "text": "put the mango in the left bin", "token": token}) == 202
-        assert page.typed.get_nowait() == (7, "put the mango in the left bin")
+
+def _post(page, answer: dict, *, token: str | None, **headers) -> int:
+    import json
+
+    from knowno_drake.meshcat_human import TOKEN_HEADER
+
+    return _request(page, "POST", "/answer", body=json.dumps(answer).encode(),
+                    headers={**({TOKEN_HEADER: token} if token is not None else {}), **headers})[0]
+
+
+def test_help_page_takes_answers_only_from_itself(help_page):
+    from knowno_drake.meshcat_human import TOKEN_HEADER
+
+    page, token = help_page, _token(help_page)
+    port = page.url.rsplit(":", 1)[1].strip("/")
+    assert _post(page, {"query": 7, "text": "x"}, token=None) == 403  # another site cannot answer
+    assert _post(page, {"query": 7, "text": "x"}, token="guess") == 403
+    assert _post(page, {"query": 7, "option": "B"}, token=token, Origin="http://evil.example") == 403
+    assert _post(page, {"query": 7, "halt": True}, token=token, Host="evil.example") == 403
+    assert _post(page, {"query": 7, "halt": True}, token=token, Host=f"evil.example:{port}") == 403
+    assert _request(page, "GET", "/", headers={"Host": "evil.example"})[0] == 403  # DNS rebinding
+    assert _request(page, "GET", "/state")[0] == 403  # the question is the person's too
+    assert _request(page, "GET", "/state", headers={TOKEN_HEADER: token})[0] == 200
+    for bad in ({"query": "seven", "text": "x"}, {"query": 7.0, "halt": True},
+                {"query": 7, "halt": False}, {"query": 7, "option": 3},
+                {"query": 7, "option": "B", "halt": True}, {"query": 7}):
+        assert _post(page, bad, token=token) == 400, bad
+    assert page.answers.empty()
+    assert _post(page, {"query": 7, "text": "put the mango in the left bin"}, token=token,
+                 Origin=f"http://localhost:{port}") == 202
+    assert _post(page, {"query": 7, "option": "B"}, token=token) == 202
+    assert _post(page, {"query": 7, "halt": True}, token=token) == 202
+    assert [page.answers.get_nowait() for _ in range(3)] == [
+        (7, "text", "put the mango in the left bin"), (7, "option", "B"), (7, "halt", None)]
+
+
+def test_help_page_sends_its_security_headers(help_page):
+    status, headers = _request(help_page, "GET", "/")
+    assert status == 200 and headers["X-Frame-Options"] == "DENY"
+    assert headers["Cache-Control"] == "no-store"
+    csp = headers["Content-Security-Policy"]
+    assert "frame-ancestors 'none'" in csp and "script-src 'sha256-" in csp
+    assert "connect-src 'self'" in csp and "unsafe-inline" not in csp
+
+
+def test_help_page_refuses_bad_requests_cleanly(help_page, capfd):
+    from knowno_drake.meshcat_human import TOKEN_HEADER
+
+    page, token = help_page, _token(help_page)
+    assert _request(page, "POST", "/answer", body=b'{"query": 1e999, "halt": true}',
+                    headers={TOKEN_HEADER: token})[0] == 400
+    assert _request(page, "POST", "/answer", body=b"[" * 4000, headers={TOKEN_HEADER: token})[0] == 400
+    assert _request(page, "POST", "/answer", body=b"\xff\xfe", headers={TOKEN_HEADER: token})[0] == 400
+    assert _post(page, {"query": 7, "halt": True}, token="t\u00f6ken-\u2603") == 403
+    for length in ("\u00b2", "\u0661", "-1", "1e3", "99999999999", str(10**6)):
+        assert _request(page, "POST", "/answer", body=b"{}",
+                        headers={"Content-Length": length, TOKEN_HEADER: token})[0] == 400, length
+    assert _request(page, "GET", "/../../etc/passwd")[0] == 404
+    assert _request(page, "GET", "/", raw=b"\x16\x03\x01garbage\r\n\r\n")[0] == 400
+    import socket
+
+    port = int(page.url.rsplit(":", 1)[1].strip("/"))
+    for _ in range(20):  # clients that hang up mid-request or before the reply
+        with socket.create_connection(("127.0.0.1", port)) as s:
+            s.sendall(b"POST /answer HTTP/1.1\r\nHost: localhost:%d\r\nContent-Length: 100\r\n\r\n{" % port)
+        with socket.create_connection(("127.0.0.1", port)) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, b"\x01\x00\x00\x00\x00\x00\x00\x00")
+            s.sendall(b"GET / HTTP/1.1\r\nHost: localhost:%d\r\n\r\n" % port)
+    assert _request(page, "GET", "/")[0] == 200  # still serving
+    assert page.answers.empty()
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "Error" not in err, err
+
+
+def test_help_page_bounds_its_connections_and_times_them_out(monkeypatch):
+    import socket
+    import threading
+    import time
+
+    from station.viewer import new_meshcat
+    from knowno_drake import meshcat_human
+
+    monkeypatch.setattr(meshcat_human, "SOCKET_TIMEOUT_S", 1.0)
+    with meshcat_human.HelpPage(new_meshcat()) as page:
+        port = int(page.url.rsplit(":", 1)[1].strip("/"))
+        before = threading.active_count()
+        idle = [socket.create_connection(("127.0.0.1", port)) for _ in range(100)]
+        time.sleep(0.5)
+        assert threading.active_count() - before <= meshcat_human.CONNECTIONS_MAX
+        idle[0].sendall(b"GET / HTTP/1.1\r\n")  # slowloris: a request that never ends
+        idle[0].settimeout(10)
+        t0 = time.monotonic()
+        while idle[0].recv(65536):
+            pass
+        assert time.monotonic() - t0 < 5  # the server hung up on it
+        for s in idle:
+            s.close()
+        time.sleep(1.5)
+        assert _request(page, "GET", "/")[0] == 200
+
+
+def _outward_address() -> str | None:
+    """This machine's address on its network (None when it has only loopback)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("10.255.255.255", 1))  # UDP: picks the route, sends nothing
+            address = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if address.startswith("127.") else address
+
+
+def test_meshcat_serves_this_machine_unless_asked():
+    import socket
+    import urllib.parse
+
+    from station.viewer import new_meshcat
+
+    meshcat = new_meshcat()
+    port = urllib.parse.urlsplit(meshcat.web_url()).port
+    socket.create_connection(("127.0.0.1", port), timeout=5).close()
+    outward = _outward_address()
+    if outward is not None:  # another interface of this machine does not reach it
+        with pytest.raises(OSError):
+            socket.create_connection((outward, port), timeout=5).close()
+    with pytest.warns(UserWarning, match="anyone who can reach it sees the scene"):
+        open_one = new_meshcat("0.0.0.0")
+    del open_one

@@ -111,6 +111,14 @@ duration = _typed("duration", number(0, DURATION_MAX_S, "DURATION_MAX_S", " s"))
 timeout = _typed("timeout", number(0, TIMEOUT_MAX_S, "TIMEOUT_MAX_S", " s"))
 
 
+def add_meshcat_host(p) -> None:
+    """``--meshcat-host``: where the live Meshcat listens (sim, demo, run)."""
+    p.add_argument("--meshcat-host", default="localhost", metavar="HOST",
+                   help="where the live Meshcat view listens (default: localhost, this machine "
+                   "only). Another host warns: Meshcat has no authentication, whoever reaches "
+                   "it sees and can change the scene")
+
+
 def markup_safe(value) -> str:
     """``value`` as text that rich prints as it is: ``[/bold]`` in a user's instruction or
     an LLM's option is text, not markup. Every user- or model-written string printed

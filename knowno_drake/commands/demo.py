@@ -34,6 +34,7 @@ def register(sub) -> None:
                    "another action; 'console' (the value of a bare --interactive) asks at the "
                    "terminal; 'simulated' (default) is the person of the paper's appendix A4")
     add_calibration_options(p)
+    argtypes.add_meshcat_host(p)
     p.add_argument("--episodes", type=argtypes.integer(1, EPISODES_MAX, "EPISODES_MAX"),
                    default=demo.EPISODES_PER_SETTING,
                    help=f"episodes per setting (tabletop, bimanual, kitchen; default: {demo.EPISODES_PER_SETTING})")
@@ -62,15 +63,14 @@ def run_and_report(args, scenarios, bar_title: str, title: str | None = None) ->
     """Run ``scenarios`` on the embedded LLM calibrated at ``args.epsilon``/``args.delta``,
     asking as ``args.interactive`` says; write the reports in ``args.out`` and print the
     results (``knowno demo`` and ``knowno run``)."""
-    from pydrake.geometry import Meshcat
-
     from knowno_drake import demo
     from knowno_drake.collect import backend_for, backend_config
     from planners.llm.questions import help_question
+    from station.viewer import new_meshcat
 
     backend = backend_for(backend_config("embedded"))
     artifacts = demo.load_calibration(backend.describe(), epsilon=args.epsilon, delta=args.delta)
-    out, t0, meshcat = Path(args.out), time.perf_counter(), Meshcat()
+    out, t0, meshcat = Path(args.out), time.perf_counter(), new_meshcat(args.meshcat_host)
     if getattr(args, "meshcat", False):
         print(f"live view: {meshcat.web_url()}")
     with demo.asking(args.interactive, meshcat) as human_factory, \

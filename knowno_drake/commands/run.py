@@ -40,6 +40,7 @@ def register(sub) -> None:
     p.add_argument("--out", default="out/run", metavar="DIR", help="directory for the report and recording (default: out/run)")
     p.add_argument("--seed", type=argtypes.seed, default=0, help="object placement and MCQA seed (default: 0)")
     add_calibration_options(p)
+    argtypes.add_meshcat_host(p)
     p.set_defaults(run=run)
 
 

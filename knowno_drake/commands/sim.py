@@ -24,6 +24,7 @@ def register(sub) -> None:
                    help="where to write the self-contained HTML recording")
     p.add_argument("--meshcat", action="store_true",
                    help="also show the run live in Meshcat (prints its URL; runs at real time)")
+    argtypes.add_meshcat_host(p)
     p.add_argument("--no-cameras", action="store_true",
                    help="drop the scenario's cameras (faster)")
     p.set_defaults(run=run)
@@ -34,11 +35,10 @@ def run(args) -> int:
     if args.scenario:
         read_text(args.scenario, "scenario")  # readable UTF-8 text, or an error naming it
 
-    from pydrake.geometry import Meshcat
-
     from station.builder import build_station
     from station.scenario import default_scenario, load_scenario
     from station.simulate import chunk_ends, idle_diagram, simulate
+    from station.viewer import new_meshcat
 
     if args.scenario:
         with reading(args.scenario, "scenario"):
@@ -52,7 +52,7 @@ def run(args) -> int:
     if args.meshcat:
         updates["simulator"] = scenario.simulator.model_copy(update={"target_realtime_rate": 1.0})
     scenario = scenario.model_copy(update=updates)
-    meshcat = Meshcat()
+    meshcat = new_meshcat(args.meshcat_host)
     if args.meshcat:
         print(f"meshcat: {meshcat.web_url()}")
     station = build_station(scenario, meshcat=meshcat)
