@@ -80,6 +80,11 @@ def asking(kind: str, meshcat) -> Iterator[HumanFactory | None]:
         yield None
 
 
+def recording_name(i: int, scenario: Task) -> str:
+    """The file of the ``i``-th episode's Meshcat recording in run_demo's directory."""
+    return f"episode-{i}-{scenario.id}.html"
+
+
 def run_demo(out: Path, *, backend, artifacts: dict[str, CalibrationArtifact], question: Callable,
              meshcat, human_factory: HumanFactory | None = None, scenarios: list[tuple[Task, int]],
              progress: Callable = lambda n=1: None, title: str | None = None) -> list[EpisodeResult]:
@@ -89,7 +94,7 @@ def run_demo(out: Path, *, backend, artifacts: dict[str, CalibrationArtifact], q
     for i, (s, seed) in enumerate(scenarios, 1):
         results.append(run_episode(s, artifact=artifacts[s.setting], mcqa=mcqa, question=question,
                                    human=human_factory(s) if human_factory else None, meshcat=meshcat,
-                                   recording=out / f"episode-{i}-{s.id}.html", seed=seed))
+                                   recording=out / recording_name(i, s), seed=seed))
         progress()
     write_reports(out, title or f"Episodes: the first scenarios of each setting at sampler seed {DEMO_SEED}.",
                   results, artifacts)

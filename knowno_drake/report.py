@@ -150,10 +150,13 @@ def page(title: str, results: list[EpisodeResult], artifacts: dict[str, Calibrat
             f"<style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n")
 
 
+REPORTS = ("report.md", "report.html")  # what write_reports writes in its directory
+
+
 def write_reports(out: Path, title: str, results: list[EpisodeResult],
                   artifacts: dict[str, CalibrationArtifact]) -> None:
     """``out/report.md`` and ``out/report.html``."""
-    for name, text in (("report.md", markdown(title, results, artifacts)),
-                       ("report.html", page(title, results, artifacts))):
+    for name, text in zip(REPORTS, (markdown(title, results, artifacts),
+                                    page(title, results, artifacts))):
         with atomic_write(out / name) as f:
             f.write(text)

@@ -189,6 +189,9 @@ def files(tmp_path):
     (paths["DIR"] / "keep.txt").write_text("kept\n")
     paths["OUT"] = tmp_path / "out.json"          # a file output that must not appear
     paths["OUTDIR"] = tmp_path / "outdir"         # a directory output that must not appear
+    paths["RUNDIR"] = tmp_path / "rundir"         # a directory whose report.md is a scenario
+    paths["RUNDIR"].mkdir()
+    write_scenarios(paths["RUNDIR"] / "report.md", scen[:1])
     return paths
 
 
@@ -489,6 +492,40 @@ CASES = [
      ["field '--accept': the simulated person needs"]),
     ("run-scenario-other-station", ["run", "--station", "bimanual", "--scenario", "{S}",
                                     "--out", "{OUTDIR}"], 2, ["but 'bimanual' was asked for"]),
+    # the outputs of run, demo, finetune, collect --update and evaluate --cache, checked first
+    ("run-out-holds-its-scenario", ["run", "--station", "kitchen", "--scenario", "{RUNDIR}/report.md",
+                                    "--out", "{RUNDIR}"], 2,
+     ["--out would overwrite the scenario input", "(report.md inside it)"]),
+    *[(f"{cmd}-out-{kind}", [cmd, *opts, "--out", out], 2, [needle])
+      for cmd, opts in (("run", ["--station", "kitchen", "--instruction", "x"]), ("demo", []),
+                        ("finetune", []))
+      for kind, out, needle in (("is-file", "{CAL}", "--out must be a directory, but this is a file"),
+                                ("empty", "", "field 'out': the output path is empty"),
+                                ("in-proc", "/proc/knowno-out", "cannot write --out in /proc"))],
+    ("collect-update-cache-is-out", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                     "--update", "{R}", "--execute", "--cache", "{OUT}",
+                                     "--out", "{OUT}"], 2,
+     ["--out would overwrite the execution cache (--cache) input"]),
+    ("collect-update-cache-is-records", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                         "--update", "{R}", "--execute", "--cache", "{R}"], 2,
+     ["--cache would overwrite the records (--update) input"]),
+    ("collect-update-cache-is-scenarios", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                           "--update", "{R}", "--execute", "--cache", "{S}",
+                                           "--out", "{OUT}"], 2,
+     ["--cache would overwrite the scenarios input"]),
+    ("collect-update-out-empty", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                  "--update", "{R}", "--out", ""], 2, ["the output path is empty"]),
+    ("collect-update-cache-empty", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                    "--update", "{R}", "--execute", "--cache", ""], 2,
+     ["field 'cache': the output path is empty"]),
+    ("evaluate-cache-is-summary", ["evaluate", "--setting", "kitchen", "--records", "{R}",
+                                   "--scenarios", "{S}", "--epsilon", "0.2", "--calibrate-on", "100",
+                                   "--cache", "{DIR}/summary.json", "--out", "{DIR}"], 2,
+     ["would overwrite the execution cache (--cache) input", "(summary.json inside it)"]),
+    ("evaluate-cache-is-records", ["evaluate", "--setting", "kitchen", "--records", "{R}",
+                                   "--scenarios", "{S}", "--epsilon", "0.2", "--calibrate-on", "100",
+                                   "--cache", "{R}", "--out", "{OUTDIR}"], 2,
+     ["--cache would overwrite the records input"]),
 ]
 
 

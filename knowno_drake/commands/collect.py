@@ -178,16 +178,20 @@ def run_update(args) -> int:
     from knowno_drake.collect import update_records
     from knowno_drake.execute import ExecutionCache
 
-    cache = Path(args.cache) if args.cache else cache_path(args.update)
-    out = Path(args.out or args.update)
-    if args.out:
-        check_output(args.out, inputs={"records (--update)": args.update, "scenarios": args.scenarios})
+    cache = cache_path(args.update) if args.cache is None else args.cache
+    out = Path(args.update if args.out is None else args.out)
+    inputs = {"records (--update)": args.update, "scenarios": args.scenarios,
+              "backend config": backend_file(args)}
+    if args.out is not None:
+        check_output(args.out, inputs={**inputs, "execution cache (--cache)":
+                                       cache if args.execute else None})
+    if args.execute:
+        cache = check_output(cache, option="--cache", append=True,
+                             inputs={**inputs, "records (--out)": args.out})
     records = load_records(args.update)
     scenarios = {s.id: s for s in load_scenarios(args)}
     execute = None
     if args.execute:
-        check_output(cache, option="--cache", append=True,
-                     inputs={"records (--update)": args.update, "scenarios": args.scenarios})
         execute = (ExecutionCache(cache), make_executor(args.executor or "process", args.workers,
                                                         args.ray_address))
     runs = sum(len(s.true) for r in records for s in r.steps)  # at most: repeats run once

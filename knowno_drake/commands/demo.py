@@ -59,11 +59,18 @@ def run(args) -> int:
     return 0
 
 
-def run_and_report(args, scenarios, bar_title: str, title: str | None = None) -> None:
+def run_and_report(args, scenarios, bar_title: str, title: str | None = None,
+                   inputs: dict | None = None) -> None:
     """Run ``scenarios`` on the embedded LLM calibrated at ``args.epsilon``/``args.delta``,
-    asking as ``args.interactive`` says; write the reports in ``args.out`` and print the
-    results (``knowno demo`` and ``knowno run``)."""
+    asking as ``args.interactive`` says; write the reports in ``args.out`` (checked first,
+    against ``inputs``: what each input file is -> its path) and print the results
+    (``knowno demo`` and ``knowno run``)."""
+    from calibration.atomic import check_output
     from knowno_drake import demo
+    from knowno_drake.report import REPORTS
+
+    check_output(args.out, directory=True, inputs=inputs,
+                 writes=REPORTS + tuple(demo.recording_name(i, s) for i, (s, _) in enumerate(scenarios, 1)))
     from knowno_drake.collect import backend_for, backend_config
     from planners.llm.questions import help_question
     from station.viewer import new_meshcat

@@ -102,10 +102,14 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
 
 def run(args) -> int:
     methods = args.methods
-    out = check_output(args.out, directory=True,
-                       writes=WRITES + (() if args.records else ("records.jsonl",)),
-                       inputs={"records": args.records, "test records": args.test_records,
-                               "scenarios": args.scenarios, "backend config": backend_file(args)})
+    inputs = {"records": args.records, "test records": args.test_records,
+              "scenarios": args.scenarios, "backend config": backend_file(args)}
+    writes = WRITES + (() if args.records else ("records.jsonl",))
+    if args.cache is not None:  # the cache is read and appended to; DIR's own is not written
+        check_output(args.cache, option="--cache", append=True, inputs=inputs)
+        writes = tuple(w for w in writes if w != "executions.jsonl")
+    out = check_output(args.out, directory=True, writes=writes,
+                       inputs={**inputs, "execution cache (--cache)": args.cache})
     if args.test_records and not args.records:
         raise InputError("--test-records needs --records (the calibration records)",
                          field="test-records")
@@ -123,10 +127,6 @@ def run(args) -> int:
         check_same(provenance, common_provenance(test_records, args.test_records),
                    expected_from=args.records, got_from=args.test_records)
     calibrate_on = len(records) if args.calibrate_on is None else args.calibrate_on
-    if args.cache:
-        check_output(args.cache, option="--cache", append=True,
-                     inputs={"records": args.records, "test records": args.test_records,
-                             "scenarios": args.scenarios})
     n_test = len(test_records) if test_records else len(records) - calibrate_on
     with lazy_progress(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance, \
             lazy_progress(f"physics {args.setting}", len(methods) * max(n_test, 0)) as physics, \

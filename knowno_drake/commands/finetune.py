@@ -9,10 +9,8 @@ import shutil
 import time
 from pathlib import Path
 
-from calibration.atomic import atomic_write
+from calibration.atomic import atomic_write, check_output
 from calibration.errors import InputError
-
-
 
 STEPS_MAX = 1_000_000  # --n-per-setting, --epochs, --rank: far beyond a CPU run
 
@@ -67,11 +65,15 @@ def run(args) -> int:
     from planners.llm.backends import SHIPPED_ADAPTER, model_sha256, packaged_model_path
 
     check_seed(args.seed, training=True)
+    run_dir = check_output(args.out, directory=True, writes=(
+        "config.json", "checkpoint.pt", SHIPPED_ADAPTER.name, "adapter.json"))
+    if args.install:
+        for installed in (SHIPPED_ADAPTER, SHIPPED_ADAPTER.parent / "adapter.json"):
+            check_output(installed, option="--install")
     model_path = packaged_model_path()
     config = TrainConfig(n_per_setting=args.n_per_setting, epochs=args.epochs, seed=args.seed,
                          lr=args.lr, rank=args.rank, threads=args.threads,
                          model_sha256=model_sha256(model_path))
-    run_dir = Path(args.out)
     code = code_version()  # the code that trains, before anyone commits during the run
     t0 = time.perf_counter()
     budget = None if args.budget_minutes is None else args.budget_minutes * 60

@@ -86,5 +86,6 @@ def run(args) -> int:
 
     scenario = scene_scenario(args)  # bad input fails before the LLM loads
     run_and_report(args, [(scenario, args.seed)], "episode",
-                   title=f"One episode of knowno run on station {args.station}.")
+                   title=f"One episode of knowno run on station {args.station}.",
+                   inputs={"scenario": args.scenario})
     return 0
