@@ -75,6 +75,7 @@ REPLIES = {  # the first path segment of the URL picks the reply
     "array": _http(b"[1, 2]"),
 }
 DRIP_MAX_BYTES = 30  # a drip ends after this many bytes (the test's bound on the server)
+DRIPS: list[int] = []  # one entry per drip connection: the bytes sent (counted by the server)
 
 
 class _FaultServer(socketserver.ThreadingTCPServer):
@@ -101,10 +102,12 @@ def _handler(stop: threading.Event):
                 mode = head.split(b" ")[1].decode().strip("/").split("/")[0]
                 reply = REPLIES.get(mode, _http(b"{}", status="404 Not Found"))
                 if mode == "drip":
+                    DRIPS.append(0)  # bytes this drip got out before the client hung up
                     for i in range(min(len(reply), DRIP_MAX_BYTES)):
                         if stop.wait(1.0 if i else 0):
                             return
                         self.request.sendall(reply[i:i + 1])
+                        DRIPS[-1] += 1
                     return
                 self.request.sendall(reply)
             except OSError:
@@ -625,6 +628,18 @@ def test_timeout_is_a_total_deadline_per_request(capsys, tmp_path, files, llm_se
     check_fails(capsys, tmp_path, score_args(files, f"{llm_server}/drip", "--timeout", "2"), 3,
                 "no complete answer within 2 s (timeout)")
     assert time.monotonic() - t0 < 4  # one byte a second would take 30 s; 3 tries 6 s
+
+
+def test_the_deadline_ends_the_process(tmp_path, files, llm_server):
+    """The real process against a server that drips one byte a second: exit 3 with one
+    line, after one attempt, and the server sees the client hang up at the deadline (it
+    gets out about --timeout bytes of its DRIP_MAX_BYTES; slack for a slow machine)."""
+    before = len(DRIPS)
+    res = knowno(*score_args(files, f"{llm_server}/drip"))  # --timeout 3
+    assert (res.returncode, res.stdout, res.stderr.count("\n")) == (3, "", 1), res.stderr
+    assert "no complete answer within 3 s (timeout) (after 1 attempt)" in res.stderr
+    time.sleep(2)  # a hang-up shows at the server's next byte
+    assert len(DRIPS) == before + 1 and DRIPS[-1] <= 3 + 3, DRIPS[before:]
 
 
 def test_closed_port_is_a_backend_failure(capsys, tmp_path, files):

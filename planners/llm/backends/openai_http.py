@@ -4,8 +4,10 @@ Label scores come from the returned ``top_logprobs``; a label missing from them 
 (no probability is invented). Every reply is validated: it must be HTTP, complete, JSON of
 the expected shape, with log-probabilities that are finite numbers <= 0.
 
-``timeout_s`` is a total deadline per request, retries included: a server that answers
-one byte at a time cannot hold a call longer. The API key is read from an environment
+``timeout_s`` is a total deadline per request, retries included: every send and receive
+on the connection waits at most the time left (:class:`_DeadlineSocket`), so a server that
+answers one byte at a time cannot hold a call longer, and no other thread is involved (none
+is left blocked in a read when the call has failed). The API key is read from an environment
 variable and only ever sent in the Authorization header; credentials in ``base_url``
 (``http://user:password@host``) are sent as HTTP basic auth. Neither appears in a message.
 """
@@ -16,8 +18,8 @@ import http.client
 import json
 import math
 import os
+import io
 import socket
-import threading
 import time
 import urllib.parse
 from typing import Sequence
@@ -37,6 +39,53 @@ class _Failure(Exception):
     def __init__(self, problem: str, retry: bool = True):
         super().__init__(problem)
         self.problem, self.retry = problem, retry
+
+
+class _DeadlineSocket:
+    """A connected socket whose every send and receive ends by ``deadline``
+    (``time.monotonic``): each call's timeout is the time left, and none is left is
+    TimeoutError. Everything else is the socket's."""
+
+    def __init__(self, sock: socket.socket, deadline: float):
+        self._sock, self._deadline = sock, deadline
+
+    def _left(self) -> None:
+        left = self._deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError("the deadline has passed")
+        self._sock.settimeout(left)
+
+    def sendall(self, data) -> None:
+        self._left()
+        self._sock.sendall(data)
+
+    def recv_into(self, buffer, nbytes: int = 0) -> int:
+        self._left()
+        return self._sock.recv_into(buffer, nbytes)
+
+    def makefile(self, mode: str = "rb", *args, **kwargs):
+        """A reader of the reply through this object; as socket.makefile, closing the
+        connection before the reader (http.client does) keeps the socket open for it."""
+        self._sock._io_refs += 1
+        return io.BufferedReader(socket.SocketIO(self, "rb"))
+
+    def _decref_socketios(self) -> None:
+        self._sock._decref_socketios()
+
+    def __getattr__(self, name):
+        return getattr(self._sock, name)
+
+
+def _connection(scheme: str, host: str, port: int | None, deadline: float):
+    """An http.client connection whose socket is a :class:`_DeadlineSocket` once connected
+    (connecting, and the TLS handshake, wait at most the time left)."""
+    base = http.client.HTTPSConnection if scheme == "https" else http.client.HTTPConnection
+
+    class Connection(base):
+        def connect(self):
+            super().connect()
+            self.sock = _DeadlineSocket(self.sock, deadline)
+    return Connection(host, port, timeout=max(deadline - time.monotonic(), 1e-3))
 
 
 def _is_logprob(v) -> bool:
@@ -92,25 +141,12 @@ class OpenAIBackend(LLMBackend):
 
     def _attempt(self, data: bytes, headers: dict, deadline: float) -> dict:
         """One POST, all of it (connect, send, headers, body) before ``deadline``."""
-        remaining = deadline - time.monotonic()
-        if remaining <= 0:
+        if deadline <= time.monotonic():
             raise _Failure(self._timeout(), retry=False)
-        cls = http.client.HTTPSConnection if self._scheme == "https" else http.client.HTTPConnection
-        conn = cls(self._host, self._port, timeout=remaining)
-        expired = threading.Event()
+        conn = _connection(self._scheme, self._host, self._port, deadline)
 
-        def expire():  # wakes a read blocked on a server that drips bytes
-            expired.set()
-            sock = conn.sock
-            if sock is not None:
-                try:
-                    sock.shutdown(socket.SHUT_RDWR)
-                except OSError:
-                    pass
-
-        timer = threading.Timer(remaining, expire)
-        timer.daemon = True
-        timer.start()
+        def late(problem: str) -> str:  # a failure at the deadline is the deadline's
+            return self._timeout() if time.monotonic() >= deadline else problem
         try:
             conn.request("POST", self._target, body=data, headers=headers)
             resp = conn.getresponse()
@@ -119,30 +155,23 @@ class OpenAIBackend(LLMBackend):
         except (TimeoutError, socket.timeout):
             raise _Failure(self._timeout()) from None
         except http.client.RemoteDisconnected:
-            raise _Failure(self._timeout() if expired.is_set() else
-                           "the server closed the connection without a reply") from None
+            raise _Failure(late("the server closed the connection without a reply")) from None
         except http.client.IncompleteRead as e:
-            raise _Failure(self._timeout() if expired.is_set() else
-                           f"the reply was cut short ({len(e.partial)} bytes of the body)") from None
+            raise _Failure(late(f"the reply was cut short ({len(e.partial)} bytes of the body)")) from None
         except (http.client.BadStatusLine, http.client.LineTooLong) as e:
             problem = "the reply is not HTTP" if isinstance(e, http.client.BadStatusLine) \
                 else "the reply has an over-long header line"
-            raise _Failure(self._timeout() if expired.is_set() else problem) from None
+            raise _Failure(late(problem)) from None
         except http.client.HTTPException as e:
-            raise _Failure(self._timeout() if expired.is_set() else
-                           f"the reply is not valid HTTP ({type(e).__name__})") from None
+            raise _Failure(late(f"the reply is not valid HTTP ({type(e).__name__})")) from None
         except ConnectionRefusedError:
             raise _Failure("cannot connect (connection refused); is the server running?") from None
         except socket.gaierror as e:
             raise _Failure(f"cannot resolve the host ({e.strerror})") from None
         except OSError as e:
-            raise _Failure(self._timeout() if expired.is_set() else
-                           f"connection failed ({e.strerror or type(e).__name__})") from None
+            raise _Failure(late(f"connection failed ({e.strerror or type(e).__name__})")) from None
         finally:
-            timer.cancel()
             conn.close()
-        if expired.is_set():
-            raise _Failure(self._timeout())
         if status >= 400:
             problem = f"HTTP {status} {reason}".strip()
             if status not in RETRY_STATUSES:
