@@ -16,6 +16,7 @@ perception, as the config says), ``oracle.observation`` and, with cameras,
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 from manipulation.station import MakeHardwareStation
@@ -27,6 +28,7 @@ from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
 from calibration.errors import InputError
 from planners.motion.geometry import RobotMount
+from station import hardware
 from station.cameras import SKY_RGB, CameraRenderer, camera_views
 from station.objects import object_sdf
 from station.observation import OracleObservation, PerceptionObservation
@@ -192,8 +194,10 @@ def _make_hardware(scenario, meshcat, config: StationConfig, extras=None) -> Dia
                                    parser_prefinalize_callback=_add_heavy_objects(config),
                                    prebuild_callback=extras)
     except RuntimeError as e:  # a directive naming a model or frame that is not there
+        line = hardware.field_line(Path(config._path).read_text(), "drake.directives") \
+            if config._path else None
         raise InputError(f"cannot build the station: {str(e).splitlines()[0]}",
-                         path=config._path, field="drake.directives") from None
+                         path=config._path, line=line, field="drake.directives") from None
 
 
 def build_station(scenario: StationConfig, *, meshcat: Meshcat | None = None) -> Station:

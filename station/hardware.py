@@ -4,6 +4,7 @@ directives. Drake's YAML and parser errors become one-line InputErrors naming th
 the field (Drake's own messages name neither)."""
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,6 +90,37 @@ def _key_path(node, match, prefix=()) -> tuple[str, int] | None:
     return None
 
 
+def field_line(text: str, field: str) -> int | None:
+    """The line of dotted ``field`` (mapping keys and list indices) in YAML ``text``, or
+    None when the text does not hold it."""
+    node, line = yaml.compose(text, Loader=TagLoader), None
+    for part in field.split("."):
+        if isinstance(node, yaml.MappingNode):
+            found = next(((k, v) for k, v in node.value if k.value == part), None)
+            if found is None:
+                return None
+            line, node = found[0].start_mark.line + 1, found[1]
+        elif isinstance(node, yaml.SequenceNode) and part.isdigit() and int(part) < len(node.value):
+            node = node.value[int(part)]
+            line = node.start_mark.line + 1
+        else:
+            return None
+    return line
+
+
+def _first_not_finite(value, where: str = "") -> str | None:
+    """The dotted path of the first number in ``value`` that is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return where
+    items = value.items() if isinstance(value, dict) else enumerate(value) \
+        if isinstance(value, (list, tuple)) else ()
+    for k, v in items:
+        found = _first_not_finite(v, f"{where}.{k}" if where else str(k))
+        if found is not None:
+            return found
+    return None
+
+
 def _located(e: Exception, text: str, path: str | None, prefix: str) -> InputError:
     """An InputError for Drake's error ``e`` on YAML ``text``: the field it is about, its
     line when ``text`` is the file's, and Drake's message on one line."""
@@ -125,6 +157,9 @@ def load_station_scenario(name_or_path: str | Path, overlay: dict | None = None,
         raise _located(e, text, str(file), "") from None
     _check_models(scenario.directives, scenario, str(file), "")
     if overlay:
+        bad = _first_not_finite(overlay)
+        if bad is not None:
+            raise InputError("must be a finite number", path=path, field=f"drake.{bad}")
         rest = {k: v for k, v in overlay.items() if k != "directives"}
         data = dump(rest) if rest else None
         extra = dump({"directives": overlay["directives"]}) if "directives" in overlay else None
@@ -137,17 +172,26 @@ def load_station_scenario(name_or_path: str | Path, overlay: dict | None = None,
         except (RuntimeError, ValueError) as e:
             raise _located(e, dump(overlay), path, "drake") from None
         _check_models(scenario.directives[before:], scenario, path, "drake")
+        plant = scenario.plant_config
+        if not plant.time_step > 0:  # the stations' plants are discrete
+            raise InputError(f"must be a positive number of seconds, got {plant.time_step:g}",
+                             path=path, field="drake.plant_config.time_step")
     return scenario
 
 
 def _check_models(directives, scenario: Scenario, path, prefix: str) -> None:
     """Every added model's file exists, every driver drives an added model."""
-    packages = PackageMap()
+    packages = PackageMap.MakeEmpty()  # only this project's package: Drake's remote ones download
     packages.AddPackageXml(PACKAGE_XML)
     names = {d.add_model.name for d in scenario.directives if d.add_model}
     for i, d in enumerate(directives):
         if d.add_model and not _resolves(packages, d.add_model.file):
             field = ".".join(p for p in (prefix, f"directives.{i}.add_model.file") if p)
+            package = d.add_model.file.removeprefix("package://").partition("/")[0]
+            if d.add_model.file.startswith("package://") and not packages.Contains(package):
+                raise InputError(f"package {package!r} is not this project's (package://"
+                                 f"{packages.GetPackageNames()[0]}/...); Drake would download it",
+                                 path=path, field=field)
             raise InputError(f"model file {d.add_model.file!r} not found", path=path, field=field)
     for model in scenario.model_drivers:
         if not set(model.split("+")) <= names:

@@ -28,7 +28,7 @@ Vec3 = tuple[float, float, float]
 
 
 class _Config(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # every number finite
 
 
 class ObjectConfig(_Config):
@@ -109,7 +109,7 @@ class Placement:
 
 def _from_validation_error(e: ValidationError, path: str | None) -> InputError:
     err = e.errors()[0]
-    where = ".".join(str(p) for p in err["loc"])
+    where = ".".join(str(p) for p in err["loc"] if "[" not in str(p))  # not union members
     msg = err["msg"]
     if isinstance(err.get("ctx", {}).get("error"), InputError):
         msg = str(err["ctx"]["error"])
@@ -172,7 +172,13 @@ def load_scenario(path: str | Path, *overlays: str | Path) -> StationConfig:
         if not isinstance(top, dict):
             raise InputError("an overlay must be a mapping", path=f)
         data = _overlay(data, top) if isinstance(data, dict) else data
-    return parse_scenario(data, path=files[-1])
+    try:
+        return parse_scenario(data, path=files[-1])
+    except InputError as e:
+        if e.line is not None or e.field is None or e.path != files[-1]:
+            raise
+        line = hardware.field_line(Path(files[-1]).read_text(), e.field)
+        raise InputError(e.message, path=e.path, line=line, field=e.field) from None
 
 
 def drake_scenario(config: StationConfig):

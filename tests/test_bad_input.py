@@ -178,8 +178,26 @@ def files(tmp_path):
                  "  instruction: Bring me a Coke\n  category: single_label\n"
                  "  acceptable: [{object: Coke, target: pick-up}]\n- *one\n",
     }
+    for name, xy in (("POS3", [0.1, 0.2, 0.3]), ("POSNAN", [float("nan"), 0.2]),
+                     ("POSSTR", "0.1, 0.2")):  # a scenario's meta.positions, bad
+        item = scen[0].to_dict()
+        f[name] = json.dumps({**item, "meta": {**item.get("meta", {}),
+                                               "positions": {scen[0].objects[0]: xy}}}) + "\n"
+    block = "station: tabletop\nobjects:\n- name: red block\n"
+    f.update({  # station configs for sim --scenario, bad
+        "SIMNAN": block + "  position: [.nan, .nan]\n",
+        "SIMINF": block + "  position: [.inf, 0.1]\n",
+        "SIMMASS": block + "  mass: .inf\n",
+        "SIMSTEP": "station: tabletop\ndrake:\n  plant_config:\n    time_step: -1\n",
+        "SIMPOSE": "station: tabletop\ndrake:\n  directives:\n  - add_model:\n      name: x\n"
+                   "      file: package://knowno_drake/objects/red_block.sdf\n"
+                   "      default_free_body_pose: {red_block: {translation: [.nan, 0, 0]}}\n",
+        "SIMPKG": "station: tabletop\ndrake:\n  directives:\n  - add_model:\n      name: box\n"
+                  "      file: package://drake_models/ycb/sdf/003_cracker_box.sdf\n",
+    })
     suffix = {"S": ".jsonl", "CAL": ".json", "DEEPYAML": ".yaml", "PROMPT": ".txt",
-              "BADYAML": ".yaml", "ALIAS": ".yaml"}
+              "BADYAML": ".yaml", "ALIAS": ".yaml",
+              **{k: ".yaml" for k in ("SIMNAN", "SIMINF", "SIMMASS", "SIMSTEP", "SIMPOSE", "SIMPKG")}}
     paths = {}
     for name, content in f.items():
         p = tmp_path / f"{name.lower()}{suffix.get(name, '.jsonl')}"
@@ -529,6 +547,30 @@ CASES = [
                                    "--scenarios", "{S}", "--epsilon", "0.2", "--calibrate-on", "100",
                                    "--cache", "{R}", "--out", "{OUTDIR}"], 2,
      ["--cache would overwrite the records input"]),
+    # values of the right type but not the right kind: positions, poses, masses, time steps
+    *[(f"{cmd}-positions-{kind}", args, 2, [f"{kind.lower()}.jsonl:1, field 'meta.positions.",
+                                             "must be [x, y], two finite numbers (m)"])
+      for kind in ("POS3", "POSNAN", "POSSTR")
+      for cmd, args in (("collect", ["collect", "--setting", "kitchen", "--scenarios", f"{{{kind}}}",
+                                     "--out", "{OUT}"]),
+                        ("run", ["run", "--station", "kitchen", "--scenario", f"{{{kind}}}",
+                                 "--out", "{OUTDIR}"]))],
+    ("sim-object-at-nan", ["sim", "--station", "tabletop", "--scenario", "{SIMNAN}", "--html", "{OUT}"],
+     2, ["simnan.yaml:4, field 'objects.0.position.0': Input should be a finite number"]),
+    ("sim-object-at-inf", ["sim", "--station", "tabletop", "--scenario", "{SIMINF}", "--html", "{OUT}"],
+     2, ["siminf.yaml:4, field 'objects.0.position.0': Input should be a finite number"]),
+    ("sim-mass-inf", ["sim", "--station", "tabletop", "--scenario", "{SIMMASS}", "--html", "{OUT}"],
+     2, ["simmass.yaml:4, field 'objects.0.mass': Input should be a finite number"]),
+    ("sim-time-step-negative", ["sim", "--station", "tabletop", "--scenario", "{SIMSTEP}", "--html",
+                                "{OUT}"], 2,
+     ["simstep.yaml:4, field 'drake.plant_config.time_step': must be a positive number of seconds, got -1"]),
+    ("sim-pose-nan", ["sim", "--station", "tabletop", "--scenario", "{SIMPOSE}", "--html", "{OUT}"],
+     2, ["simpose.yaml:7, field 'drake.directives.0.add_model.default_free_body_pose.red_block."
+         "translation.0': must be a finite number"]),
+    ("sim-package-would-download", ["sim", "--station", "tabletop", "--scenario", "{SIMPKG}", "--html",
+                                    "{OUT}"], 2,
+     ["simpkg.yaml:6, field 'drake.directives.0.add_model.file': package 'drake_models' is not this "
+      "project's (package://knowno_drake/...); Drake would download it"]),
 ]
 
 

@@ -42,5 +42,5 @@ def test_sim_rejects_a_bad_scenario_in_one_line(tmp_path, capsys, text, expected
     code = main(["sim", "--station", "tabletop", "--scenario", str(f), "--duration", "0.1",
                  "--html", str(tmp_path / "x.html")])
     err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and f"{f}, {expected}" in err, err
+    assert code == 2 and err.count("\n") == 1 and f"{f}:2, {expected}" in err, err  # its line
     assert f.read_text() == text and not (tmp_path / "x.html").exists()

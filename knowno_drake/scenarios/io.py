@@ -6,6 +6,7 @@ Reading validates every scenario against its setting's vocabulary and raises
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import yaml
@@ -110,6 +111,22 @@ def check_places(module, places, where: dict, name: str = "places") -> tuple[str
     return _known_names(places, module.PLACES, "place", module, where, name)
 
 
+def check_positions(positions, objects: tuple[str, ...], where: dict) -> None:
+    """``meta.positions``: objects of the scenario -> [x, y], two finite numbers (m)."""
+    if not isinstance(positions, dict):
+        raise InputError(f"must be a mapping of object -> [x, y], got {positions!r}"[:200],
+                         field="meta.positions", **where)
+    for name, xy in positions.items():
+        field = f"meta.positions.{name}"
+        if name not in objects:
+            raise InputError(f"{name!r} is not one of the scenario's objects", field=field, **where)
+        if not (isinstance(xy, (list, tuple)) and len(xy) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in xy)):
+            raise InputError(f"must be [x, y], two finite numbers (m), got {xy!r}"[:200],
+                             field=field, **where)
+
+
 def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
                    line: int | None = None) -> Task:
     """Validate one parsed item; ``setting`` (if given) is the setting it must belong to."""
@@ -141,6 +158,8 @@ def parse_scenario(item, *, setting: str | None = None, path: str | None = None,
     meta = item.get("meta") or {}
     if not isinstance(meta, dict):
         raise InputError("must be a mapping", field="meta", **where)
+    if meta.get("positions") is not None:
+        check_positions(meta["positions"], objects, where)
     for entry in _entries(item["acceptable"], module, where):
         check_entry(entry, vocabulary=module.OBJECTS, places=places or module.PLACES,
                     objects=objects, where=where)
