@@ -580,6 +580,54 @@ def test_bad_input(capsys, tmp_path, files, unwritable, argv, status, needles):
     check_fails(capsys, tmp_path, args, status, *needles)
 
 
+# --- what a finetune run directory holds is checked before the model loads ---------------
+
+class _Planted:
+    """Pickled, it runs a shell command when loaded without torch's weights_only."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.marker}",)
+
+
+def _planted_checkpoint(path: Path) -> None:
+    import torch
+
+    torch.save({"lora": _Planted(path.parent.parent / "ran"), "optimizer": {}, "step": 0,
+                "losses": []}, path)
+
+
+RUN_DIRS = [  # (id, file -> its bytes, None for a directory, or a writer; the line's text)
+    ("config-not-json", {"config.json": b'{"lr": '}, "config.json: invalid JSON"),
+    ("config-not-utf8", {"config.json": b'{"lr": "\xff"}'}, "config.json:1: run config is not UTF-8"),
+    ("config-a-list", {"config.json": b"[1, 2]"}, "config.json: the run config is not a JSON object"),
+    ("config-a-directory", {"config.json": None}, "config.json: cannot read run config"),
+    ("checkpoint-planted", {"checkpoint.pt": _planted_checkpoint},
+     "checkpoint.pt: not a checkpoint this trainer can resume from (Weights only load failed"),
+    ("checkpoint-garbage", {"checkpoint.pt": b"PK\x03\x04 not a zip"},
+     "checkpoint.pt: not a checkpoint this trainer can resume from"),
+    ("checkpoint-a-directory", {"checkpoint.pt": None}, "checkpoint.pt: not a checkpoint"),
+]
+
+
+@pytest.mark.parametrize("contents, needle", [c[1:] for c in RUN_DIRS], ids=[c[0] for c in RUN_DIRS])
+def test_finetune_run_directory(capsys, tmp_path, contents, needle):
+    pytest.importorskip("peft", reason="the train extra is not installed")
+    run = tmp_path / "run"
+    run.mkdir()
+    for name, content in contents.items():
+        if content is None:
+            (run / name).mkdir()
+        elif callable(content):
+            content(run / name)
+        else:
+            (run / name).write_bytes(content)
+    check_fails(capsys, tmp_path, ["finetune", "--out", run], 2, needle)
+    assert not (tmp_path / "ran").exists()  # the planted checkpoint ran nothing
+
+
 # --- artifacts load through the validated model (a colleague's fix, verified) ------------
 
 @pytest.mark.parametrize("field, raw, message", [

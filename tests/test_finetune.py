@@ -17,7 +17,7 @@ from knowno_drake.human import acceptable_labels
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.phrasings import heldout
 from knowno_drake.scenarios.seeds import SEEDS, check_seed
-from planners.llm.backends import EmbeddedBackend, packaged_model_path
+from planners.llm.backends import SHIPPED_ADAPTER, EmbeddedBackend, packaged_model_path
 from planners.llm.mcqa import run_mcqa
 from planners.llm.option_scores import answers
 
@@ -118,3 +118,64 @@ def test_shipped_adapter_beats_the_bare_models_letters():
                 true = acceptable_labels(r.actions, r.not_listed, module.acceptable_at(s, ()))
                 hits[formulation] += max(r.scores, key=r.scores.get) in true
     assert hits["options"] - hits["letters"] >= 0.3 * PER_SETTING * len(SETTINGS), hits
+
+
+# --- resuming and installing safely -----------------------------------------------------
+
+def test_a_checkpoint_resumes_through_the_weights_only_loader(trained):
+    from knowno_drake.commands.finetune import check_run_contents
+
+    run_dir, first = trained
+    check_run_contents(run_dir)  # a checkpoint this trainer wrote is tensors and plain values
+    again = train(CONFIG, packaged_model_path(), run_dir)
+    assert again["steps_done"] == 2 and again["losses"] == first["losses"]  # resumed, not retrained
+
+
+def test_a_planted_checkpoint_runs_no_code(tmp_path):
+    import os
+
+    import torch
+
+    from knowno_drake.commands.finetune import check_run_contents
+
+    marker = tmp_path / "ran"
+
+    class Planted:
+        def __reduce__(self):
+            return os.system, (f"touch {marker}",)
+    torch.save({"lora": Planted(), "optimizer": {}, "step": 0, "losses": []}, tmp_path / "checkpoint.pt")
+    with pytest.raises(InputError, match="checkpoint.pt: not a checkpoint this trainer can resume from"):
+        check_run_contents(tmp_path)
+    with pytest.raises(Exception):
+        train(CONFIG, packaged_model_path(), tmp_path)  # the trainer's own load refuses it too
+    assert not marker.exists()
+
+
+SHIPPED_CARD = json.loads((SHIPPED_ADAPTER.parent / "adapter.json").read_text())
+SHIPPED_CARD.setdefault("steps_done", SHIPPED_CARD["steps"])  # cards before steps_done: complete runs
+
+
+@pytest.mark.parametrize("changes, refusal", [
+    ({}, None),  # the shipped run passes
+    ({"steps_done": 0}, "it trained 0 of 1200 steps"),
+    ({"loss_last_25": 0.5}, "its loss went 0.618 -> 0.500 (the gate: at most 0.5 x the first)"),
+    ({"loss_first_25": 0.0, "loss_last_25": 0.0}, "its loss went 0.000 -> 0.000 (the gate: at most 0.5 x the first)"),
+    ({"loss_last_25": float("nan")}, "its loss went 0.618 -> nan (the gate: at most 0.5 x the first)"),
+])
+def test_the_install_gate_names_the_figures(changes, refusal):
+    from knowno_drake.commands.finetune import install_refusal
+
+    assert install_refusal({**SHIPPED_CARD, **changes}) == refusal
+
+
+def test_an_untrained_adapter_is_not_installed(tmp_path, capsys):
+    from knowno_drake.cli import main
+
+    shipped = {p: p.read_bytes() for p in (SHIPPED_ADAPTER, SHIPPED_ADAPTER.parent / "adapter.json")}
+    code = main(["finetune", "--out", str(tmp_path / "run"), "--n-per-setting", "1",
+                 "--budget-minutes", "0", "--install"])
+    err = capsys.readouterr().err  # the GGUF export's progress bars, then the refusal
+    ours = [line for line in err.splitlines() if line.startswith("knowno ")]
+    assert code == 2 and len(ours) == 1 and "Traceback" not in err
+    assert "field 'install': not installed: the adapter did not pass the gate: it trained 0 of" in ours[0]
+    assert {p: p.read_bytes() for p in shipped} == shipped

@@ -4,15 +4,21 @@ from __future__ import annotations
 import argparse
 from contextlib import ExitStack
 import json
+import math
 import os
 import shutil
 import time
 from pathlib import Path
 
-from calibration.atomic import atomic_write, check_output
+from calibration.atomic import atomic_write, check_output, read_text
 from calibration.errors import InputError
 
 STEPS_MAX = 1_000_000  # --n-per-setting, --epochs, --rank: far beyond a CPU run
+# The gate an adapter passes before --install makes it the shipped default, from the
+# figures every run measures: it trained all its steps, and the mean loss of its last 25
+# steps is at most LOSS_RATIO_MAX of its first 25's (the shipped run: 0.618 -> 0.154).
+LOSS_RATIO_MAX = 0.5
+CARD = "adapter.json"
 
 
 def register(sub) -> None:
@@ -45,8 +51,50 @@ def register(sub) -> None:
                    help="stop training after this many minutes and export the adapter as it "
                    "is (rerun without it to finish; 0 exports the last checkpoint)")
     p.add_argument("--install", action="store_true",
-                   help="copy the adapter and its card into the package as the shipped default")
+                   help="copy the adapter and its card into the package as the shipped default, "
+                   "if the run passed the gate: all its steps trained, and the loss of the last "
+                   f"25 steps at most {LOSS_RATIO_MAX:g} x that of the first 25")
     p.set_defaults(run=run)
+
+
+def install_refusal(card: dict) -> str | None:
+    """Why the adapter of ``card`` may not be installed (its figures), or None: it passed."""
+    first, last = card["loss_first_25"], card["loss_last_25"]
+    problems = []
+    if card["steps_done"] < card["steps"]:
+        problems.append(f"it trained {card['steps_done']} of {card['steps']} steps")
+    if not (math.isfinite(first) and math.isfinite(last) and 0 < first and last <= LOSS_RATIO_MAX * first):
+        problems.append(f"its loss went {first:.3f} -> {last:.3f} (the gate: at most "
+                        f"{LOSS_RATIO_MAX:g} x the first)")
+    return "; ".join(problems) or None
+
+
+def check_run_contents(run_dir: Path) -> None:
+    """What a run directory already holds is sound, before any work: ``config.json`` a JSON
+    object, ``checkpoint.pt`` tensors and plain values only (torch's weights_only loader:
+    a planted file cannot run code)."""
+    import pickle
+
+    import torch
+
+    from calibration.records import parse_json_line
+
+    config = run_dir / "config.json"
+    if os.path.lexists(config):
+        text = read_text(config, "run config")
+        if not isinstance(parse_json_line(text, path=str(config)), dict):
+            raise InputError("the run config is not a JSON object; use a new --out",
+                             path=str(config))
+    checkpoint = run_dir / "checkpoint.pt"
+    if os.path.lexists(checkpoint):
+        try:
+            state = torch.load(checkpoint, weights_only=True)
+            if not (isinstance(state, dict) and {"lora", "optimizer", "step", "losses"} <= set(state)):
+                raise ValueError("not a checkpoint of this trainer")
+        except (OSError, EOFError, RuntimeError, ValueError, pickle.UnpicklingError) as e:
+            reason = str(e).splitlines()[0][:80] if str(e) else type(e).__name__
+            raise InputError(f"not a checkpoint this trainer can resume from ({reason}); "
+                             "delete it or use a new --out", path=str(checkpoint)) from None
 
 
 def run(args) -> int:
@@ -65,11 +113,12 @@ def run(args) -> int:
     from planners.llm.backends import SHIPPED_ADAPTER, model_sha256, packaged_model_path
 
     check_seed(args.seed, training=True)
-    run_dir = check_output(args.out, directory=True, writes=(
-        "config.json", "checkpoint.pt", SHIPPED_ADAPTER.name, "adapter.json"))
+    run_dir = check_output(args.out, directory=True,
+                           writes=("config.json", "checkpoint.pt", SHIPPED_ADAPTER.name, CARD))
     if args.install:
-        for installed in (SHIPPED_ADAPTER, SHIPPED_ADAPTER.parent / "adapter.json"):
+        for installed in (SHIPPED_ADAPTER, SHIPPED_ADAPTER.parent / CARD):
             check_output(installed, option="--install")
+    check_run_contents(run_dir)
     model_path = packaged_model_path()
     config = TrainConfig(n_per_setting=args.n_per_setting, epochs=args.epochs, seed=args.seed,
                          lr=args.lr, rank=args.rank, threads=args.threads,
@@ -98,14 +147,18 @@ def run(args) -> int:
             "wall_s": round(time.perf_counter() - t0, 1),
             "s_per_example": round(result["train_s"] / max(1, result["examples"]), 3),
             "created_by": code}
-    with atomic_write(run_dir / "adapter.json") as f:
+    with atomic_write(run_dir / CARD) as f:
         f.write(json.dumps(card, indent=2) + "\n")
     print(f"trained {result['steps_done']} of {result['steps']} steps on "
           f"{result['decisions']} decisions: loss "
           f"{card['loss_first_25']:.3f} -> {card['loss_last_25']:.3f}; wrote {adapter}")
     if args.install:
+        refusal = install_refusal(card)
+        if refusal:
+            raise InputError(f"not installed: the adapter did not pass the gate: {refusal} "
+                             f"(it is in {adapter})", field="install")
         for src, dst in ((adapter, SHIPPED_ADAPTER),
-                         (run_dir / "adapter.json", SHIPPED_ADAPTER.parent / "adapter.json")):
+                         (run_dir / CARD, SHIPPED_ADAPTER.parent / CARD)):
             tmp = dst.with_name(dst.name + ".tmp")
             shutil.copyfile(src, tmp)
             os.replace(tmp, dst)

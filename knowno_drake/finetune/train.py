@@ -217,7 +217,7 @@ def train(config: TrainConfig, model_path: str, run_dir: Path,
                                   lr=config.lr, weight_decay=0.0)
     ckpt, start, losses, before_s = run_dir / "checkpoint.pt", 0, [], 0.0
     if ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
+        state = torch.load(ckpt, weights_only=True)
         set_peft_model_state_dict(model, state["lora"])
         optimizer.load_state_dict(state["optimizer"])
         start, losses, before_s = state["step"], state["losses"], state.get("train_s", 0.0)
