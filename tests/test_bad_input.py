@@ -714,10 +714,12 @@ def test_score_against_a_sound_server_is_json(capsys, files, llm_server):
 
 
 def test_timeout_is_a_total_deadline_per_request(capsys, tmp_path, files, llm_server):
-    t0 = time.monotonic()
+    before = len(DRIPS)
     check_fails(capsys, tmp_path, score_args(files, f"{llm_server}/drip", "--timeout", "2"), 3,
-                "no complete answer within 2 s (timeout)")
-    assert time.monotonic() - t0 < 4  # one byte a second would take 30 s; 3 tries 6 s
+                "no complete answer within 2 s (timeout) (after 1 attempt)")
+    time.sleep(2)  # a hang-up shows at the server's next byte
+    # one try, hung up at the deadline: one byte a second would be 30 bytes; 3 tries 3 drips
+    assert len(DRIPS) == before + 1 and DRIPS[-1] <= 2 + 3, DRIPS[before:]
 
 
 def test_the_deadline_ends_the_process(tmp_path, files, llm_server):
