@@ -27,10 +27,11 @@ class InputError(ValueError):
 
 def describe_validation(e) -> tuple[str | None, str]:
     """``(field, message)`` of a pydantic ValidationError's first error, in this project's
-    wording: the dotted field (None for the whole value), "missing required field", and
+    wording: the dotted field (None for the whole value; a union's member names left out),
+    "missing required field", and
     an InputError raised by a validator as its own message."""
     err = e.errors()[0]
-    field = ".".join(str(p) for p in err["loc"]) or None
+    field = ".".join(str(p) for p in err["loc"] if "[" not in str(p)) or None  # not union members
     cause = err.get("ctx", {}).get("error")
     if isinstance(cause, InputError):
         return field, cause.message

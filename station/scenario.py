@@ -29,7 +29,7 @@ Vec3 = tuple[float, float, float]
 
 
 class _Config(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # every number finite
 
 
 class ObjectConfig(_Config):
@@ -165,7 +165,13 @@ def load_station_config(path: str | Path, *overlays: str | Path) -> StationConfi
         if not isinstance(top, dict):
             raise InputError("an overlay must be a mapping", path=f)
         data = _overlay(data, top) if isinstance(data, dict) else data
-    return parse_station_config(data, path=files[-1])
+    try:
+        return parse_station_config(data, path=files[-1])
+    except InputError as e:
+        if e.line is not None or e.field is None or e.path != files[-1]:
+            raise
+        line = hardware.field_line(Path(files[-1]).read_text(), e.field)
+        raise InputError(e.message, path=e.path, line=line, field=e.field) from None
 
 
 def drake_scenario(config: StationConfig):

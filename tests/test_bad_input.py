@@ -157,8 +157,26 @@ def files(tmp_path):
                  "  instruction: Bring me a Coke\n  category: single_label\n"
                  "  acceptable: [{object: Coke, target: pick-up}]\n- *one\n",
     }
+    for name, xy in (("POS3", [0.1, 0.2, 0.3]), ("POSNAN", [float("nan"), 0.2]),
+                     ("POSSTR", "0.1, 0.2")):  # a scenario's meta.positions, bad
+        item = scen[0].to_dict()
+        f[name] = json.dumps({**item, "meta": {**item.get("meta", {}),
+                                               "positions": {scen[0].objects[0]: xy}}}) + "\n"
+    block = "station: tabletop\nobjects:\n- name: red block\n"
+    f.update({  # station configs for sim --scenario, bad
+        "SIMNAN": block + "  position: [.nan, .nan]\n",
+        "SIMINF": block + "  position: [.inf, 0.1]\n",
+        "SIMMASS": block + "  mass: .inf\n",
+        "SIMSTEP": "station: tabletop\ndrake:\n  plant_config:\n    time_step: -1\n",
+        "SIMPOSE": "station: tabletop\ndrake:\n  directives:\n  - add_model:\n      name: x\n"
+                   "      file: package://knowno_drake/objects/red_block.sdf\n"
+                   "      default_free_body_pose: {red_block: {translation: [.nan, 0, 0]}}\n",
+        "SIMPKG": "station: tabletop\ndrake:\n  directives:\n  - add_model:\n      name: box\n"
+                  "      file: package://drake_models/ycb/sdf/003_cracker_box.sdf\n",
+    })
     suffix = {"S": ".jsonl", "CAL": ".json", "DEEPYAML": ".yaml", "PROMPT": ".txt",
-              "BADYAML": ".yaml", "ALIAS": ".yaml"}
+              "BADYAML": ".yaml", "ALIAS": ".yaml",
+              **{k: ".yaml" for k in ("SIMNAN", "SIMINF", "SIMMASS", "SIMSTEP", "SIMPOSE", "SIMPKG")}}
     paths = {}
     for name, content in f.items():
         p = tmp_path / f"{name.lower()}{suffix.get(name, '.jsonl')}"
@@ -171,6 +189,9 @@ def files(tmp_path):
     (paths["DIR"] / "keep.txt").write_text("kept\n")
     paths["OUT"] = tmp_path / "out.json"          # a file output that must not appear
     paths["OUTDIR"] = tmp_path / "outdir"         # a directory output that must not appear
+    paths["RUNDIR"] = tmp_path / "rundir"         # a directory whose report.md is a scenario
+    paths["RUNDIR"].mkdir()
+    write_tasks(paths["RUNDIR"] / "report.md", scen[:1])
     return paths
 
 
@@ -467,6 +488,64 @@ CASES = [
      ["field '--accept': the simulated person needs"]),
     ("run-scenario-other-station", ["run", "--station", "bimanual", "--scenario", "{S}",
                                     "--out", "{OUTDIR}"], 2, ["but 'bimanual' was asked for"]),
+    # the outputs of run, demo, finetune, collect --update and evaluate --cache, checked first
+    ("run-out-holds-its-scenario", ["run", "--station", "kitchen", "--scenario", "{RUNDIR}/report.md",
+                                    "--out", "{RUNDIR}"], 2,
+     ["--out would overwrite the scenario input", "(report.md inside it)"]),
+    *[(f"{cmd}-out-{kind}", [cmd, *opts, "--out", out], 2, [needle])
+      for cmd, opts in (("run", ["--station", "kitchen", "--instruction", "x"]), ("demo", []),
+                        ("finetune", []))
+      for kind, out, needle in (("is-file", "{CAL}", "--out must be a directory, but this is a file"),
+                                ("empty", "", "field 'out': the output path is empty"),
+                                ("in-proc", "/proc/knowno-out", "cannot write --out in /proc"))],
+    ("collect-update-cache-is-out", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                     "--update", "{R}", "--execute", "--cache", "{OUT}",
+                                     "--out", "{OUT}"], 2,
+     ["--out would overwrite the execution cache (--cache) input"]),
+    ("collect-update-cache-is-records", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                         "--update", "{R}", "--execute", "--cache", "{R}"], 2,
+     ["--cache would overwrite the records (--update) input"]),
+    ("collect-update-cache-is-scenarios", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                           "--update", "{R}", "--execute", "--cache", "{S}",
+                                           "--out", "{OUT}"], 2,
+     ["--cache would overwrite the scenarios input"]),
+    ("collect-update-out-empty", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                  "--update", "{R}", "--out", ""], 2, ["the output path is empty"]),
+    ("collect-update-cache-empty", ["collect", "--setting", "kitchen", "--scenarios", "{S}",
+                                    "--update", "{R}", "--execute", "--cache", ""], 2,
+     ["field 'cache': the output path is empty"]),
+    ("evaluate-cache-is-summary", ["evaluate", "--setting", "kitchen", "--records", "{R}",
+                                   "--scenarios", "{S}", "--epsilon", "0.2", "--calibrate-on", "100",
+                                   "--cache", "{DIR}/summary.json", "--out", "{DIR}"], 2,
+     ["would overwrite the execution cache (--cache) input", "(summary.json inside it)"]),
+    ("evaluate-cache-is-records", ["evaluate", "--setting", "kitchen", "--records", "{R}",
+                                   "--scenarios", "{S}", "--epsilon", "0.2", "--calibrate-on", "100",
+                                   "--cache", "{R}", "--out", "{OUTDIR}"], 2,
+     ["--cache would overwrite the records input"]),
+    # values of the right type but not the right kind: positions, poses, masses, time steps
+    *[(f"{cmd}-positions-{kind}", args, 2, [f"{kind.lower()}.jsonl:1, field 'meta.positions.",
+                                             "must be [x, y], two finite numbers (m)"])
+      for kind in ("POS3", "POSNAN", "POSSTR")
+      for cmd, args in (("collect", ["collect", "--setting", "kitchen", "--scenarios", f"{{{kind}}}",
+                                     "--out", "{OUT}"]),
+                        ("run", ["run", "--station", "kitchen", "--scenario", f"{{{kind}}}",
+                                 "--out", "{OUTDIR}"]))],
+    ("sim-object-at-nan", ["sim", "--station", "tabletop", "--scenario", "{SIMNAN}", "--html", "{OUT}"],
+     2, ["simnan.yaml:4, field 'objects.0.position.0': Input should be a finite number"]),
+    ("sim-object-at-inf", ["sim", "--station", "tabletop", "--scenario", "{SIMINF}", "--html", "{OUT}"],
+     2, ["siminf.yaml:4, field 'objects.0.position.0': Input should be a finite number"]),
+    ("sim-mass-inf", ["sim", "--station", "tabletop", "--scenario", "{SIMMASS}", "--html", "{OUT}"],
+     2, ["simmass.yaml:4, field 'objects.0.mass': Input should be a finite number"]),
+    ("sim-time-step-negative", ["sim", "--station", "tabletop", "--scenario", "{SIMSTEP}", "--html",
+                                "{OUT}"], 2,
+     ["simstep.yaml:4, field 'drake.plant_config.time_step': must be a positive number of seconds, got -1"]),
+    ("sim-pose-nan", ["sim", "--station", "tabletop", "--scenario", "{SIMPOSE}", "--html", "{OUT}"],
+     2, ["simpose.yaml:7, field 'drake.directives.0.add_model.default_free_body_pose.red_block."
+         "translation.0': must be a finite number"]),
+    ("sim-package-would-download", ["sim", "--station", "tabletop", "--scenario", "{SIMPKG}", "--html",
+                                    "{OUT}"], 2,
+     ["simpkg.yaml:6, field 'drake.directives.0.add_model.file': package 'drake_models' is not this "
+      "project's (package://knowno_drake/...); Drake would download it"]),
 ]
 
 
@@ -485,6 +564,54 @@ def test_bad_input(capsys, tmp_path, files, argv, status, needles):
 @_cases(unwritable=True)
 def test_bad_input_unwritable(capsys, tmp_path, files, unwritable, argv, status, needles):
     check_fails(capsys, tmp_path, expand(argv, files, {"RO": str(unwritable)}), status, *needles)
+
+
+# --- what a finetune run directory holds is checked before the model loads ---------------
+
+class _Planted:
+    """Pickled, it runs a shell command when loaded without torch's weights_only."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.marker}",)
+
+
+def _planted_checkpoint(path: Path) -> None:
+    import torch
+
+    torch.save({"lora": _Planted(path.parent.parent / "ran"), "optimizer": {}, "step": 0,
+                "losses": []}, path)
+
+
+RUN_DIRS = [  # (id, file -> its bytes, None for a directory, or a writer; the line's text)
+    ("config-not-json", {"config.json": b'{"lr": '}, "config.json: invalid JSON"),
+    ("config-not-utf8", {"config.json": b'{"lr": "\xff"}'}, "config.json:1: run config is not UTF-8"),
+    ("config-a-list", {"config.json": b"[1, 2]"}, "config.json: the run config is not a JSON object"),
+    ("config-a-directory", {"config.json": None}, "config.json: cannot read run config"),
+    ("checkpoint-planted", {"checkpoint.pt": _planted_checkpoint},
+     "checkpoint.pt: not a checkpoint this trainer can resume from (Weights only load failed"),
+    ("checkpoint-garbage", {"checkpoint.pt": b"PK\x03\x04 not a zip"},
+     "checkpoint.pt: not a checkpoint this trainer can resume from"),
+    ("checkpoint-a-directory", {"checkpoint.pt": None}, "checkpoint.pt: not a checkpoint"),
+]
+
+
+@pytest.mark.parametrize("contents, needle", [c[1:] for c in RUN_DIRS], ids=[c[0] for c in RUN_DIRS])
+def test_finetune_run_directory(capsys, tmp_path, contents, needle):
+    pytest.importorskip("peft", reason="the train extra is not installed")
+    run = tmp_path / "run"
+    run.mkdir()
+    for name, content in contents.items():
+        if content is None:
+            (run / name).mkdir()
+        elif callable(content):
+            content(run / name)
+        else:
+            (run / name).write_bytes(content)
+    check_fails(capsys, tmp_path, ["finetune", "--out", run], 2, needle)
+    assert not (tmp_path / "ran").exists()  # the planted checkpoint ran nothing
 
 
 # --- artifacts load through the validated model (a colleague's fix, verified) ------------
@@ -550,6 +677,18 @@ def test_timeout_is_a_total_deadline_per_request(capsys, tmp_path, files, llm_se
     check_fails(capsys, tmp_path, score_args(files, f"{llm_server}/drip", "--timeout", "2"), 3,
                 "no complete answer within 2 s (timeout)")
     assert DRIPPED and sum(DRIPPED) <= 5, DRIPPED
+
+
+def test_the_deadline_ends_the_process(tmp_path, files, llm_server):
+    """The real process against a server that drips one byte a second: exit 3 with one
+    line, after one attempt, and the server sees the client hang up at the deadline (it
+    gets out about --timeout bytes of its DRIP_MAX_BYTES; slack for a slow machine)."""
+    before = len(DRIPPED)
+    res = knowno(*score_args(files, f"{llm_server}/drip"))  # --timeout 3
+    assert (res.returncode, res.stdout, res.stderr.count("\n")) == (3, "", 1), res.stderr
+    assert "no complete answer within 3 s (timeout) (after 1 attempt)" in res.stderr
+    time.sleep(2)  # a hang-up shows at the server's next byte
+    assert len(DRIPPED) == before + 1 and DRIPPED[-1] <= 3 + 3, DRIPPED[before:]
 
 
 def test_closed_port_is_a_backend_failure(capsys, tmp_path, files):
