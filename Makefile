@@ -9,24 +9,35 @@ export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=
 
 install: $(STAMP)
 
-# Reinstall only when the dependencies change (pip caches the llama.cpp wheel it builds).
-$(STAMP): pyproject.toml
-	test -x $(PY) || python3 -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -e '.[test,bench,train]'
+# One stamp per set of extras, each reinstalled only when the dependencies change (pip caches
+# the llama.cpp wheel it builds): the demo, records and results get the base install only, the
+# suite adds the test and training extras (tests/test_finetune.py trains), the benchmarks the
+# bench extra, and `make install` all of them.
+EXTRAS_demo :=
+EXTRAS_test := test,train
+EXTRAS_bench := bench
+EXTRAS_train := train
+EXTRAS_all := test,bench,train
+$(VENV)/.installed-%: pyproject.toml
+	test -x $(PY) || { python3 -m venv $(VENV) && $(PY) -m pip install -q --upgrade pip; }
+	$(PY) -m pip install -e '.$(if $(EXTRAS_$*),[$(EXTRAS_$*)])'
 	touch $@
 
-demo: install
+# Everything installed covers each narrower set.
+$(STAMP): $(VENV)/.installed-all
+	touch $(foreach x,demo test bench train,$(VENV)/.installed-$(x)) $@
+
+demo: $(VENV)/.installed-demo
 	$(VENV)/bin/knowno demo --out out/demo
 
-test: install
+test: $(VENV)/.installed-test
 	$(PY) -m pytest -q
 
-bench: install
+bench: $(VENV)/.installed-bench
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 # The README's results tables, from the collected records in data/records/ (a few minutes).
-results: install
+results: $(VENV)/.installed-demo
 	$(PY) docs/results/make_results.py
 
 clean:
@@ -35,7 +46,7 @@ clean:
 # Re-collect data/records/ with the default planner (about 35 minutes of both cores here):
 # calibration records at sampler seed 0, test records at seed 1 (knowno_drake/scenarios/seeds.py).
 KNOWNO := $(VENV)/bin/python -m knowno_drake.cli
-records: install
+records: $(VENV)/.installed-demo
 	for s in tabletop sorting bimanual kitchen; do \
 	  $(KNOWNO) collect --setting $$s --n 400 --seed 0 --baselines none --workers 2 \
 	    --out data/records/$$s-cal.jsonl --save-scenarios data/records/$$s-scenarios.jsonl || exit 1; done
@@ -46,5 +57,5 @@ records: install
 	  --out data/records/sorting-test.jsonl
 
 # Fine-tune the embedded model and install the adapter as the shipped default (about 80 minutes).
-finetune: install
+finetune: $(VENV)/.installed-train
 	$(VENV)/bin/knowno finetune --out out/finetune --install
