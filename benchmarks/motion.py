@@ -19,7 +19,8 @@ verification of candidates inside),
 a fixed 1 s budget, then simplification); OMPL's valid states keep SQP's 1 cm clearance
 and its motions are checked every 0.1% of the joint space's extent. Every returned path goes through the same dense
 verifier (planners.motion.verify; for two arms at <= 1 cm of either end effector's travel).
-Metrics over the verified paths: path_len (end-effector path, m; both arms' summed),
+Times are wall-clock and this process's CPU time (``_cpu_s``: what a loaded machine
+moves least; BIT*'s budget is wall-clock). Metrics over the verified paths: path_len (end-effector path, m; both arms' summed),
 duration_s (time-optimal Toppra retiming of the path; a polyline stops at each vertex), jerk (RMS joint jerk of that timed motion sampled at 100 Hz, rad/s^3) and
 clearance_min (smallest signed distance along any verified path, m).
 
@@ -276,11 +277,11 @@ def measure(scene, robots, path) -> dict | None:
 def run_problem(scene, robots, q0, q1) -> dict[str, dict]:
     out = {}
     for name, plan in CONTENDERS.items():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         path = plan(scene, robots, q0, q1)
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         m = measure(scene, robots, path) if path is not None else None
-        out[name] = {"ok": m is not None, "s": dt, **(m or {})}
+        out[name] = {"ok": m is not None, "s": dt, "cpu_s": cpu, **(m or {})}
     return out
 
 
@@ -289,13 +290,14 @@ def summary(family: str, n: int, rejected: int, results: list[dict]) -> str:
     for name in CONTENDERS:
         rs = [r[name] for r in results]
         ok = [r for r in rs if r["ok"]]
-        times = [r["s"] for r in rs]
+        times, cpu = [r["s"] for r in rs], [r["cpu_s"] for r in rs]
         pre = "" if name == "sqp" else name + "_"
 
         def mean(k):
             return np.mean([r[k] for r in ok]) if ok else float("nan")
         parts.append(f"{pre}success={len(ok) / len(rs):.3f} {pre}median_s={np.median(times):.3f} "
-                     f"{pre}p95_s={np.percentile(times, 95):.3f} {pre}path_len={mean('path_len'):.3f} "
+                     f"{pre}p95_s={np.percentile(times, 95):.3f} {pre}median_cpu_s={np.median(cpu):.3f} "
+                     f"{pre}p95_cpu_s={np.percentile(cpu, 95):.3f} {pre}path_len={mean('path_len'):.3f} "
                      f"{pre}jerk={mean('jerk'):.1f} {pre}clearance_min="
                      f"{min((r['clearance_min'] for r in ok), default=float('nan')):.4f} "
                      f"{pre}duration_s={mean('duration_s'):.3f}")

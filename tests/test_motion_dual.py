@@ -16,6 +16,7 @@ from planners.motion.dual import plan_dual, plan_handover, verify_robots
 from planners.motion.geometry import Box
 from planners.motion.ik import EETarget, solve_ik
 from planners.motion.scene import HeldObject
+from planners.motion.trajopt import TrajOptOptions
 from planners.motion.verify import dense_samples
 from station.layout import planning_scene
 
@@ -24,6 +25,7 @@ FAMILIES = ("handover", "twopicks")
 PER_FAMILY = 4  # of the frozen problems replayed here (runtime); all are counted
 PROBLEMS = [p for f in FAMILIES for p in [q for q in DATA["problems"] if q["family"] == f][:PER_FAMILY]]
 BOTH = ("iiwa_left", "iiwa_right")
+CLEARANCE = TrajOptOptions().clearance
 
 
 @pytest.fixture(scope="module")
@@ -54,6 +56,8 @@ def test_frozen_problem(scene, problem):
     assert res.success and res.reason == "ok", res.stats
     check = verify_robots(s, BOTH, res.trajectory)
     assert check.ok, check.reason
+    # Clear of everything, not touching: 5 mm at every dense sample (both ends have 1 cm).
+    assert min(s.min_distance(q) for r in BOTH for q in dense_samples(s, r, res.trajectory)[1].T) >= CLEARANCE
     assert np.allclose(res.trajectory.value(res.trajectory.end_time()).ravel(), q1, atol=1e-6)
     assert check.ee_path_length <= problem["bounds"]["path_len"]
     assert res.duration <= problem["bounds"]["duration_s"]

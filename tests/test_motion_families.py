@@ -1,6 +1,7 @@
 """Frozen benchmark problems (benchmarks/motion.py --freeze: clutter, bins, shelf; none is
-straight-line feasible): SQP solves each, the motion passes dense verification, and its
-path length and Toppra duration stay within the recorded bounds."""
+straight-line feasible): SQP solves each, the motion passes dense verification and keeps
+5 mm from everything, and its path length and Toppra duration stay within the recorded
+bounds."""
 import json
 from collections import Counter
 from pathlib import Path
@@ -11,7 +12,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from planners.motion.geometry import Box
 from planners.motion.timing import retime
-from planners.motion.trajopt import default_vias, optimize_motion
+from planners.motion.trajopt import TrajOptOptions, default_vias, optimize_motion
 from planners.motion.verify import dense_samples, verify
 from station.layout import planning_scene
 
@@ -43,6 +44,8 @@ def test_frozen_problem(scene, problem):
     timed = retime(s, res.trajectory)
     check = verify(s, ROBOT, timed)
     assert check.ok, check.reason
+    # Clear of everything, not touching: 5 mm at every dense sample (both ends have 1 cm).
+    assert min(s.min_distance(q) for q in dense_samples(s, ROBOT, timed)[1].T) >= TrajOptOptions().clearance
     assert np.allclose(timed.value(timed.end_time()).ravel(), q1, atol=1e-6)
     assert check.ee_path_length <= problem["bounds"]["path_len"]
     assert timed.end_time() <= problem["bounds"]["duration_s"]

@@ -15,8 +15,11 @@ from calibration.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
 CONTENDERS = (("SQP", ""), ("RRTConnect+simplify", "ompl_rrtc_"), ("BIT*", "ompl_bitstar_"))
-COLUMNS = ("success", "median_s", "p95_s", "path_len", "jerk", "duration_s", "clearance_min")
-MEDIAN_AIM_S = {"handover": 0.6, "twopicks": 0.6}  # the 14-DoF families; 0.3 s for one arm
+COLUMNS = ("success", "median_s", "p95_s", "median_cpu_s", "p95_cpu_s", "path_len", "jerk", "duration_s",
+           "clearance_min")
+MEDIAN_AIM_S = {"handover": 0.4, "twopicks": 0.4}  # the 14-DoF families; 0.15 s for one arm
+P95_AIM_S = 1.0
+CLEARANCE_AIM = 0.005  # m
 
 
 def parse(text: str, path: Path, name: str = "motion") -> tuple[str, dict[str, dict[str, float]]]:
@@ -38,12 +41,15 @@ def aims(family: str, r: dict[str, float]) -> str:
     def check(ok: bool, text: str) -> str:
         return f"{text} ({'met' if ok else 'missed'})"
     shorter = 1 - r["path_len"] / r["ompl_rrtc_path_len"]
-    aim_s = MEDIAN_AIM_S.get(family, 0.3)
+    aim_s = MEDIAN_AIM_S.get(family, 0.15)
     return f"{family}: " + "; ".join((
         check(r["success"] >= 0.98, f"success {r['success']:.2f} >= 0.98"),
-        check(r["median_s"] <= aim_s, f"median {r['median_s']:.2f} s <= {aim_s} s"),
+        check(r["median_s"] <= aim_s, f"median {r['median_s']:.2f} s (CPU {r['median_cpu_s']:.2f} s) <= {aim_s} s"),
+        check(r["p95_s"] <= P95_AIM_S, f"p95 {r['p95_s']:.2f} s (CPU {r['p95_cpu_s']:.2f} s) <= {P95_AIM_S} s"),
+        check(r["clearance_min"] >= CLEARANCE_AIM,
+              f"clearance_min {1000 * r['clearance_min']:.1f} mm >= {1000 * CLEARANCE_AIM:.0f} mm"),
         check(shorter >= 0.10, f"path {100 * shorter:.0f}% shorter than RRTConnect, aim >= 10%"),
-        check(r["jerk"] < r["ompl_rrtc_jerk"], f"jerk {r['jerk']:.0f} vs RRTConnect {r['ompl_rrtc_jerk']:.0f}")))
+        check(r["jerk"] <= r["ompl_rrtc_jerk"], f"jerk {r['jerk']:.0f} vs RRTConnect {r['ompl_rrtc_jerk']:.0f}")))
 
 
 def table(header: str, rows: dict[str, dict[str, float]]) -> str:
@@ -52,7 +58,7 @@ def table(header: str, rows: dict[str, dict[str, float]]) -> str:
     for family, r in rows.items():
         for name, pre in CONTENDERS:
             out.append(f"| {family} | {r['n']:.0f} | {name} | " + " | ".join(f"{r[pre + c]:g}" for c in COLUMNS) + " |")
-    out += ["", "Aims (issue 14):", ""] + [f"- {aims(f, r)}" for f, r in rows.items()]
+    out += ["", "Aims (issue 25; wall-clock medians, CPU beside them):", ""] + [f"- {aims(f, r)}" for f, r in rows.items()]
     return "\n".join(out)
 
 

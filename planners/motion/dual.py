@@ -38,12 +38,13 @@ class DualResult:
         return self.trajectory.end_time() - self.trajectory.start_time() if self.trajectory is not None else 0.0
 
 
-def verify_robots(scene: PlanningScene, robots, traj) -> Verification:
+def verify_robots(scene: PlanningScene, robots, traj, clearance: float = 0.0) -> Verification:
     """Dense verification of a full-vector ``traj`` at <= 1 cm of travel of every robot's end
-    effector: :func:`verify` sampled along each robot in turn; EE path lengths add up."""
+    effector: :func:`verify` (with ``clearance``) sampled along each robot in turn; EE path
+    lengths add up."""
     checks = []
     for robot in robots:
-        checks.append(verify(scene, robot, traj))
+        checks.append(verify(scene, robot, traj, clearance=clearance))
         if not checks[-1].ok:
             return checks[-1]
     return Verification(True, "ok", sum(c.samples for c in checks), sum(c.ee_path_length for c in checks),
@@ -76,7 +77,7 @@ def optimize_dual(scene: PlanningScene, q0: np.ndarray, q1: np.ndarray, robots=N
     robots = tuple(robots or (r.name for r in scene.robots))
     return optimize_goals(scene, q0, {r: q1 for r in robots}, q_goal_guess=q1,
                           via=lambda: _vias(scene, robots, q0, q1), opts=opts, via_first=scene.held is not None,
-                          check=lambda traj: verify_robots(scene, robots, traj))
+                          check=lambda traj: verify_robots(scene, robots, traj, opts.clearance))
 
 
 def _check_robots(scene: PlanningScene, robots) -> None:

@@ -3,6 +3,7 @@ B-spline, solved by SNOPT) with a relaxed warm start and several initialisations
 from __future__ import annotations
 
 import itertools
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,23 +17,26 @@ from planners.motion.scene import PlanningScene
 from planners.motion.verify import Verification, verify
 
 _SOLVER = SnoptSolver()
-FEASIBILITY_TOL = 1e-5  # on every constraint of an iterate stopped by the iteration cap
+FEASIBILITY_TOL = 1e-4  # on every constraint of an iterate stopped by the iteration cap (SNOPT's own)
 RELAXED_ITERATIONS = 300  # SNOPT's cap on the relaxed solve (no collision constraints: cheap iterations)
 
 
 @dataclass(frozen=True)
 class TrajOptOptions:
-    """Knobs of one optimization: control points, collision samples, clearance (m) and SNOPT's
-    major-iteration cap per solve."""
+    """Knobs of one optimization: control points, collision samples, the constraints' margin
+    (m), the clearance (m) a verified motion keeps everywhere and SNOPT's major-iteration
+    cap per solve."""
 
     num_control_points: int = 10
     collision_samples: int = 20
     margin: float = 0.01
     influence: float = 0.03
+    clearance: float = 0.005
     duration: tuple[float, float] = (0.2, 10.0)
     duration_weight: float = 1.0
     path_length_weight: float = 1.0
     major_iterations: int = 40
+    refine_rounds: int = 2
 
 
 @dataclass
@@ -46,9 +50,11 @@ class MotionResult:
     stats: dict = field(default_factory=dict)
 
 
-def _problem(scene, goals: dict, q0, opts, *, collision: bool, guess):
+def _problem(scene, goals: dict, q0, opts, *, collision: bool, guess, extra_samples=()):
     """The optimization moving the robots of ``goals`` (each to an :class:`EETarget` or to its
-    block of a full position vector); the other robots stay at ``q0``."""
+    block of a full position vector); the other robots stay at ``q0``. The collision
+    constraints sit at ``opts.collision_samples`` evenly spaced and at ``extra_samples``
+    (normalized times)."""
     n = scene.plant.num_positions()
     kto = KinematicTrajectoryOptimization(n, opts.num_control_points, spline_order=4)
     prog = kto.get_mutable_prog()
@@ -79,7 +85,7 @@ def _problem(scene, goals: dict, q0, opts, *, collision: bool, guess):
         kto.AddPathPositionConstraint(end_lo, end_hi, 1.0)
     if collision:
         con = MinimumDistanceLowerBoundConstraint(scene.plant, opts.margin, ctx, None, opts.influence)
-        for s in np.linspace(0, 1, opts.collision_samples)[1:-1]:
+        for s in np.union1d(np.linspace(0, 1, opts.collision_samples)[1:-1], extra_samples):
             kto.AddPathPositionConstraint(con, s)
     kto.SetInitialGuess(guess)
     return kto, prog
@@ -99,7 +105,7 @@ def _solve(prog, opts):
     SNOPT from polishing: an iterate stopped by the cap counts when it satisfies every
     constraint (SNOPT is usually feasible long before it is optimal)."""
     options = SolverOptions()
-    for key, value in (("Major optimality tolerance", 1e-3), ("Major feasibility tolerance", 1e-6),
+    for key, value in (("Major optimality tolerance", 1e-2), ("Major feasibility tolerance", FEASIBILITY_TOL),
                        ("Major iterations limit", opts.major_iterations)):
         options.SetOption(_SOLVER.solver_id(), key, value)
     result = _SOLVER.Solve(prog, None, options)
@@ -113,7 +119,7 @@ def optimize_motion(scene: PlanningScene, robot: str, q0: np.ndarray, goal, *, q
     """Optimize a motion of ``robot`` from ``q0`` to ``goal`` (an :class:`EETarget` or a full
     position vector); other robots stay at their ``q0`` values. See :func:`optimize_goals`."""
     return optimize_goals(scene, q0, {robot: goal}, q_goal_guess=q_goal_guess, via=via, opts=opts,
-                          check=lambda traj: verify(scene, robot, traj))
+                          check=lambda traj: verify(scene, robot, traj, clearance=opts.clearance))
 
 
 def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_guess: np.ndarray, check,
@@ -131,39 +137,56 @@ def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_
     after all of them have had their first solve. With ``via_first`` the first via is
     tried before the relaxed warm start. The first verified solution wins.
     """
-    stats = {"solves": 0, "snopt_info": [], "relaxed_ok": False}
+    stats = {"solves": 0, "snopt_info": [], "relaxed_ok": False, "snopt_cpu_s": 0.0, "check_cpu_s": 0.0}
     last = "not_converged"
 
-    def solve(o, collision, guess):
-        kto, prog = _problem(scene, goals, q0, o, collision=collision, guess=guess)
+    def check_timed(traj):
+        t0 = time.process_time()
+        verdict = check(traj)
+        stats["check_cpu_s"] += time.process_time() - t0
+        return verdict
+
+    def solve(o, collision, guess, extra=()):
+        kto, prog = _problem(scene, goals, q0, o, collision=collision, guess=guess, extra_samples=extra)
+        t0 = time.process_time()
         result, feasible = _solve(prog, o)
+        stats["snopt_cpu_s"] += time.process_time() - t0
         stats["solves"] += 1
         stats["snopt_info"].append(int(result.get_solver_details().info))
         return kto, result, feasible
 
     def constrained(o, guess):
-        """The verified motion from ``guess``, or None and the iterate to continue (None: give up)."""
+        """The verified motion from ``guess``, or None and the iterate to continue (None: give up).
+        A solution that comes closer than the margin between the collision samples is
+        solved again, warm-started from itself, with samples added where it came close (at
+        most ``o.refine_rounds`` times, while there are new such points), then once with
+        twice the samples and margin."""
         nonlocal last
-        # A solution that cuts a corner between collision samples is refined once with
-        # twice the samples and clearance, warm-started from itself.
-        for stage in (o, replace(o, collision_samples=2 * o.collision_samples, margin=2 * o.margin)):
-            kto, result, feasible = solve(stage, True, guess)
+        extra, rounds = np.zeros(0), 0
+        while True:
+            stage = o if rounds <= o.refine_rounds else \
+                replace(o, collision_samples=2 * o.collision_samples, margin=2 * o.margin)
+            kto, result, feasible = solve(stage, True, guess, extra)
             guess = result_guess(kto, result)
             if not feasible:
-                return None, guess if stage is o else None
+                return None, guess if rounds == 0 else None
             traj = kto.ReconstructTrajectory(result)
-            verdict = check(traj)
+            verdict = check_timed(traj)
             if verdict.ok:
                 return MotionResult(True, "ok", traj, verdict, stats), None
             last = "verification_failed"
             stats["verification"] = verdict.reason
-        return None, None
+            if stage is not o:
+                return None, None
+            more = np.setdiff1d(close_points(scene, guess, o.margin), extra) if rounds < o.refine_rounds else ()
+            extra = np.union1d(extra, more)
+            rounds = rounds + 1 if len(more) else o.refine_rounds + 1
 
     guess = straight_guess([q0, q_goal_guess], opts)
     kto, result, feasible = solve(replace(opts, major_iterations=RELAXED_ITERATIONS), False, guess)
     if feasible:
         traj = kto.ReconstructTrajectory(result)
-        verdict = check(traj)
+        verdict = check_timed(traj)
         if verdict.ok:
             stats["relaxed_ok"] = True
             return MotionResult(True, "ok", traj, verdict, stats)
@@ -192,6 +215,19 @@ def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_
         if res is not None:
             return res
     return MotionResult(False, last, None, None, stats)
+
+
+CLOSE_GRID = 200  # normalized-time samples searched for the points closer than the margin
+
+
+def close_points(scene: PlanningScene, path, margin: float) -> np.ndarray:
+    """Normalized times of ``path`` (over the full position vector, in [0, 1]) where it
+    comes closer than ``margin`` to anything: the deepest of each run of close samples."""
+    s = np.linspace(0.0, 1.0, CLOSE_GRID)[1:-1]
+    d = np.array([scene.min_distance(path.value(si).ravel(), margin) for si in s])
+    idx = np.flatnonzero(d < margin)
+    runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1) if len(idx) else []
+    return np.array([s[r[np.argmin(d[r])]] for r in runs])
 
 
 def result_guess(kto, result) -> BsplineTrajectory:

@@ -1,5 +1,5 @@
-"""Dense verification of a joint trajectory: collisions at <= 1 cm of end-effector travel,
-joint position and velocity limits."""
+"""Dense verification of a joint trajectory: collisions (or a clearance) at <= 1 cm of
+end-effector travel, joint position and velocity limits."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -48,9 +48,11 @@ def dense_samples(scene: PlanningScene, robot: str, traj, q_fixed=None, max_step
         n = int(n * steps.max() / max_step * 1.2) + 1
 
 
-def verify(scene: PlanningScene, robot: str, traj, q_fixed=None) -> Verification:
+def verify(scene: PlanningScene, robot: str, traj, q_fixed=None, clearance: float = 0.0) -> Verification:
     """Check ``traj`` densely (over the full position vector, or over ``robot``'s joints with
-    the others at ``q_fixed``); the first violation is the reason."""
+    the others at ``q_fixed``); the first violation is the reason. With ``clearance`` (m)
+    every sample keeps that signed distance from everything, or as much as the closer of
+    its two ends has (a motion cannot be clearer than where it starts or stops)."""
     t, q, steps = dense_samples(scene, robot, traj, q_fixed)
     ee_len = float(steps.sum())
     joint_len = float(np.abs(np.diff(q, axis=1)).sum())
@@ -64,6 +66,13 @@ def verify(scene: PlanningScene, robot: str, traj, q_fixed=None) -> Verification
             scene.velocity_limit[scene.slice(robot)]
         if np.any(np.abs(v) > vmax[:, None] * 1.01 + tol):
             return Verification(False, "joint velocity limit", len(t), ee_len, joint_len)
+    if clearance > 0.0:
+        need = min(clearance, *(scene.min_distance(q[:, i], clearance) for i in (0, -1)))
+        for i in range(len(t)):
+            if (d := scene.min_distance(q[:, i], clearance)) < need:
+                return Verification(False, f"clearance {d:.4f} m < {need:.4f} m at t={t[i]:.3f}s", len(t),
+                                    ee_len, joint_len)
+        return Verification(True, "ok", len(t), ee_len, joint_len)
     for i in range(len(t)):
         if scene.in_collision(q[:, i]):
             pairs = scene.colliding_pairs(q[:, i])
