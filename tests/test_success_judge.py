@@ -14,7 +14,7 @@ from conftest import judge
 from station.layout import station
 from station.objects import get_object
 from station.scenario import placements
-from knowno_drake.judge import MOVE_TOL, FinalState, ObjectState, disturbed, goal_reached, state_satisfies
+from knowno_drake.judge import FinalState, ObjectState, disturbed, goal_reached, state_satisfies
 from knowno_drake.scenarios.base import Task
 from knowno_drake.scene import station_config
 
@@ -388,8 +388,8 @@ def _done_with(neighbour_offset=(0.0, 0.0, 0.0), z_row=UP) -> FinalState:
 
 @pytest.mark.parametrize("offset, z_row, ok", [
     ((0.0, 0.0, 0.0), UP, True),
-    ((MOVE_TOL - 0.001, 0.0, 0.0), UP, True),       # just inside the tolerance
-    ((MOVE_TOL + 0.001, 0.0, 0.0), UP, False),      # pushed just over a centimetre
+    ((0.0095, 0.0, 0.0), UP, True),                 # just inside the 1 cm promised
+    ((0.0105, 0.0, 0.0), UP, False),                # pushed just over it
     ((0.0, -0.008, 0.008), UP, False),              # 1.13 cm diagonally, up and aside
     ((0.0, 0.0, 0.0), ON_SIDE, False),             # knocked over where it stood
 ])
