@@ -54,7 +54,7 @@ KNOWNO := $(VENV)/bin/python -m knowno_drake.cli
 records: $(VENV)/.installed-demo
 	for s in tabletop sorting bimanual kitchen; do \
 	  $(KNOWNO) collect --setting $$s --n 400 --seed 0 --baselines none --workers 2 \
-	    --out data/records/$$s-cal.jsonl --save-scenarios data/records/$$s-scenarios.jsonl || exit 1; done
+	    --out data/records/$$s-cal.jsonl --save-tasks data/records/$$s-scenarios.jsonl || exit 1; done
 	for s in tabletop bimanual kitchen; do \
 	  $(KNOWNO) collect --setting $$s --n 200 --seed 1 --baselines prompt,binary --workers 2 \
 	    --out data/records/$$s-test.jsonl || exit 1; done

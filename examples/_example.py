@@ -8,14 +8,15 @@ from station.builder import Station, build_station
 from station.scenario import default_station_config, load_station_config
 from station.simulate import simulate
 from station.viewer import new_meshcat
+from knowno_drake.commands.args import add_renamed
 
 
 def parse_args(station: str, doc: str, duration: float = 3.0) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=doc,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scenario", metavar="FILE", nargs="+",
-                        help="station config YAML, then overlays (default: the station's "
-                        f"default config over station/scenarios/{station}.yaml)")
+    add_renamed(parser, "--station-config", "--scenario", metavar="FILE", nargs="+",
+                help="station config YAML, then overlays (default: the station's "
+                f"default config over station/scenarios/{station}.yaml)")
     parser.add_argument("--duration", type=float, default=duration, metavar="T",
                         help=f"simulated seconds (default {duration:g})")
     parser.add_argument("--html", default=f"out/{station}.html", metavar="OUT",
@@ -24,9 +25,9 @@ def parse_args(station: str, doc: str, duration: float = 3.0) -> argparse.Namesp
 
 
 def build(station: str, args: argparse.Namespace, **updates) -> Station:
-    """The station of ``args.scenario`` (or the default config, with ``updates``) shown in
+    """The station of ``args.station_config`` (or the default config, with ``updates``) shown in
     a new Meshcat, whose URL is printed."""
-    config = load_station_config(*args.scenario) if args.scenario else \
+    config = load_station_config(*args.station_config) if args.station_config else \
         default_station_config(station).model_copy(update=updates)
     meshcat = new_meshcat()
     print(f"meshcat: {meshcat.web_url()}")

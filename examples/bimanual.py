@@ -2,7 +2,7 @@
 green block in the bins" (each arm takes one block to its own bin, past a bottle standing
 between them) and streams both arms' phases to their position ports at the same time.
 
-Run: python examples/bimanual.py [--duration T] [--scenario CONFIG.yaml ...]
+Run: python examples/bimanual.py [--duration T] [--station-config CONFIG.yaml ...]
 """
 from _example import build, parse_args, run
 from pydrake.common.value import AbstractValue

@@ -2,7 +2,7 @@
 as examples/kitchen_scenario.yaml), simulate it idle in Meshcat and print what the planner
 would observe.
 
-Run: python examples/kitchen.py [--duration T] [--scenario examples/kitchen_scenario.yaml]
+Run: python examples/kitchen.py [--duration T] [--station-config examples/kitchen_scenario.yaml]
 """
 from _example import build, parse_args, run
 

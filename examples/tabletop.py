@@ -1,7 +1,7 @@
 """Tabletop (UR5 + suction): build the station from its scenario YAML, simulate it idle in
 Meshcat, then compare what the camera perceives with the plant's ground truth.
 
-Run: python examples/tabletop.py [--duration T] [--scenario CONFIG.yaml ...]
+Run: python examples/tabletop.py [--duration T] [--station-config CONFIG.yaml ...]
 """
 import numpy as np
 from _example import build, parse_args, run

@@ -134,7 +134,7 @@ def test_collect_cli_with_the_real_llm_then_nothing_to_redo(tmp_path, capsys):
     (scenario,) = [s for s in sample("kitchen", 40, 2) if s.category == "single_label"][:1]
     scenarios, out = tmp_path / "one.yaml", tmp_path / "rec.jsonl"
     write_tasks(scenarios, [scenario])
-    args = ["collect", "--setting", "kitchen", "--scenarios", str(scenarios), "--baselines", "none",
+    args = ["collect", "--setting", "kitchen", "--tasks", str(scenarios), "--baselines", "none",
             "--options-mode", "generate", "--executor", "serial", "--out", str(out)]
     assert main(args) == 0
     (record,) = load_records(out)
@@ -176,7 +176,7 @@ def test_update_adds_actions_and_executions_without_the_llm(tmp_path, capsys):
             s.pop("executes", None)
     path = tmp_path / "rec.jsonl"
     path.write_text("".join(json.dumps(r) + "\n" for r in shipped))
-    base = ["collect", "--setting", "bimanual", "--scenarios",
+    base = ["collect", "--setting", "bimanual", "--tasks",
             str(ROOT / "data/records/bimanual-test-scenarios.jsonl"), "--update", str(path),
             "--executor", "serial"]
     assert main(base) == 0
@@ -192,7 +192,7 @@ def test_update_adds_actions_and_executions_without_the_llm(tmp_path, capsys):
     assert len((tmp_path / "rec.executions.jsonl").read_text().splitlines()) == sum(
         len(r.steps[0].true) for r in executed)
     before = path.read_bytes()
-    wrong = base[:3] + ["--scenarios", str(ROOT / "data/records/bimanual-scenarios.jsonl")] + base[5:]
+    wrong = base[:3] + ["--tasks", str(ROOT / "data/records/bimanual-scenarios.jsonl")] + base[5:]
     capsys.readouterr()
     assert main(wrong) == 2 and path.read_bytes() == before
     assert "has no scenario in the scenarios file" in capsys.readouterr().err

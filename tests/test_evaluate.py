@@ -155,7 +155,7 @@ def test_physics_for_every_method_from_the_records_own_options(tmp_path, capsys)
 
     def run(out):
         assert main(["evaluate", "--setting", "bimanual", "--records", str(RECORDS / "bimanual-cal.jsonl"),
-                     "--test-records", str(test), "--scenarios", str(RECORDS / "bimanual-test-scenarios.jsonl"),
+                     "--test-records", str(test), "--tasks", str(RECORDS / "bimanual-test-scenarios.jsonl"),
                      "--epsilon", "0.15", "--methods", ",".join(methods), "--executor", "serial",
                      "--cache", str(cache), "--out", str(out)]) == 0, capsys.readouterr().err
         return json.loads((out / "summary.json").read_text())

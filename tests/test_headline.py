@@ -174,3 +174,25 @@ def test_atomic_write_failing_half_way_leaves_the_old_file_or_none(tmp_path, how
         assert "File too large" in err and others == set(), (err, others)
     else:  # a kill leaves only a hidden temporary file beside it, never a partial target
         assert all(n.startswith(".out.jsonl.") and n.endswith(".tmp") for n in others), others
+
+
+@pytest.mark.parametrize("old, new", [
+    (["collect", "--setting", "kitchen", "--scenarios", "{EX}"], "--tasks"),
+    (["collect", "--setting", "kitchen", "--n", "1", "--save-scenarios", "{EX}"], "--save-tasks"),
+    (["run", "--station", "kitchen", "--scenario", "{EX}"], "--tasks"),
+    (["sim", "--station", "tabletop", "--scenario", "{EX}"], "--station-config"),
+])
+def test_the_former_flag_spellings_still_read_and_warn(old, new, tmp_path, capsys):
+    """Each renamed option's old spelling reads the same value and says what to use now;
+    the command then stops at the same check it would under the new spelling (an output
+    that would overwrite the given file)."""
+    from knowno_drake.cli import main
+
+    given = tmp_path / "given.jsonl"
+    given.write_text("")
+    argv = [a.replace("{EX}", str(given)) for a in old]
+    out = {"sim": ["--html", str(given)]}.get(argv[0], ["--out", str(given)])
+    assert main(argv + out) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == f"knowno {argv[0]}: warning: {old[-2]} is deprecated; use {new}"
+    assert len(err) == 2 and err[1].startswith(f"knowno {argv[0]}: error: "), err

@@ -251,7 +251,7 @@ def test_collected_records_carry_provenance_code_version_and_sampler_seed(tmp_pa
     assert max(len(r.steps) for r in recs) > 1  # a multi-step record has one provenance
     scenarios, listed = tmp_path / "s.jsonl", tmp_path / "listed.jsonl"
     write_tasks(scenarios, sample("sorting", 1, 5))
-    assert cli_collect(monkeypatch, listed, label, "--scenarios", str(scenarios)) == 0
+    assert cli_collect(monkeypatch, listed, label, "--tasks", str(scenarios)) == 0
     assert load_records(listed)[0].meta["sampler_seed"] is None
 
 

@@ -16,7 +16,7 @@ def test_sim_writes_html_and_prints_realtime_factor(tmp_path, capsys):
 def test_sim_rejects_a_scenario_for_another_station(tmp_path, capsys):
     f = tmp_path / "k.yaml"
     f.write_text("station: kitchen\n")
-    code = main(["sim", "--station", "tabletop", "--scenario", str(f), "--duration", "0.1",
+    code = main(["sim", "--station", "tabletop", "--station-config", str(f), "--duration", "0.1",
                  "--html", str(tmp_path / "x.html")])
     assert code == 2 and "station" in capsys.readouterr().err
     assert not (tmp_path / "x.html").exists()
@@ -39,7 +39,7 @@ def test_sim_rejects_a_scenario_for_another_station(tmp_path, capsys):
 def test_sim_rejects_a_bad_scenario_in_one_line(tmp_path, capsys, text, expected):
     f = tmp_path / "bad.yaml"
     f.write_text(text)
-    code = main(["sim", "--station", "tabletop", "--scenario", str(f), "--duration", "0.1",
+    code = main(["sim", "--station", "tabletop", "--station-config", str(f), "--duration", "0.1",
                  "--html", str(tmp_path / "x.html")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and f"{f}:2, {expected}" in err, err  # its line

@@ -19,15 +19,16 @@ from knowno_drake.scenarios.io import read_tasks, write_tasks
 BUILTIN_BACKENDS = ("embedded", "embedded-base")
 
 
-def add_scenario_options(p) -> None:
-    """Options shared by collect and evaluate: which scenarios, which LLM, where to run."""
+def add_task_options(p) -> None:
+    """Options shared by collect and evaluate: which tasks, which LLM, where to run."""
     p.add_argument("--setting", required=True, choices=list(SETTINGS),
-                   help="the paper's setting the scenarios belong to")
-    p.add_argument("--scenarios", metavar="FILE",
-                   help="scenario file (JSONL or YAML list, docs/design.md format); "
-                   "default: sample --n scenarios from the setting's distribution")
+                   help="the paper's setting the tasks belong to")
+    argtypes.add_renamed(p, "--tasks", "--scenarios", metavar="FILE",
+                         help="task file: the paper's scenarios (JSONL or YAML list, "
+                         "docs/design.md format); default: sample --n tasks from the setting's "
+                         "distribution")
     p.add_argument("--n", type=argtypes.scenario_count, default=100,
-                   help="scenarios to sample when no --scenarios file is given (default 100, "
+                   help="tasks to sample when no --tasks file is given (default 100, "
                    f"at most {argtypes.N_MAX:,})")
     p.add_argument("--seed", type=argtypes.seed, default=0,
                    help="seed of the scenario sampler and of the LLM calls (default 0)")
@@ -63,10 +64,10 @@ def baselines_arg(args) -> tuple[str, ...]:
     return parse_baselines(args.baselines)
 
 
-def load_scenarios(args) -> list:
-    """The scenarios ``args`` asks for: from --scenarios, else sampled with --n/--seed."""
-    if args.scenarios:
-        return read_tasks(args.scenarios, setting=args.setting)
+def load_tasks(args) -> list:
+    """The tasks ``args`` asks for: from --tasks, else sampled with --n/--seed."""
+    if args.tasks:
+        return read_tasks(args.tasks, setting=args.setting)
     get_setting(args.setting)
     check_seed(args.seed, training=False)
     return sample(args.setting, args.n, args.seed)
@@ -103,7 +104,7 @@ def lazy_progress(description: str, total: int):
 
 def sampler_seed(args) -> int | None:
     """The seed the scenarios were sampled with; None when they come from a file."""
-    return None if args.scenarios else args.seed
+    return None if args.tasks else args.seed
 
 
 def register(sub) -> None:
@@ -113,12 +114,12 @@ def register(sub) -> None:
         "from the scenario's acceptable set ('not listed' when none of the generated options is "
         "acceptable) and append one calibration record per scenario, with the baselines' fields. "
         "Rerunning with the same --out appends only the scenarios still missing.")
-    add_scenario_options(p)
+    add_task_options(p)
     p.add_argument("--out", metavar="RECORDS.jsonl",
                    help="calibration records file (appended to; created if missing); with "
                    "--update, where the updated records go (default: rewrite the --update file)")
     p.add_argument("--update", metavar="RECORDS.jsonl",
-                   help="instead of running the LLM, update these records of the --scenarios (or "
+                   help="instead of running the LLM, update these records of the --tasks (or "
                    "the sampled --n/--seed ones): each step's parsed option actions and, with "
                    "--execute, which acceptable options succeed in physics. Written once all "
                    "work is done (an interruption leaves the file as it was)")
@@ -132,9 +133,9 @@ def register(sub) -> None:
                    "are reused with the code version that simulated them, which the records' "
                    "meta.execution names; states of two code versions are an error. Delete the "
                    "file to simulate again with new code")
-    p.add_argument("--save-scenarios", metavar="FILE",
-                   help="also write the scenarios (JSONL or .yaml), e.g. to run their physics "
-                   "episodes later with 'knowno evaluate --records ... --scenarios FILE'")
+    argtypes.add_renamed(p, "--save-tasks", "--save-scenarios", metavar="FILE",
+                         help="also write the tasks (JSONL or .yaml), e.g. to run their physics "
+                         "episodes later with 'knowno evaluate --records ... --tasks FILE'")
     p.set_defaults(run=run)
 
 
@@ -146,14 +147,14 @@ def run(args) -> int:
                          field="execute")
     if not args.out:
         raise InputError("say where the records go: --out RECORDS.jsonl", field="out")
-    out = check_output(args.out, inputs={"scenarios": args.scenarios,
+    out = check_output(args.out, inputs={"tasks": args.tasks,
                                          "backend config": backend_file(args)}, append=True)
-    if args.save_scenarios:
-        check_output(args.save_scenarios, option="--save-scenarios",
-                     inputs={"scenarios": args.scenarios, "backend config": backend_file(args),
+    if args.save_tasks:
+        check_output(args.save_tasks, option="--save-tasks",
+                     inputs={"tasks": args.tasks, "backend config": backend_file(args),
                              "records (--out)": args.out})
     baselines = baselines_arg(args)
-    scenarios = load_scenarios(args)
+    scenarios = load_tasks(args)
     backend_arg(args)  # validated before any work
     executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     with lazy_progress(f"collect {args.setting}", len(scenarios)) as advance:
@@ -161,8 +162,8 @@ def run(args) -> int:
                         sampler_seed=sampler_seed(args), executor=executor, baselines=baselines,
                         options_mode=args.options_mode, formulation=args.formulation,
                         progress=advance)
-    if args.save_scenarios:
-        write_tasks(args.save_scenarios, scenarios)
+    if args.save_tasks:
+        write_tasks(args.save_tasks, scenarios)
     print(f"{added} records added, {len(scenarios) - added} already present -> {args.out}")
     return 0
 
@@ -181,7 +182,7 @@ def run_update(args) -> int:
 
     cache = cache_path(args.update) if args.cache is None else args.cache
     out = Path(args.update if args.out is None else args.out)
-    inputs = {"records (--update)": args.update, "scenarios": args.scenarios,
+    inputs = {"records (--update)": args.update, "tasks": args.tasks,
               "backend config": backend_file(args)}
     if args.out is not None:
         check_output(args.out, inputs={**inputs, "execution cache (--cache)":
@@ -190,7 +191,7 @@ def run_update(args) -> int:
         cache = check_output(cache, option="--cache", append=True,
                              inputs={**inputs, "records (--out)": args.out})
     records = load_records(args.update)
-    scenarios = {s.id: s for s in load_scenarios(args)}
+    scenarios = {s.id: s for s in load_tasks(args)}
     execute = None
     if args.execute:
         execute = (ExecutionCache(cache), make_executor(args.executor or "process", args.workers,

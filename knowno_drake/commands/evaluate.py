@@ -10,8 +10,8 @@ from calibration.records import load_records
 from calibration.registry import METHODS
 from knowno_drake.collect import collect
 from knowno_drake.commands import args as argtypes
-from knowno_drake.commands.collect import (add_scenario_options, backend_arg, backend_file,
-                                           baselines_arg, lazy_progress, load_scenarios,
+from knowno_drake.commands.collect import (add_task_options, backend_arg, backend_file,
+                                           baselines_arg, lazy_progress, load_tasks,
                                            sampler_seed)
 from knowno_drake.evaluate import evaluate
 from knowno_drake.executors import make_executor
@@ -33,10 +33,10 @@ def register(sub) -> None:
         "records' options and seeds, no LLM call; cached in DIR/executions.jsonl or --cache) "
         "and task success is physical. Resumable: a rerun with the same inputs continues "
         "where it stopped.")
-    add_scenario_options(p)
+    add_task_options(p)
     p.add_argument("--records", metavar="RECORDS.jsonl",
                    help="calibration records from 'knowno collect' (skips the LLM); with "
-                   "--scenarios too, the scenarios are used for the physics episodes")
+                   "--tasks too, the tasks are used for the physics episodes")
     p.add_argument("--test-records", metavar="RECORDS.jsonl",
                    help="test on these records (e.g. collected with another --seed, or with "
                    "more baselines' fields) instead of the rest of --records")
@@ -80,8 +80,8 @@ def _check_setting(records, setting: str) -> None:
 def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
     """(records, scenarios by id or None): from --records, else collected into DIR."""
     scenarios = None
-    if args.scenarios or not args.records:
-        scenarios = load_scenarios(args)
+    if args.tasks or not args.records:
+        scenarios = load_tasks(args)
     if args.records:
         records = load_records(args.records)
     else:
@@ -97,7 +97,7 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
     if args.no_physics:
         return records, None
     if scenarios is None:
-        raise InputError("physics episodes need the scenarios: add --scenarios FILE (those of "
+        raise InputError("physics episodes need the scenarios: add --tasks FILE (those of "
                          "the test records), or use --no-physics", field="no-physics")
     return records, {s.id: s for s in scenarios}
 
@@ -105,7 +105,7 @@ def _inputs(args, out: Path, executor, baselines: tuple[str, ...]):
 def run(args) -> int:
     methods = args.methods
     inputs = {"records": args.records, "test records": args.test_records,
-              "scenarios": args.scenarios, "backend config": backend_file(args)}
+              "tasks": args.tasks, "backend config": backend_file(args)}
     writes = WRITES + (() if args.records else ("records.jsonl",))
     if args.cache is not None:  # the cache is read and appended to; DIR's own is not written
         check_output(args.cache, option="--cache", append=True, inputs=inputs)

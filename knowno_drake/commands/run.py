@@ -30,10 +30,10 @@ def register(sub) -> None:
                    help="an action you would accept, in the setting's words (e.g. 'put the "
                    "Coke can in the left bin'); repeat for several. Needed by --interactive "
                    "simulated; otherwise only judges success")
-    p.add_argument("--scenario", metavar="FILE",
-                   help="instead of --instruction/--objects/--accept: a scenario file "
-                   "(docs/design.md format); runs its entry --id, or its only entry")
-    p.add_argument("--id", metavar="ID", help="which entry of --scenario")
+    argtypes.add_renamed(p, "--tasks", "--scenario", metavar="FILE",
+                         help="instead of --instruction/--objects/--accept: a task file "
+                         "(docs/design.md format); runs its entry --id, or its only entry")
+    p.add_argument("--id", metavar="ID", help="which entry of --tasks")
     p.add_argument("--interactive", choices=demo.INTERACTIVE, default="web",
                    help="who answers the robot's questions: a help page beside the live "
                    "Meshcat scene (default), the terminal, or the simulated person (appendix A4)")
@@ -54,17 +54,17 @@ def scene_scenario(args):
     from knowno_drake.scenarios.base import Task
     from knowno_drake.scenarios.io import check_objects, read_tasks
 
-    if args.scenario:
+    if args.tasks:
         if args.instruction or args.objects or args.accept:
-            raise InputError("give either --scenario or --instruction/--objects/--accept", field="--scenario")
-        scenarios = read_tasks(args.scenario, setting=args.station)
+            raise InputError("give either --tasks or --instruction/--objects/--accept", field="--tasks")
+        scenarios = read_tasks(args.tasks, setting=args.station)
         chosen = [s for s in scenarios if args.id in (None, s.id)]
         if len(chosen) != 1:
             raise InputError(f"has {len(chosen)} entries{f' with id {args.id!r}' if args.id else ''}; "
-                             "name one with --id", path=args.scenario, field="id")
+                             "name one with --id", path=args.tasks, field="id")
         return chosen[0]
     if not args.instruction:
-        raise InputError("needed (or --scenario FILE)", field="--instruction")
+        raise InputError("needed (or --tasks FILE)", field="--instruction")
     module = SETTINGS[args.station]
     objects = check_objects(module, args.objects or [o.name for o in default_station_config(args.station).objects],
                             {}, name="--objects")
@@ -87,5 +87,5 @@ def run(args) -> int:
     scenario = scene_scenario(args)  # bad input fails before the LLM loads
     run_and_report(args, [(scenario, args.seed)], "episode",
                    title=f"One episode of knowno run on station {args.station}.",
-                   inputs={"scenario": args.scenario})
+                   inputs={"tasks": args.tasks})
     return 0

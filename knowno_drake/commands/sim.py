@@ -15,9 +15,9 @@ def register(sub) -> None:
         "self-contained Meshcat HTML recording. Prints realtime_factor=SIM_TIME/WALL_TIME.")
     p.add_argument("--station", choices=["bimanual", "tabletop", "kitchen"], required=True,
                    help="which station to build")
-    p.add_argument("--scenario", metavar="FILE",
-                   help="scenario YAML (its 'station' must match --station); default: the "
-                   "station's default scenario")
+    argtypes.add_renamed(p, "--station-config", "--scenario", metavar="FILE",
+                         help="station config YAML (its 'station' must match --station); "
+                         "default: the station's default config")
     p.add_argument("--duration", type=argtypes.duration, default=2.0, metavar="T",
                    help=f"simulated seconds (default 2, at most {argtypes.DURATION_MAX_S:g})")
     p.add_argument("--html", metavar="OUT", required=True,
@@ -31,23 +31,23 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    check_output(args.html, option="--html", inputs={"scenario": args.scenario})
-    if args.scenario:
-        read_text(args.scenario, "scenario")  # readable UTF-8 text, or an error naming it
+    check_output(args.html, option="--html", inputs={"station config": args.station_config})
+    if args.station_config:
+        read_text(args.station_config, "station config")  # readable UTF-8 text, or an error naming it
 
     from station.builder import build_station
     from station.scenario import default_station_config, load_station_config
     from station.simulate import chunk_ends, idle_diagram, simulate
     from station.viewer import new_meshcat
 
-    if args.scenario:
-        with reading(args.scenario, "scenario"):
-            scenario = load_station_config(args.scenario)
+    if args.station_config:
+        with reading(args.station_config, "station config"):
+            scenario = load_station_config(args.station_config)
     else:
         scenario = default_station_config(args.station)
     if scenario.station != args.station:
         raise InputError(f"scenario is for station {scenario.station!r}, not {args.station!r}",
-                         path=args.scenario, field="station")
+                         path=args.station_config, field="station")
     updates = {"cameras": []} if args.no_cameras else {}
     if args.meshcat:
         updates["simulator"] = scenario.simulator.model_copy(update={"target_realtime_rate": 1.0})
