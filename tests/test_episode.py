@@ -125,6 +125,6 @@ def test_diverging_simulation_is_a_failed_episode_not_an_exception():
                "C": Action(("mango",), "left bin", "left"), "D": Action(("Coke can",), "hand-over", "left"),
                "E": None}
     mcqa, _ = fixed_mcqa(options, {"A": 0.4, "B": 0.35, "C": 0.1, "D": 0.1, "E": 0.05})
-    r = run_episode(SCENARIO, artifact=artifact(0.7), mcqa=mcqa, question=help_question, human=Diverging())
+    r = run_episode(SCENARIO, artifact=make_artifact(0.7), mcqa=mcqa, question=help_question, human=Diverging())
     assert r.finish_reason == "simulation failed: MultibodyPlant's state is not finite"
     assert r.asked and not r.task_success and not r.plans
