@@ -12,23 +12,29 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Annotated, Callable, Literal, Sequence
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 
-from calibration.errors import InputError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from calibration.errors import InputError, describe_validation
 from planners.actions import Action
 from station.builder import build_station
+from station.layout import STATIONS
+from station.objects import get_object
 from knowno_drake.executive import connect_to_station, executive_for
 from knowno_drake.journal import Journal
 from knowno_drake.judge import FinalState, snapshot
 from knowno_drake.planner_system import ExecutionStatus, PlannedAction
 from knowno_drake.provenance import code_version
+from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
 from knowno_drake.scene import station_config
 
@@ -168,21 +174,103 @@ def run_task(job: ExecTask) -> dict:
             "timings": timings, "code": code_version()}
 
 
+class _Line(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class _ObjectLine(_Line):
+    position: Vec3
+    z_row: Vec3
+    held_by: Literal["left", "right", ""] | None
+
+
+class _StateLine(_Line):
+    station: str
+    objects: dict[str, _ObjectLine]
+    finish: str
+
+    @field_validator("station")
+    @classmethod
+    def _station(cls, station):
+        if station not in STATIONS:
+            raise ValueError(f"unknown station {station!r} (known: {', '.join(STATIONS)})")
+        return station
+
+    @field_validator("objects")
+    @classmethod
+    def _known(cls, objects):
+        for name in objects:
+            get_object(name, field="objects")  # InputError naming the known ones
+        return objects
+
+    @model_validator(mode="after")
+    def _finite(self):
+        """Numbers are finite, unless the simulation failed (its poses may be NaN)."""
+        if not self.finish.startswith("simulation failed"):
+            for name, o in self.objects.items():
+                if not all(math.isfinite(v) for v in (*o.position, *o.z_row)):
+                    raise ValueError(f"object {name!r} has a non-finite pose, and the run "
+                                     f"did not fail ({self.finish!r})")
+        return self
+
+
+class _ActionLine(_Line):
+    objects: list[str] = Field(min_length=1)
+    target: str
+    arm: Literal["left", "right"] | None
+
+
+class CacheLine(_Line):
+    """One line of an execution cache: a run's identity, its actions and final state."""
+
+    key: str
+    id: str
+    seed: int
+    actions: list[_ActionLine] = Field(min_length=1)
+    state: _StateLine
+    timings: dict[str, float]
+    code: dict
+
+    @model_validator(mode="after")
+    def _moved_objects_seen(self):
+        missing = [o for a in self.actions for o in a.objects if o not in self.state.objects]
+        if missing:
+            raise ValueError(f"the state has no {missing[0]!r}, which its actions move")
+        return self
+
+
+def parse_cache_line(line: str, *, path: str, n: int) -> dict:
+    """A validated execution-cache line as its dict; InputError naming path, line and field."""
+    try:
+        row = json.loads(line)
+    except json.JSONDecodeError:
+        raise InputError("not an execution line (the file is not an execution cache)",
+                         path=path, line=n) from None
+    try:
+        CacheLine.model_validate(row)
+    except ValidationError as e:
+        field, msg = describe_validation(e)
+        raise InputError(msg, path=path, line=n, field=field) from None
+    return row
+
+
 class ExecutionCache:
-    """Final states by :attr:`ExecTask.key`, journalled in ``path`` (JSONL)."""
+    """Final states by :attr:`ExecTask.key`, journalled in ``path`` (JSONL); every line is
+    validated (:class:`CacheLine`) and a key has one state."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-
-        def parse(line: str, n: int):
-            try:
-                row = json.loads(line)
-                return row["key"], row
-            except (json.JSONDecodeError, KeyError, TypeError):
-                raise InputError("not an execution line (the file is not an execution cache)",
-                                 path=str(self.path), line=n) from None
-        self._journal = Journal(self.path, parse)
-        self.rows = dict(self._journal.entries)
+        self._journal = Journal(self.path, lambda line, n: (n, parse_cache_line(line, path=str(self.path), n=n)))
+        self.rows, self._lines = {}, {}
+        for n, row in self._journal.entries:
+            seen = self.rows.setdefault(row["key"], row)
+            self._lines.setdefault(row["key"], n)
+            if seen["state"] != row["state"]:
+                raise InputError(f"key {row['key']} has another state than on line "
+                                 f"{self._lines[row['key']]}", path=str(self.path), line=n, field="state")
 
     def run(self, tasks: Sequence[ExecTask], executor, progress=lambda n=1: None) -> None:
         """Run the tasks not yet cached (each distinct one once), journalling each at once."""
@@ -195,7 +283,14 @@ class ExecutionCache:
                 progress(1)
 
     def state(self, job: ExecTask) -> FinalState:
-        return FinalState.from_dict(self.rows[job.key]["state"])
+        """The cached final state of ``job``; InputError when it is of another station."""
+        state = FinalState.from_dict(self.rows[job.key]["state"])
+        station = get_setting(job.task.setting).STATION
+        if state.station != station:
+            raise InputError(f"the state of {job.task.id} is of station {state.station!r}, not "
+                             f"{station!r}", path=str(self.path), line=self._lines.get(job.key),
+                             field="state.station")
+        return state
 
     def code_versions(self) -> list[dict]:
         """The distinct code versions that produced the cached states."""

@@ -134,6 +134,41 @@ def backend_yaml(url: str) -> str:
     return f"kind: openai\nbase_url: {url}\nmodel: m\ntimeout_s: 3\nretries: 1\n"
 
 
+def _obj(row):
+    return row["state"]["objects"]["banana"]
+
+
+# Execution-cache lines, each one change to a good line, and what refusing them must say.
+CACHE_LINES = {
+    "CACHESTR": lambda r: _obj(r).update(position="0.1, 0.2, 0.3"),
+    "CACHENULL": lambda r: _obj(r).update(position=None),
+    "CACHEZROW": lambda r: _obj(r).update(z_row=[1.0]),
+    "CACHEPOS2": lambda r: _obj(r).update(position=[0.1, 0.2]),
+    "CACHENAN": lambda r: _obj(r).update(position=[float("nan"), 0.1, 0.0]),
+    "CACHEHELD": lambda r: _obj(r).update(held_by=5),
+    "CACHENOSTATE": lambda r: r.pop("state"),
+    "CACHENOCODE": lambda r: r.pop("code"),
+    "CACHEMOVEDGONE": lambda r: r["state"]["objects"].pop("banana"),
+    "CACHESTATION": lambda r: r["state"].update(station="moon"),
+    "CACHEUNKNOWN": lambda r: r["state"]["objects"].update(unicorn=_obj(r)),
+    "CACHEDUP": lambda r: _obj(r).update(position=[0.5, 0.1, 0.0]),  # then the good line again
+}
+CACHE_NEEDLES = {
+    "CACHESTR": ["field 'state.objects.banana.position': Input should be a valid list"],
+    "CACHENULL": ["field 'state.objects.banana.position': Input should be a valid list"],
+    "CACHEZROW": ["field 'state.objects.banana.z_row': List should have at least 3 items"],
+    "CACHEPOS2": ["field 'state.objects.banana.position': List should have at least 3 items"],
+    "CACHENAN": ["field 'state': object 'banana' has a non-finite pose, and the run did not fail"],
+    "CACHEHELD": ["field 'state.objects.banana.held_by': Input should be 'left', 'right' or ''"],
+    "CACHENOSTATE": ["field 'state': missing required field"],
+    "CACHENOCODE": ["field 'code': missing required field"],
+    "CACHEMOVEDGONE": ["the state has no 'banana', which its actions move"],
+    "CACHESTATION": ["field 'state.station': unknown station 'moon'"],
+    "CACHEUNKNOWN": ["field 'state.objects': unknown object 'unicorn'"],
+    "CACHEDUP": ["cachedup.jsonl:2, field 'state': key", "has another state than on line 1"],
+}
+
+
 @pytest.fixture()
 def files(tmp_path):
     """Input files by name, written once per test (``{NAME}`` in a case's arguments)."""
@@ -163,6 +198,11 @@ def files(tmp_path):
         item = scen[0].to_dict()
         f[name] = json.dumps({**item, "meta": {**item.get("meta", {}),
                                                "positions": {scen[0].objects[0]: xy}}}) + "\n"
+    good = json.loads((RECORDS / "bimanual-cal.executions.jsonl").read_text().splitlines()[0])
+    for name, change in CACHE_LINES.items():  # execution-cache lines, bad
+        row = json.loads(json.dumps(good))
+        change(row)
+        f[name] = json.dumps(row) + "\n" + (json.dumps(good) + "\n" if name == "CACHEDUP" else "")
     block = "station: tabletop\nobjects:\n- name: red block\n"
     f.update({  # station configs for sim --station-config, bad
         "SIMNAN": block + "  position: [.nan, .nan]\n",
@@ -548,6 +588,19 @@ CASES = [
      ["simpkg.yaml:6, field 'drake.directives.0.add_model.file': package 'drake_models' is not this "
       "project's (package://knowno_drake/...); Drake would download it"]),
 ]
+
+
+def _cache_case(name: str, needles: list[str]) -> tuple:
+    """collect --update --execute given a bad execution cache: refused before any run."""
+    return (f"collect-update-{name.lower()}", ["collect", "--setting", "kitchen", "--tasks", "{S}",
+                                               "--update", "{R}", "--execute", "--cache", f"{{{name}}}",
+                                               "--out", "{OUT}"], 2, [f"{name.lower()}.jsonl:", *needles])
+
+
+CASES += [_cache_case(name, needles) for name, needles in CACHE_NEEDLES.items()]
+CASES.append(("evaluate-cache-nan", ["evaluate", "--setting", "bimanual", "--records", "{R}",
+                                     "--calibrate-on", "100", "--epsilon", "0.2", "--cache", "{CACHENAN}",
+                                     "--out", "{OUTDIR}"], 2, ["cachenan.jsonl:1", "non-finite pose"]))
 
 
 def _cases(unwritable: bool):

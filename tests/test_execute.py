@@ -87,3 +87,21 @@ def test_a_can_grasped_from_the_side_is_put_down_upright(monkeypatch):
     assert state.completed, state.finish
     assert judge.state_satisfies(state, {"object": "Coke can", "target": "front of table", "arm": "left"})
     assert not judge.state_satisfies(state, {"object": "Coke can", "target": "left bin"})
+
+
+def test_a_cached_state_of_another_station_is_refused(tmp_path):
+    """A valid cache line whose state is of another station than its task's is an error
+    naming the file, the line and the field, never a state judged in the wrong station."""
+    from calibration.errors import InputError
+
+    job = ExecTask(SCENARIO, (TO_BIN,), 0)
+    objects = {o: {"position": [0.4, 0.0, 0.05], "z_row": [0.0, 0.0, 1.0], "held_by": None}
+               for o in SCENARIO.objects}
+    row = {"key": job.key, "id": SCENARIO.id, "seed": 0, "actions": [TO_BIN.to_dict()],
+           "state": {"station": "tabletop", "objects": objects, "finish": "all steps done"},
+           "timings": {}, "code": {}}
+    path = tmp_path / "c.jsonl"
+    path.write_text(json.dumps(row) + "\n")
+    with pytest.raises(InputError, match=r"c.jsonl:1, field 'state.station': the state of .* is of "
+                                         r"station 'tabletop', not 'bimanual'"):
+        ExecutionCache(path).state(job)

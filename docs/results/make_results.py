@@ -358,14 +358,14 @@ def failure_kind(finish: str) -> str:
 def execution_outcomes(setting: str) -> str:
     """How the runs behind the calibration records' ``executes`` ended, and how many of the
     finished ones reached their goal (the cache's final states judged again)."""
+    from knowno_drake.execute import ExecutionCache
     from knowno_drake.judge import FinalState, goal_reached
     from knowno_drake.scenarios.io import read_tasks
     from planners.actions import Action
 
     scenarios = {t.id: t for t in read_tasks(RECORDS / f"{setting}-scenarios.jsonl")}
     kinds, reached = {}, 0
-    for line in (RECORDS / f"{setting}-cal.executions.jsonl").read_text().splitlines():
-        row = json.loads(line)
+    for row in ExecutionCache(RECORDS / f"{setting}-cal.executions.jsonl").rows.values():
         state = FinalState.from_dict(row["state"])
         kind = failure_kind(state.finish)
         kinds[kind] = kinds.get(kind, 0) + 1

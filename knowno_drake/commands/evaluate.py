@@ -14,6 +14,7 @@ from knowno_drake.commands.collect import (add_task_options, backend_arg, backen
                                            baselines_arg, lazy_progress, load_tasks,
                                            sampler_seed)
 from knowno_drake.evaluate import evaluate
+from knowno_drake.execute import ExecutionCache
 from knowno_drake.executors import make_executor
 
 # What evaluate writes in its --out directory (records.jsonl only when it collects them).
@@ -109,6 +110,7 @@ def run(args) -> int:
     writes = WRITES + (() if args.records else ("records.jsonl",))
     if args.cache is not None:  # the cache is read and appended to; DIR's own is not written
         check_output(args.cache, option="--cache", append=True, inputs=inputs)
+        ExecutionCache(args.cache)  # every line validated before any work
         writes = tuple(w for w in writes if w != "executions.jsonl")
     out = check_output(args.out, directory=True, writes=writes,
                        inputs={**inputs, "execution cache (--cache)": args.cache})
