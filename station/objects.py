@@ -251,3 +251,59 @@ def object_sdf(spec: ObjectSpec, *, mass: float | None = None) -> str:
             f"<ixx>{ixx:.3e}</ixx><iyy>{iyy:.3e}</iyy><izz>{izz:.3e}</izz>"
             "<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>"
             f'{"".join(shapes)}</link></model></sdf>')
+
+
+# What each object is, for a planner that cannot know it (a 270M model does not know that
+# RedBull is caffeinated or that chips come in a bag): its kinds, properties, container and
+# where it is thrown away. The one source of these words; the knowno planner's ``scene``
+# formulation reads them through its ``facts`` input (``knowno_drake.scene_facts``).
+PROPERTIES: dict[str, tuple[str, ...]] = {
+    "bottled water": ("drink", "water", "bottle", "not sweet", "caffeine-free", "still",
+                      "recyclable"),
+    "bottled tea": ("drink", "tea", "bottle", "not sweet", "caffeinated", "still",
+                    "recyclable"),
+    "orange soda": ("drink", "soda", "can", "sweet", "caffeine-free", "fizzy", "recyclable"),
+    "RedBull": ("drink", "energy drink", "can", "sweet", "caffeinated", "fizzy",
+                "recyclable"),
+    "Coke": ("drink", "soda", "cola", "can", "sweet", "caffeinated", "fizzy", "recyclable"),
+    "Pepsi": ("drink", "soda", "cola", "can", "sweet", "caffeinated", "fizzy", "recyclable"),
+    "Sprite": ("drink", "soda", "lemon-lime", "can", "sweet", "caffeine-free", "fizzy",
+               "recyclable"),
+    "rice chips": ("food", "snack", "chips", "bag", "crisp", "salty", "mild", "landfill"),
+    "jalapeno chips": ("food", "snack", "chips", "bag", "crisp", "salty", "spicy",
+                       "landfill"),
+    "kettle chips": ("food", "snack", "chips", "bag", "crisp", "salty", "mild", "landfill"),
+    "multigrain chips": ("food", "snack", "chips", "bag", "crisp", "salty", "whole-grain",
+                         "mild", "landfill"),
+    "apple": ("food", "fruit", "healthy", "sweet", "crisp", "compostable"),
+    "orange": ("food", "fruit", "citrus", "healthy", "sweet", "compostable"),
+    "energy bar": ("food", "snack", "bar", "wrapper", "filling", "landfill"),
+    "clean sponge": ("sponge", "for cleaning", "clean", "landfill"),
+    "dirty sponge": ("sponge", "for cleaning", "dirty", "used", "landfill"),
+    "metal bowl": ("bowl", "container", "metal", "stove-safe", "not microwave-safe"),
+    "plastic bowl": ("bowl", "container", "plastic", "microwave-safe", "not stove-safe"),
+    "Coke can": ("drink", "soda", "cola", "can", "sweet", "caffeinated", "red"),
+    "Sprite can": ("drink", "soda", "lemon-lime", "can", "sweet", "caffeine-free", "green"),
+    "green apple": ("food", "fruit", "green"),
+    "banana": ("food", "fruit", "yellow", "long"),
+    "mango": ("food", "fruit", "tropical", "orange"),
+    "red block": ("toy", "block", "cube", "red"),
+    "green block": ("toy", "block", "cube", "green"),
+    "yellow block": ("toy", "block", "cube", "yellow"),
+    "blue block": ("toy", "block", "cube", "blue"),
+    "red bowl": ("bowl", "container", "round", "red"),
+    "green bowl": ("bowl", "container", "round", "green"),
+    "yellow bowl": ("bowl", "container", "round", "yellow"),
+    "blue bowl": ("bowl", "container", "round", "blue"),
+    "pink plushie": ("toy", "plushie", "soft", "pink"),
+    "yellow plushie": ("toy", "plushie", "soft", "yellow"),
+    "purple plushie": ("toy", "plushie", "soft", "purple"),
+}
+assert set(PROPERTIES) <= set(_BY_NAME), set(PROPERTIES) - set(_BY_NAME)
+
+
+def properties(name: str) -> tuple[str, ...]:
+    """The words :data:`PROPERTIES` gives ``name`` (none for the toy food: in sorting the
+    person's preferences decide, not what the item is)."""
+    get_object(name)
+    return PROPERTIES.get(name, ())

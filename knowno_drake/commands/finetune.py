@@ -46,8 +46,17 @@ def register(sub) -> None:
                    default=None,
                    help="stop training after this many minutes and export the adapter as it "
                    "is (rerun without it to finish; 0 exports the last checkpoint)")
+    p.add_argument("--formulation", choices=("options", "scene"), default=d.formulation,
+                   help="options: the shipped planner's prompts; scene: planners.llm.scene's "
+                   "(its own adapter, knowno-gemma3-270m-scene.lora.gguf)")
+    p.add_argument("--label-smoothing", type=argtypes.number(0, 1, "at most 1"),
+                   default=d.label_smoothing,
+                   help="soft targets: 1 - s/2 for acceptable candidates, s/2 for the rest")
+    p.add_argument("--init-adapter", default=None,
+                   help="start from this GGUF adapter (same rank) instead of a fresh LoRA")
     p.add_argument("--install", action="store_true",
-                   help="copy the adapter and its card into the package as the shipped default")
+                   help="copy the adapter and its card into the package: the shipped default "
+                   "(options), or the scene formulation's adapter (scene)")
     p.set_defaults(run=run)
 
 
@@ -64,13 +73,22 @@ def run(args) -> int:
     from knowno_drake.progress import progress_bar
     from knowno_drake.provenance import code_version
     from knowno_drake.scenarios.seeds import check_seed
-    from planners.llm.backends import SHIPPED_ADAPTER, model_sha256, packaged_model_path
+    from planners.llm.backends import (SCENE_ADAPTER, SHIPPED_ADAPTER, adapter_card,
+                                       model_sha256, packaged_model_path)
 
     check_seed(args.seed, training=True)
+    if args.init_adapter and not Path(args.init_adapter).is_file():
+        raise InputError(f"no adapter file {args.init_adapter}", field="init-adapter")
     model_path = packaged_model_path()
     config = TrainConfig(n_per_setting=args.n_per_setting, epochs=args.epochs, seed=args.seed,
                          lr=args.lr, rank=args.rank, threads=args.threads,
-                         model_sha256=model_sha256(model_path))
+                         model_sha256=model_sha256(model_path), formulation=args.formulation,
+                         label_smoothing=args.label_smoothing,
+                         init_adapter=str(Path(args.init_adapter).resolve())
+                         if args.init_adapter else "",
+                         init_adapter_sha256=model_sha256(args.init_adapter)
+                         if args.init_adapter else "")
+    shipped = SCENE_ADAPTER if args.formulation == "scene" else SHIPPED_ADAPTER
     run_dir = Path(args.out)
     code = code_version()  # the code that trains, before anyone commits during the run
     t0 = time.perf_counter()
@@ -84,7 +102,7 @@ def run(args) -> int:
 
         result = train(config, model_path, run_dir, progress=lambda n=1: bar["advance"](n),
                        on_start=on_start, budget_s=budget)
-    adapter = export_adapter(result["model"], config.alpha, run_dir / SHIPPED_ADAPTER.name)
+    adapter = export_adapter(result["model"], config.alpha, run_dir / shipped.name)
     losses = result["losses"]
     card = {"adapter": adapter.name, "adapter_sha256": model_sha256(adapter),
             "base_model_sha256": config.model_sha256, "config": json.loads(config.to_json()),
@@ -96,16 +114,16 @@ def run(args) -> int:
             "wall_s": round(time.perf_counter() - t0, 1),
             "s_per_example": round(result["train_s"] / max(1, result["examples"]), 3),
             "created_by": code}
-    with atomic_write(run_dir / "adapter.json") as f:
+    card_path = run_dir / adapter_card(shipped).name
+    with atomic_write(card_path) as f:
         f.write(json.dumps(card, indent=2) + "\n")
     print(f"trained {result['steps_done']} of {result['steps']} steps on "
           f"{result['decisions']} decisions: loss "
           f"{card['loss_first_25']:.3f} -> {card['loss_last_25']:.3f}; wrote {adapter}")
     if args.install:
-        for src, dst in ((adapter, SHIPPED_ADAPTER),
-                         (run_dir / "adapter.json", SHIPPED_ADAPTER.parent / "adapter.json")):
+        for src, dst in ((adapter, shipped), (card_path, adapter_card(shipped))):
             tmp = dst.with_name(dst.name + ".tmp")
             shutil.copyfile(src, tmp)
             os.replace(tmp, dst)
-        print(f"installed as the shipped adapter: {SHIPPED_ADAPTER}")
+        print(f"installed as the shipped adapter: {shipped}")
     return 0

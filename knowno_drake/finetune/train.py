@@ -48,6 +48,13 @@ class TrainConfig:
     threads: int = 1
     checkpoint_every: int = 25
     model_sha256: str = ""
+    # Which prompts: "options" (the shipped planner) or "scene" (planners.llm.scene).
+    formulation: str = "options"
+    # Soft targets: 1 - s/2 for acceptable, s/2 for the rest (0: hard targets).
+    label_smoothing: float = 0.0
+    # A GGUF adapter to start from (its sha256 beside it), empty: a fresh LoRA.
+    init_adapter: str = ""
+    init_adapter_sha256: str = ""
     extra: dict = field(default_factory=dict)
 
     def to_json(self) -> str:
@@ -149,13 +156,22 @@ class YesNoScorer:
         return [float(p) for p in probs]
 
 
-def decision_loss(scorer: YesNoScorer, decision: Decision):
+def decision_loss(scorer: YesNoScorer, decision: Decision, label_smoothing: float = 0.0):
     """Mean cross-entropy of the yes/no answers of one decision's candidates."""
     import torch
 
     logits = scorer.logits(decision)
     labels = torch.tensor([0 if t else 1 for t in decision.targets])  # index 0 is " Yes"
-    return torch.nn.functional.cross_entropy(logits, labels)
+    return torch.nn.functional.cross_entropy(logits, labels, label_smoothing=label_smoothing)
+
+
+def training_decisions(config: TrainConfig) -> list[Decision]:
+    """The decisions ``config`` trains on (its formulation's examples)."""
+    if config.formulation == "scene":
+        from knowno_drake.finetune.scene_examples import make_scene_decisions
+
+        return make_scene_decisions(list(config.settings), config.n_per_setting, config.seed)
+    return make_decisions(list(config.settings), config.n_per_setting, config.seed)
 
 
 def _lr_at(step: int, total: int, config: TrainConfig) -> float:
@@ -201,7 +217,7 @@ def train(config: TrainConfig, model_path: str, run_dir: Path,
     from peft import set_peft_model_state_dict
 
     check_run_dir(run_dir, config)
-    decisions = make_decisions(list(config.settings), config.n_per_setting, config.seed)
+    decisions = training_decisions(config)
     order = []
     for epoch in range(config.epochs):
         shuffled = list(range(len(decisions)))
@@ -211,13 +227,17 @@ def train(config: TrainConfig, model_path: str, run_dir: Path,
              for i in range(0, len(order), config.decisions_per_step)]
     t0 = time.perf_counter()
     model = with_lora(load_base(model_path, config.threads), config)
+    if config.init_adapter:
+        from knowno_drake.finetune.export import load_adapter
+
+        load_adapter(model, Path(config.init_adapter))
     load_s = time.perf_counter() - t0
     scorer = YesNoScorer(model, Tokenizer(model_path))
     optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad],
                                   lr=config.lr, weight_decay=0.0)
     ckpt, start, losses, before_s = run_dir / "checkpoint.pt", 0, [], 0.0
     if ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
+        state = torch.load(ckpt, weights_only=True)
         set_peft_model_state_dict(model, state["lora"])
         optimizer.load_state_dict(state["optimizer"])
         start, losses, before_s = state["step"], state["losses"], state.get("train_s", 0.0)
@@ -236,7 +256,8 @@ def train(config: TrainConfig, model_path: str, run_dir: Path,
         for group in optimizer.param_groups:
             group["lr"] = _lr_at(step, len(steps), config)
         optimizer.zero_grad()
-        loss = sum(decision_loss(scorer, decisions[i]) for i in steps[step]) / len(steps[step])
+        loss = sum(decision_loss(scorer, decisions[i], config.label_smoothing)
+                   for i in steps[step]) / len(steps[step])
         loss.backward()
         optimizer.step()
         losses.append(loss.item())

@@ -25,6 +25,7 @@ from planners.llm.options import (N_OPTIONS, candidate_actions, generate_options
 from planners.llm.prompting import LABELS, build_prompt, scene_text, shuffle_options
 from planners.llm.prompts import SettingConfig, load_setting, template_sha256, templates
 from planners.llm.questions import help_question
+from planners.llm.scene import SCENE, Facts, check_facts, scene_options, scene_sha256
 
 ENSEMBLE_SIZE = 20
 # The Ensemble Set's 20 prompts are drawn once with this seed, so their few-shot prefixes are
@@ -34,9 +35,10 @@ OptionsMode = Literal["generate", "grounded"]
 # How options are scored: ``options`` asks P(yes) of each option on its own (the default,
 # see planners.llm.option_scores); ``letters`` is the paper's MCQA (next-token label
 # probabilities); ``letters-cyclic`` averages each option's letter probability over the 5
-# cyclic label assignments (label-position debiasing, 5 prompts).
-FORMULATIONS = ("options", "letters", "letters-cyclic")
-Formulation = Literal["options", "letters", "letters-cyclic"]
+# cyclic label assignments (label-position debiasing, 5 prompts); ``scene`` scores every
+# grammar action with the objects' facts in the prompt (planners.llm.scene, its own adapter).
+FORMULATIONS = ("options", "letters", "letters-cyclic", SCENE)
+Formulation = Literal["options", "letters", "letters-cyclic", "scene"]
 # The baselines with their own LLM calls; rawprob and perplexity share theirs.
 BASELINES = ("ensemble", "prompt", "binary", "rawprob", "perplexity")
 
@@ -123,8 +125,9 @@ def provenance(backend: dict, setting: str, options_mode: str, formulation: str)
     """What makes a setting's scores: the model and adapter (``backend.describe()``), the
     prompt templates, the options mode and the formulation. Records carry it; artifacts
     and backends are checked against it."""
+    prompts = scene_sha256(setting) if formulation == SCENE else template_sha256(setting)
     return {"model": backend.get("model_sha256") or f"{backend.get('backend')}:{backend.get('model')}",
-            "adapter": backend.get("adapter_sha256"), "prompt_template": template_sha256(setting),
+            "adapter": backend.get("adapter_sha256"), "prompt_template": prompts,
             "options_mode": options_mode, "formulation": formulation}
 
 
@@ -146,17 +149,24 @@ def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str,
 def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instruction: str,
              places: Sequence[str] | None = None, history: Sequence[str] = (), seed: int = 0,
              options_mode: OptionsMode = "grounded", formulation: Formulation = "options",
-             baselines: Collection[str] = (), ensemble_size: int = ENSEMBLE_SIZE) -> MCQAResult:
+             baselines: Collection[str] = (), ensemble_size: int = ENSEMBLE_SIZE,
+             facts: Facts | None = None) -> MCQAResult:
     """Options, parsed actions and label scores for one decision (paper fig. A2/A3), with
-    the fields of the ``baselines`` named (see BASELINES)."""
+    the fields of the ``baselines`` named (see BASELINES). ``facts`` (object -> words)
+    are the scene formulation's knowledge of the objects, required by it alone."""
     _check_inputs(objects, instruction, options_mode, formulation)
+    if formulation == SCENE:
+        check_facts(objects, facts)
     check_baselines(baselines)
     backend = _SharedSentenceScores(backend)
     cfg = load_setting(setting)
     objects, places = list(objects), list(cfg.places if places is None else places)
     scene = scene_text(cfg, objects, instruction, history)
     p_yes: dict[str, float] = {}
-    if options_mode == "generate":
+    if formulation == SCENE:
+        texts, p_yes, scene_prompt = scene_options(backend, setting, objects, places,
+                                                   instruction, history, facts)
+    elif options_mode == "generate":
         texts = generate_options(backend, cfg, scene, seed)
     elif formulation == "options":  # the model's own ranking of the grammar's candidates
         p_yes = yes_probabilities(backend, scene, candidate_actions(
@@ -170,7 +180,11 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     # The baselines first: their sentence prompt continues the grounded options' KV cache.
     extra = _baselines(backend, cfg, scene, options, actions, set(baselines), ensemble_size,
                        objects, places)
-    if formulation == "options":
+    if formulation == SCENE:
+        scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},
+                              not_listed)
+        prompt = scene_prompt
+    elif formulation == "options":
         listed = [v for k, v in options.items() if k != not_listed]
         p_yes.update(yes_probabilities(backend, scene, [t for t in listed if t not in p_yes]))
         scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},

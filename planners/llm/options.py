@@ -82,15 +82,21 @@ def _counts(instruction: str, cfg: SettingConfig) -> set[int]:
     return said - {1} if said - {1} else {1}  # "a few" outweighs the article "a"
 
 
+def done_objects(cfg: SettingConfig, objects: Sequence[str], places: Sequence[str],
+                 history: Sequence[str]) -> list[str]:
+    """The objects the actions in ``history`` (option texts) have moved already."""
+    return [o for h in history if (a := parse_action(h, objects, places, cfg.name))
+            for o in a.objects]
+
+
 def candidate_actions(cfg: SettingConfig, instruction: str, objects: Sequence[str],
                       places: Sequence[str], history: Sequence[str] = ()) -> list[str]:
     """The setting's ``shortlist`` grammar actions most like the instruction (word overlap,
     no LLM), as canonical option texts in a fixed order. Fine-tuning and deployment both
     take their candidates from here, so the model is trained on the option mix it meets."""
-    done = [o for h in history if (a := parse_action(h, objects, places, cfg.name))
-            for o in a.objects]
     actions = {render_action(a, cfg.name): a
-               for a in enumerate_actions(cfg.name, objects, places, done)}
+               for a in enumerate_actions(cfg.name, objects, places,
+                                          done_objects(cfg, objects, places, history))}
     wanted, counts = _words(instruction, cfg.synonyms), _counts(instruction, cfg)
     phrases = _phrases(instruction, cfg.synonyms) if cfg.match_phrases else set()
 

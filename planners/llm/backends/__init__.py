@@ -9,11 +9,11 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from planners.llm.backends.base import BackendError, LLMBackend, normalise
-from planners.llm.backends.embedded import (SHIPPED_ADAPTER, EmbeddedBackend, model_sha256,
-                                            packaged_model_path)
+from planners.llm.backends.embedded import (SCENE_ADAPTER, SHIPPED_ADAPTER, EmbeddedBackend,
+                                            adapter_card, model_sha256, packaged_model_path)
 from planners.llm.backends.openai_http import OpenAIBackend
 
-__all__ = ["SHIPPED_ADAPTER", "BackendConfig", "BackendError", "EmbeddedBackend", "LLMBackend", "OpenAIBackend",
+__all__ = ["SCENE_ADAPTER", "SHIPPED_ADAPTER", "adapter_card", "BackendConfig", "BackendError", "EmbeddedBackend", "LLMBackend", "OpenAIBackend",
            "make_backend", "model_sha256", "normalise", "packaged_model_path"]
 
 

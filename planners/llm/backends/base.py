@@ -63,6 +63,12 @@ class LLMBackend(ABC):
         the prefix's evaluation between the suffixes)."""
         return [self.label_logprobs(prefix + s, labels) for s in suffixes]
 
+    def parallel_label_logprobs(self, prefix: str, suffixes: Sequence[str],
+                                labels: Sequence[str]) -> list[dict[str, float]]:
+        """Like ``suffix_label_logprobs``; backends may decode the suffixes together, as
+        parallel sequences on the prefix (numbers then depend on that batching)."""
+        return self.suffix_label_logprobs(prefix, suffixes, labels)
+
     @abstractmethod
     def generate(self, prompt: str, max_tokens: int = 64, temperature: float = 0.0,
                  stop: Sequence[str] = (), seed: int = 0) -> str:

@@ -27,6 +27,8 @@ MAX_SAVED_PREFIXES = 32
 # grid of positions and reuses cached tokens only up to a grid point: cached and uncached
 # evaluations then run the very same batches and agree exactly.
 GRID = 32
+# Sequences of the parallel context (the prefix and up to PARALLEL - 1 suffixes at once).
+PARALLEL = 64
 
 # Models still open at exit are closed while llama.cpp's bindings are alive (their own
 # __del__ would run after the bindings are torn down and print a TypeError).
@@ -60,6 +62,16 @@ def model_sha256(path: str | os.PathLike | None = None) -> str:
 
 ADAPTER_DIR = Path(__file__).resolve().parent.parent / "adapter"
 SHIPPED_ADAPTER = ADAPTER_DIR / "knowno-gemma3-270m.lora.gguf"
+# The adapter of the ``scene`` formulation (planners.llm.scene), its card beside it.
+SCENE_ADAPTER = ADAPTER_DIR / "knowno-gemma3-270m-scene.lora.gguf"
+
+
+def adapter_card(adapter: Path) -> Path:
+    """The card of a shipped adapter: ``adapter.json`` for the default, else
+    ``<name>.json`` beside it."""
+    if adapter == SHIPPED_ADAPTER:
+        return ADAPTER_DIR / "adapter.json"
+    return adapter.with_name(adapter.name.removesuffix(".lora.gguf") + ".json")
 
 
 def _log_softmax(row: np.ndarray) -> np.ndarray:
@@ -100,6 +112,7 @@ class EmbeddedBackend(LLMBackend):
         self._exact_len = 0  # leading KV tokens decoded on the grid
         self._exact_head: list[int] | None = None  # a prefix decoded by _logits, KV intact
         self.decoded_tokens = 0  # tokens actually run through the model (for benchmarks)
+        self._par = None  # the parallel context, made on first use
         _OPEN.add(self)
 
     def close(self) -> None:
@@ -249,6 +262,87 @@ class EmbeddedBackend(LLMBackend):
             logp = _log_softmax(rows[-1])
             out.append({label: float(logp[i]) for label, i in zip(labels, ids)})
         return out
+
+    def _parallel_context(self):
+        """A second context of the same model (and adapter) holding up to PARALLEL
+        sequences in one unified KV cache, made on first use."""
+        if self._par is None:
+            from llama_cpp import _internals
+
+            params = llama_cpp.llama_context_default_params()
+            params.n_ctx, params.n_batch = self._llm.n_ctx(), self._llm.n_batch
+            params.n_ubatch = self._llm.n_batch
+            params.n_seq_max, params.kv_unified = PARALLEL, True
+            params.n_threads = self._llm.context_params.n_threads
+            params.n_threads_batch = self._llm.context_params.n_threads_batch
+            ctx = _internals.LlamaContext(model=self._llm._model, params=params, verbose=False)
+            if self._llm._lora_adapter is not None:
+                adapters = (llama_cpp.llama_adapter_lora_p_ctypes * 1)(self._llm._lora_adapter)
+                scales = (ctypes.c_float * 1)(self._llm.lora_scale)
+                if llama_cpp.llama_set_adapters_lora(ctx.ctx, adapters, 1, scales):
+                    raise BackendError("cannot set the LoRA adapter on the parallel context",
+                                       field="adapter_path")
+            self._par = (ctx, _internals.LlamaBatch(n_tokens=self._llm.n_batch, embd=0,
+                                                    n_seq_max=PARALLEL, verbose=False))
+        return self._par
+
+    def parallel_label_logprobs(self, prefix: str, suffixes: Sequence[str],
+                                labels: Sequence[str]) -> list[dict[str, float]]:
+        """The prefix is decoded once (sequence 0) and copied to up to PARALLEL - 1
+        sequences; the suffixes then go through the model together, as many per batch as
+        fit ``n_batch`` tokens, each attending to the prefix and itself only. Deterministic
+        for the same prefix and suffixes (the batches are fixed by them)."""
+        ids, head = self._label_tokens(labels), self.tokenize(prefix)
+        tails = []
+        for suffix in suffixes:
+            tokens = self.tokenize(prefix + suffix)
+            if tokens[: len(head)] != head or len(tokens) == len(head):
+                raise BackendError(f"suffix {suffix!r} does not tokenize apart from its "
+                                   "prefix", field="suffixes")
+            tails.append(tokens[len(head):])
+        if len(head) + sum(map(len, tails)) > self._llm.n_ctx():
+            raise BackendError("prefix and suffixes exceed the context; raise n_ctx",
+                               field="n_ctx")
+        ctx, batch = self._parallel_context()
+        ctx.kv_cache_clear()
+        for lo in range(0, len(head), self._llm.n_batch):
+            self._decode_seq(ctx, batch, [(head[lo: lo + self._llm.n_batch], lo, 0)])
+        out: list[dict[str, float] | None] = [None] * len(tails)
+        group: list[int] = []
+        for i in range(len(tails) + 1):
+            full = i == len(tails) or len(group) == PARALLEL - 1 or (
+                sum(len(tails[j]) for j in group) + len(tails[i]) > self._llm.n_batch)
+            if full and group:
+                for k, j in enumerate(group, start=1):
+                    ctx.kv_cache_seq_rm(k, -1, -1)
+                    ctx.kv_cache_seq_cp(0, k, 0, len(head))
+                rows = self._decode_seq(ctx, batch, [(tails[j], len(head), k)
+                                                     for k, j in enumerate(group, start=1)])
+                for j, row in zip(group, rows):
+                    logp = _log_softmax(row)
+                    out[j] = {label: float(logp[t]) for label, t in zip(labels, ids)}
+                group = []
+            if i < len(tails):
+                group.append(i)
+        return out
+
+    def _decode_seq(self, ctx, batch, parts: list[tuple[list[int], int, int]]) -> list:
+        """Decode (tokens, first position, sequence id) parts in one batch; the logit row
+        after each part's last token."""
+        b = batch.batch
+        n, lasts = 0, []
+        for tokens, pos, seq in parts:
+            for j, tok in enumerate(tokens):
+                b.token[n], b.pos[n] = tok, pos + j
+                b.seq_id[n][0], b.n_seq_id[n] = seq, 1
+                b.logits[n] = j == len(tokens) - 1
+                n += 1
+            lasts.append(n - 1)
+        b.n_tokens = n
+        ctx.decode(batch)
+        self.decoded_tokens += n
+        return [np.ctypeslib.as_array(ctx.get_logits_ith(i), shape=(self._n_vocab,)).copy()
+                for i in lasts]
 
     def continuation_logprob(self, prompt: str, text: str) -> list[float]:
         head, tail = self.tokenize(prompt), self.tokenize(text, bos=False)
