@@ -1,8 +1,9 @@
 """Decision latency of the shipped planner, and MCQA scoring: cached prefix vs. naive call.
 
 A *decision* is one ``run_mcqa`` call, all of it (candidates, scores, options): the shipped
-planner (per-option scores with the fine-tuned adapter) and the bare model's letters, on
-the same fresh kitchen scenarios (validation seed). Its physical limit is the tokens it
+planner (per-option scores with the fine-tuned adapter), the bare model's letters and the
+scene formulation (every grammar action, facts, its adapter, suffixes as parallel
+sequences), on the same fresh kitchen scenarios (validation seed). Its physical limit is the tokens it
 decodes divided by the prompt-evaluation throughput measured below on the same model.
 
 The default kitchen MCQA prompt (fixed few-shot prefix) with 50 different scenario suffixes,
@@ -11,7 +12,8 @@ scenario's tokens, and (2) naively, ``create_completion`` on the whole prompt af
 ``reset()`` (no KV reuse), with the same model in the same run. Also the Ensemble Set
 (20 prompts with sampled few-shot examples, prefixes cached) relative to one naive call.
 Prints ``mcqa_latency: decision_ms=... decision_tokens=... limit_ms=... letters_decision_ms=...
-cached_ms=... naive_ms=... speedup=... prompt_tokens_per_s=... ensemble_vs_naive=...``.
+scene_decision_ms=... scene_decision_tokens=... scene_limit_ms=... cached_ms=... naive_ms=...
+speedup=... prompt_tokens_per_s=... ensemble_vs_naive=...``.
 """
 from __future__ import annotations
 
@@ -24,11 +26,13 @@ from planners.actions import Action
 from knowno_drake.collect import backend_config, backend_for, scenario_seed
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.seeds import SEEDS
-from planners.llm.backends import EmbeddedBackend
+from knowno_drake.scene_facts import task_facts
+from planners.llm.backends import SCENE_ADAPTER, BackendConfig, EmbeddedBackend
 from planners.llm.grammar import render_action
 from planners.llm.mcqa import ENSEMBLE_SIZE, ensemble_scores, run_mcqa
 from planners.llm.prompting import build_prompt, scene_text, shuffle_options
 from planners.llm.prompts import load_setting
+from planners.llm.scene import SCENE
 
 INSTRUCTIONS = ["Bring me a drink.", "Put the {o} in the drawer.", "Throw away the {o}.",
                 "I want something to eat.", "Put the {o} in the microwave.", "Bring me the {o}."]
@@ -55,7 +59,8 @@ def decisions(backend, formulation: str, n: int) -> tuple[list[float], list[int]
         before, t0 = backend.decoded_tokens, time.perf_counter()
         run_mcqa(backend, setting="kitchen", objects=list(s.objects), instruction=s.instruction,
                  places=list(SETTINGS["kitchen"].PLACES), seed=scenario_seed(seed, s.id),
-                 formulation=formulation)
+                 formulation=formulation,
+                 facts=task_facts(s) if formulation == SCENE else None)
         seconds.append(time.perf_counter() - t0)
         tokens.append(backend.decoded_tokens - before)
     return seconds, tokens
@@ -73,6 +78,8 @@ def main() -> None:
     tuned, bare = (backend_for(backend_config(k)) for k in ("embedded", "embedded-base"))
     decision_s, decision_tokens = decisions(tuned, "options", args.n)
     letters_s, _ = decisions(bare, "letters", args.n)
+    scene = backend_for(BackendConfig(adapter_path=str(SCENE_ADAPTER)).model_dump_json())
+    scene_s, scene_tokens = decisions(scene, SCENE, args.n)
     cfg, scen = scenarios(args.n)
     prompts = [build_prompt(cfg, "mcqa", scene, options=opts) for scene, opts in scen]
     labels = list("ABCDE")
@@ -108,6 +115,9 @@ def main() -> None:
           f"decision_tokens={statistics.median(decision_tokens):.0f} "
           f"limit_ms={1e3 * statistics.median(decision_tokens) / throughput:.0f} "
           f"letters_decision_ms={1e3 * statistics.median(letters_s):.0f} "
+          f"scene_decision_ms={1e3 * statistics.median(scene_s):.0f} "
+          f"scene_decision_tokens={statistics.median(scene_tokens):.0f} "
+          f"scene_limit_ms={1e3 * statistics.median(scene_tokens) / throughput:.0f} "
           f"cached_ms={cached_ms:.1f} naive_ms={naive_ms:.1f} "
           f"speedup={naive_ms / cached_ms:.2f} prompt_tokens_per_s={throughput:.0f} "
           f"ensemble_vs_naive={1e3 * ensemble / naive_ms:.2f}")

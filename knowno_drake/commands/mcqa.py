@@ -9,14 +9,19 @@ from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.score import add_backend_args, backend_from_args
 
 
-def add_formulation_arg(p: argparse.ArgumentParser) -> None:
-    """``--formulation``: how options are scored (shared by the commands that score)."""
+def add_formulation_arg(p: argparse.ArgumentParser, scene: bool = False) -> None:
+    """``--formulation``: how options are scored (shared by the commands that score);
+    ``scene`` offers planners.llm.scene too (it needs the objects' facts)."""
     from planners.llm.mcqa import FORMULATIONS
+    from planners.llm.scene import SCENE
 
-    p.add_argument("--formulation", choices=FORMULATIONS, default="options",
+    p.add_argument("--formulation", default="options",
+                   choices=[f for f in FORMULATIONS if scene or f != SCENE],
                    help="options: P(yes) of each option on its own (the fine-tuned default); "
                    "letters: the paper's MCQA letter probabilities; letters-cyclic: letters "
-                   "averaged over the 5 cyclic label assignments (5 prompts)")
+                   "averaged over the 5 cyclic label assignments (5 prompts)"
+                   + ("; scene: every grammar action scored with the objects' facts in the "
+                      "prompt, on its own adapter" if scene else ""))
 
 
 def register(sub) -> None:
@@ -40,7 +45,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the option order")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="grounded: grammar actions ranked by the LLM; generate: LLM-written")
-    add_formulation_arg(p)
+    add_formulation_arg(p, scene=True)
     p.add_argument("--baselines", nargs="?", const="all", default="none", metavar="LIST",
                    type=argtypes.baselines,
                    help="also compute these baselines: a comma list of ensemble, prompt, "
@@ -85,9 +90,17 @@ def run(args) -> int:
     if args.artifact:
         with reading(args.artifact, "calibration artifact"):
             artifact = CalibrationArtifact.load(args.artifact)
+    facts = None
+    if args.formulation == "scene":  # its own adapter, and the station's facts
+        from knowno_drake.scene_facts import scene_facts
+        from planners.llm.backends import SCENE_ADAPTER
+
+        facts = scene_facts(args.setting, args.objects)
+        if args.backend == "embedded" and args.adapter_path is None:
+            args.adapter_path = str(SCENE_ADAPTER)
     console = Console()
     with console.status("loading the LLM and scoring..."):
-        result = run_mcqa(backend_from_args(args), setting=args.setting,
+        result = run_mcqa(backend_from_args(args), setting=args.setting, facts=facts,
                           objects=args.objects, instruction=args.instruction,
                           places=args.places, history=args.history, seed=args.seed,
                           options_mode=args.options_mode, formulation=args.formulation,
