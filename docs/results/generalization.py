@@ -11,9 +11,11 @@ acceptable branch, with its history):
 - top-1 (the best-scored label is acceptable; "not listed" when no option is), candidate
   recall (an acceptable action among the four options), the confident-error rate (every
   acceptable label scored < 0.05) and the expected calibration error of the top score;
-- conformal prediction at 1-eps = 0.85, delta = 0.01, calibrated on the same split by
-  leave-one-out (each scene's set uses qhat of the other N-1 scenes): success (a correct
-  singleton, or help with an acceptable option in the set), help rate and set size.
+- conformal prediction at 1-eps = 0.85, delta = 0.01, calibrated by leave-one-out on the
+  setting's scenes of every split together (each scene's set uses the qhat of the
+  setting's other scenes; a split alone is too small for delta = 0.01, which needs 29
+  calibration scenes for the loosest bound): success (a correct singleton, or help with
+  an acceptable option in the set), help rate and set size.
 
 Planners: ``shipped`` (the default: per-option scores, shipped adapter) and ``scene``
 (``planners.llm.scene`` with its adapter and the station's facts); ``scene+T`` is
@@ -23,8 +25,8 @@ Planners: ``shipped`` (the default: per-option scores, shipped adapter) and ``sc
 Rows go to ``generalization.jsonl`` (one per planner and scene; rerunning resumes, and
 two processes may append at once), the tables to ``generalization.md``:
 
-    python docs/results/generalization.py measure --planner shipped [--settings ...] [--n 50]
-    python docs/results/generalization.py report
+    python docs/results/generalization.py measure --planner shipped [--settings ...] [--n 20]
+    python docs/results/generalization.py report [--n 20]
 """
 from __future__ import annotations
 
@@ -48,6 +50,7 @@ SPLITS = ("in-distribution", "held-out phrasings", "held-out families",
           "held-out combinations")
 PLANNERS = ("shipped", "scene")
 EPSILON, DELTA, CONFIDENT = 0.15, 0.01, 0.05
+N = 20  # scenes per split and setting: what two shared cores measure in the time there was
 TEMPERATURES = tuple(round(0.5 + 0.1 * i, 1) for i in range(36))  # 0.5 .. 4.0
 
 
@@ -94,7 +97,8 @@ def _backend(planner: str):
     return backend_for(BackendConfig(kind="embedded", adapter_path=adapter).model_dump_json())
 
 
-def measure(planner: str, settings: list[str], n: int, journal: Path) -> None:
+def measure(planner: str, settings: list[str], splits: list[str], n: int,
+            journal: Path) -> None:
     import numpy as np
 
     from calibration.provenance import check_same
@@ -115,7 +119,7 @@ def measure(planner: str, settings: list[str], n: int, journal: Path) -> None:
                                                formulation),
                    expected_from=f"{journal.name} ({r['id']})", got_from="this run")
     done = {r["id"] for r in mine}
-    todo = [(split, t) for setting in settings for split in SPLITS
+    todo = [(split, t) for setting in settings for split in splits
             for t in tasks(setting, split, n) if t.id not in done]
     with progress_bar(planner, len(todo)) as advance, open(journal, "a") as out:
         for split, t in todo:
@@ -191,8 +195,9 @@ def _success(scores: dict, true: list[str], not_listed: str, qhat: float) -> tup
     return ok, d.help, len(pred)
 
 
-def conformal(group: list[dict]) -> list[tuple] | None:
-    """Leave-one-out CP outcomes (success, help, size) per row; None when too few rows."""
+def conformal(group: list[dict]) -> dict[str, tuple] | None:
+    """Leave-one-out CP outcomes (success, help, size) per row id: each row's set uses the
+    qhat of the other rows; None when they are too few for EPSILON and DELTA."""
     import numpy as np
 
     from calibration.conformal import (conditional_epsilon, conformal_quantile,
@@ -203,11 +208,9 @@ def conformal(group: list[dict]) -> list[tuple] | None:
         return None
     kappa = np.array([1.0 - max(r["scores"][y] for y in r["true"]) for r in group])
     eps_hat = conditional_epsilon(n - 1, EPSILON, DELTA)
-    out = []
-    for i, r in enumerate(group):
-        qhat = conformal_quantile(np.delete(kappa, i), eps_hat)
-        out.append(_success(r["scores"], r["true"], r["not_listed"], qhat))
-    return out
+    return {r["id"]: _success(r["scores"], r["true"], r["not_listed"],
+                              conformal_quantile(np.delete(kappa, i), eps_hat))
+            for i, r in enumerate(group)}
 
 
 def ece(group: list[dict], bins: int = 10) -> float:
@@ -239,10 +242,12 @@ def summary(group: list[dict], cp: list[tuple] | None) -> dict:
     return out
 
 
-def variants(all_rows: list[dict]) -> dict[str, list[dict]]:
-    """Rows per planner on the scenes every planner measured, with ``scene+T`` recomputed
-    at the fitted temperature."""
-    out = {p: [r for r in all_rows if r["planner"] == p] for p in PLANNERS}
+def variants(all_rows: list[dict], n: int) -> dict[str, list[dict]]:
+    """Rows per planner on the first ``n`` scenes of each split that every planner
+    measured, with ``scene+T`` recomputed at the fitted temperature."""
+    first = {t.id for setting in SETTINGS for split in SPLITS for t in tasks(setting, split, n)}
+    out = {p: [r for r in all_rows if r["planner"] == p and r["id"] in first]
+           for p in PLANNERS}
     common = set.intersection(*({r["id"] for r in v} for v in out.values() if v))
     out = {p: [r for r in v if r["id"] in common] for p, v in out.items()}  # the same scenes
     scene = out.get("scene") or []
@@ -253,9 +258,9 @@ def variants(all_rows: list[dict]) -> dict[str, list[dict]]:
     return {k: v for k, v in out.items() if v}
 
 
-def report(journal: Path) -> str:
+def report(journal: Path, n: int) -> str:
     """generalization.md's text; also writes the numbers as generalization-summary.json."""
-    by_planner = variants(rows(journal))
+    by_planner = variants(rows(journal), n)
     numbers, lines = [], []
     head = ["planner", "setting", "split", "N", "top-1", "recall", "conf. err",
             "ECE", "success", "help", "set size", "median s"]
@@ -264,11 +269,12 @@ def report(journal: Path) -> str:
                  "success | help |", "|" + "---|" * 10]
     for planner, mine in by_planner.items():
         for setting in SETTINGS:
+            cp_all = conformal([r for r in mine if r["setting"] == setting])
             for split in SPLITS:
                 group = [r for r in mine if r["setting"] == setting and r["split"] == split]
                 if not group:
                     continue
-                cp = conformal(group)
+                cp = [cp_all[r["id"]] for r in group] if cp_all else None
                 s = summary(group, cp)
                 s["median_s"] = round(statistics.median(r["seconds"] for r in group), 2)
                 numbers.append({"planner": planner, "setting": setting, "split": split, **s})
@@ -285,6 +291,23 @@ def report(journal: Path) -> str:
                         planner, setting, split, cat, c["n"], c["top1"], c["recall"],
                         c["confident_error"], c.get("success", "-"), c.get("help", "-")))
                         + " |")
+    single = {t.id for split in SPLITS for t in tasks("kitchen", split, n)
+              if len(t.acceptable) == 1}
+    one_lines = ["| planner | split | N | top-1 | recall | conf. err | success | help |",
+                 "|" + "---|" * 8]
+    for planner, mine in by_planner.items():
+        kitchen_rows = [r for r in mine if r["setting"] == "kitchen"]
+        cp_all = conformal(kitchen_rows)
+        for split in SPLITS:
+            group = [r for r in kitchen_rows if r["split"] == split and r["id"] in single]
+            if not group:
+                continue
+            c = summary(group, [cp_all[r["id"]] for r in group] if cp_all else None)
+            numbers.append({"planner": planner, "setting": "kitchen", "split": split,
+                            "category": "single reading", **c})
+            one_lines.append("| " + " | ".join(str(x) for x in (
+                planner, split, c["n"], c["top1"], c["recall"], c["confident_error"],
+                c.get("success", "-"), c.get("help", "-"))) + " |")
     (journal.parent / "generalization-summary.json").write_text(
         json.dumps(numbers, indent=1) + "\n")
     n = {p: len(v) for p, v in by_planner.items()}
@@ -294,11 +317,13 @@ def report(journal: Path) -> str:
         "Made by `python docs/results/generalization.py report` from the rows of "
         "`generalization.jsonl` (`measure`); the numbers are also in "
         "`generalization-summary.json`. Scenes at the validation seed; decisions per "
-        f"planner: {n}. CP at 1-eps = {1 - EPSILON:g}, delta = {DELTA:g}, calibrated on "
-        "the same split by leave-one-out. Confident error: every acceptable label scored "
+        f"planner: {n}. CP at 1-eps = {1 - EPSILON:g}, delta = {DELTA:g}, calibrated by "
+        "leave-one-out on the setting's scenes of all splits together. Confident error: every acceptable label scored "
         f"< {CONFIDENT:g}. Recall: an acceptable action among the four options. Median s: "
         "one decision on one thread of a shared 2-core machine (other jobs running).",
-        "", *lines, "", "## By category", "", *cat_lines, ""])
+        "", *lines, "", "## Kitchen scenes with a single reading",
+        "", "One acceptable action (CP as above, calibrated on all the kitchen scenes).", "",
+        *one_lines, "", "## By category", "", *cat_lines, ""])
 
 
 def main() -> None:
@@ -307,14 +332,17 @@ def main() -> None:
     m = sub.add_parser("measure")
     m.add_argument("--planner", choices=PLANNERS, required=True)
     m.add_argument("--settings", default=",".join(SETTINGS))
-    m.add_argument("--n", type=int, default=50, help="scenes per split and setting")
-    sub.add_parser("report")
+    m.add_argument("--splits", default=",".join(SPLITS))
+    m.add_argument("--n", type=int, default=N, help="scenes per split and setting")
+    r = sub.add_parser("report")
+    r.add_argument("--n", type=int, default=N, help="scenes per split and setting")
     ap.add_argument("--journal", type=Path, default=JOURNAL, help="the rows' file")
     args = ap.parse_args()
     if args.cmd == "measure":
-        measure(args.planner, args.settings.split(","), args.n, args.journal)
+        measure(args.planner, args.settings.split(","), args.splits.split(","), args.n,
+                args.journal)
     else:
-        (args.journal.parent / "generalization.md").write_text(report(args.journal))
+        (args.journal.parent / "generalization.md").write_text(report(args.journal, args.n))
     sys.exit(0)
 
 
