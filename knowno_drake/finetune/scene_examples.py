@@ -5,7 +5,8 @@ of its candidates' queries with targets: every acceptable candidate (at most
 ``MAX_POSITIVES``) and ``NEGATIVES`` others, half of them hard (the same object or the same
 place as an acceptable one), half drawn from the rest. Tabletop decisions are of either
 stage, half each: which objects move (every mover of the scene), or where (the actions of
-an acceptable mover and of one other mover, as the planner keeps two).
+an acceptable mover and of one other mover: the planner's second stage, too, ranks the
+actions of several movers).
 
 Scenes come from the samplers (held-out phrasings skipped) and, for kitchen, bimanual and
 tabletop, as often from the training families (``scenarios.families``, split ``train``:

@@ -4,7 +4,7 @@
   (``grammar.enumerate_actions``), no word list in between. Tabletop's grammar is
   combinatorial (movers x relations x references), so it is scored in two stages: first
   which objects move (every mover the grammar allows, ``mover_query``), then every action
-  of the ``movers_kept`` best movers.
+  of the ``movers_kept`` best movers of each group size (one, two, three objects).
 - **Facts**: each object is written with what it is and, in the bimanual setting, where it
   lies (``facts``: object -> words, given by the caller from the station's object table,
   see ``knowno_drake.scene_facts``), so a 270M model need not know that RedBull is
@@ -124,8 +124,9 @@ def scored_candidates(backend: LLMBackend, setting: str, objects: Sequence[str],
     if factorised(setting) and actions:
         groups = movers(actions)
         first = dict(zip(groups, p_yes(backend, prefix, [mover_query(g) for g in groups])))
-        kept = set(sorted(groups, key=first.get, reverse=True)[
-            :int(scene_templates()["movers_kept"])])
+        kept = {g for size in {len(g) for g in groups} for g in sorted(
+            (g for g in groups if len(g) == size), key=first.get, reverse=True)[
+                :int(scene_templates()["movers_kept"])]}
         actions = [a for a in actions if a.objects in kept]
     texts = list(dict.fromkeys(render_action(a, setting) for a in actions))
     return prefix, dict(zip(texts, p_yes(backend, prefix, [option_query(t) for t in texts])))

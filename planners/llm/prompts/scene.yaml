@@ -5,9 +5,11 @@ scene: "We: On the table: {objects}.\n{history}We: {instruction}\nYou: Shall I"
 object: "{name} ({facts})"
 history: "We: Done already: {done}.\n"
 query: " {option}?"
-# Tabletop's first stage: which objects move (then every target for the kept movers).
+# Tabletop's first stage: which objects move; then every target of the movers kept, the
+# best ``movers_kept`` of each group size (one object, two, three), so a count is never
+# decided by the first stage alone.
 mover_query: " move {what}?"
-movers_kept: 2
+movers_kept: 1
 answers: ["Yes", "No"]
 # P(yes) = sigmoid(logit / temperature), fitted on the validation seeds
 # (docs/results/generalization.py); 1.0 until fitted.
