@@ -11,7 +11,7 @@ import pytest
 from calibration.errors import InputError
 from knowno_drake.collect import backend_config, backend_for
 from knowno_drake.finetune.examples import make_decisions
-from knowno_drake.finetune.export import export_adapter
+from knowno_drake.finetune.export import export_adapter, load_adapter
 from knowno_drake.finetune.train import TrainConfig, check_run_dir, decision_loss, train
 from knowno_drake.human import acceptable_labels
 from knowno_drake.scenarios import SETTINGS, sample
@@ -118,3 +118,19 @@ def test_shipped_adapter_beats_the_bare_models_letters():
                 true = acceptable_labels(r.actions, r.not_listed, module.acceptable_at(s, ()))
                 hits[formulation] += max(r.scores, key=r.scores.get) in true
     assert hits["options"] - hits["letters"] >= 0.3 * PER_SETTING * len(SETTINGS), hits
+
+
+def test_an_exported_adapter_loads_back_to_continue_training(trained, tmp_path):
+    """``load_adapter`` is the export's inverse: the LoRA weights come back (to float16)."""
+    import torch
+    from peft import get_peft_model_state_dict, set_peft_model_state_dict
+
+    model = trained[1]["model"]
+    path = export_adapter(model, CONFIG.alpha, tmp_path / "adapter.gguf")
+    state = {k: v.detach().clone() for k, v in get_peft_model_state_dict(model).items()}
+    set_peft_model_state_dict(model, {k: torch.zeros_like(v) for k, v in state.items()})
+    load_adapter(model, path)
+    loaded = get_peft_model_state_dict(model)
+    assert any(v.abs().max() > 0 for v in state.values())
+    for key, value in state.items():
+        assert torch.allclose(loaded[key], value, rtol=1e-3, atol=1e-4), key
