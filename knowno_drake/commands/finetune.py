@@ -18,7 +18,6 @@ STEPS_MAX = 1_000_000  # --n-per-setting, --epochs, --rank: far beyond a CPU run
 # figures every run measures: it trained all its steps, and the mean loss of its last 25
 # steps is at most LOSS_RATIO_MAX of its first 25's (the shipped run: 0.618 -> 0.154).
 LOSS_RATIO_MAX = 0.5
-CARD = "adapter.json"
 
 
 def register(sub) -> None:
@@ -50,10 +49,19 @@ def register(sub) -> None:
                    default=None,
                    help="stop training after this many minutes and export the adapter as it "
                    "is (rerun without it to finish; 0 exports the last checkpoint)")
+    p.add_argument("--formulation", choices=("options", "scene"), default=d.formulation,
+                   help="options: the shipped planner's prompts; scene: planners.llm.scene's "
+                   "(its own adapter, knowno-gemma3-270m-scene.lora.gguf)")
+    p.add_argument("--label-smoothing", type=argtypes.number(0, 1, "at most 1"),
+                   default=d.label_smoothing,
+                   help="soft targets: 1 - s/2 for acceptable candidates, s/2 for the rest")
+    p.add_argument("--init-adapter", default=None,
+                   help="start from this GGUF adapter (same rank) instead of a fresh LoRA")
     p.add_argument("--install", action="store_true",
-                   help="copy the adapter and its card into the package as the shipped default, "
-                   "if the run passed the gate: all its steps trained, and the loss of the last "
-                   f"25 steps at most {LOSS_RATIO_MAX:g} x that of the first 25")
+                   help="copy the adapter and its card into the package (the shipped default "
+                   "for options, the scene formulation's adapter for scene), if the run passed the "
+                   "gate: all its steps trained, and the loss of the last 25 steps at most "
+                   f"{LOSS_RATIO_MAX:g} x that of the first 25")
     p.set_defaults(run=run)
 
 
@@ -110,19 +118,29 @@ def run(args) -> int:
     from knowno_drake.progress import progress_bar
     from knowno_drake.provenance import code_version
     from knowno_drake.scenarios.seeds import check_seed
-    from planners.llm.backends import SHIPPED_ADAPTER, model_sha256, packaged_model_path
+    from planners.llm.backends import (SCENE_ADAPTER, SHIPPED_ADAPTER, adapter_card,
+                                       model_sha256, packaged_model_path)
 
     check_seed(args.seed, training=True)
+    if args.init_adapter and not Path(args.init_adapter).is_file():
+        raise InputError(f"no adapter file {args.init_adapter}", field="init-adapter")
+    shipped = SCENE_ADAPTER if args.formulation == "scene" else SHIPPED_ADAPTER
+    card_name = adapter_card(shipped).name
     run_dir = check_output(args.out, directory=True,
-                           writes=("config.json", "checkpoint.pt", SHIPPED_ADAPTER.name, CARD))
+                           writes=("config.json", "checkpoint.pt", shipped.name, card_name))
     if args.install:
-        for installed in (SHIPPED_ADAPTER, SHIPPED_ADAPTER.parent / CARD):
+        for installed in (shipped, adapter_card(shipped)):
             check_output(installed, option="--install")
     check_run_contents(run_dir)
     model_path = packaged_model_path()
     config = TrainConfig(n_per_setting=args.n_per_setting, epochs=args.epochs, seed=args.seed,
                          lr=args.lr, rank=args.rank, threads=args.threads,
-                         model_sha256=model_sha256(model_path))
+                         model_sha256=model_sha256(model_path), formulation=args.formulation,
+                         label_smoothing=args.label_smoothing,
+                         init_adapter=str(Path(args.init_adapter).resolve())
+                         if args.init_adapter else "",
+                         init_adapter_sha256=model_sha256(args.init_adapter)
+                         if args.init_adapter else "")
     code = code_version()  # the code that trains, before anyone commits during the run
     t0 = time.perf_counter()
     budget = None if args.budget_minutes is None else args.budget_minutes * 60
@@ -135,7 +153,7 @@ def run(args) -> int:
 
         result = train(config, model_path, run_dir, progress=lambda n=1: bar["advance"](n),
                        on_start=on_start, budget_s=budget)
-    adapter = export_adapter(result["model"], config.alpha, run_dir / SHIPPED_ADAPTER.name)
+    adapter = export_adapter(result["model"], config.alpha, run_dir / shipped.name)
     losses = result["losses"]
     card = {"adapter": adapter.name, "adapter_sha256": model_sha256(adapter),
             "base_model_sha256": config.model_sha256, "config": json.loads(config.to_json()),
@@ -147,7 +165,8 @@ def run(args) -> int:
             "wall_s": round(time.perf_counter() - t0, 1),
             "s_per_example": round(result["train_s"] / max(1, result["examples"]), 3),
             "created_by": code}
-    with atomic_write(run_dir / CARD) as f:
+    card_path = run_dir / card_name
+    with atomic_write(card_path) as f:
         f.write(json.dumps(card, indent=2) + "\n")
     print(f"trained {result['steps_done']} of {result['steps']} steps on "
           f"{result['decisions']} decisions: loss "
@@ -157,10 +176,9 @@ def run(args) -> int:
         if refusal:
             raise InputError(f"not installed: the adapter did not pass the gate: {refusal} "
                              f"(it is in {adapter})", field="install")
-        for src, dst in ((adapter, SHIPPED_ADAPTER),
-                         (run_dir / CARD, SHIPPED_ADAPTER.parent / CARD)):
+        for src, dst in ((adapter, shipped), (card_path, adapter_card(shipped))):
             tmp = dst.with_name(dst.name + ".tmp")
             shutil.copyfile(src, tmp)
             os.replace(tmp, dst)
-        print(f"installed as the shipped adapter: {SHIPPED_ADAPTER}")
+        print(f"installed as the shipped adapter: {shipped}")
     return 0

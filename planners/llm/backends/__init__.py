@@ -16,13 +16,13 @@ from calibration.atomic import read_text
 from calibration.errors import InputError, describe_validation
 
 from planners.llm.backends.base import BackendError, LLMBackend, normalise
-from planners.llm.backends.embedded import (SHIPPED_ADAPTER, EmbeddedBackend, model_sha256,
-                                            packaged_model_path)
+from planners.llm.backends.embedded import (SCENE_ADAPTER, SHIPPED_ADAPTER, EmbeddedBackend,
+                                            adapter_card, model_sha256, packaged_model_path)
 from planners.llm.backends.openai_http import OpenAIBackend
 
-__all__ = ["SHIPPED_ADAPTER", "BackendConfig", "BackendError", "EmbeddedBackend", "LLMBackend", "OpenAIBackend",
-           "backend_config", "backend_for", "make_backend", "model_sha256", "normalise",
-           "packaged_model_path"]
+__all__ = ["SCENE_ADAPTER", "SHIPPED_ADAPTER", "BackendConfig", "BackendError", "EmbeddedBackend", "LLMBackend",
+           "OpenAIBackend", "adapter_card", "backend_config", "backend_for", "make_backend", "model_sha256",
+           "normalise", "packaged_model_path"]
 
 
 class BackendConfig(BaseModel):
