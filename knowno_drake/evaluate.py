@@ -118,7 +118,7 @@ def calibration_and_test(records: Sequence[Record], calibrate_on: int, seed: int
 def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on: int,
              epsilon: float, delta: float | None, seed: int, out: str | Path, executor,
              physics_executor=None, test_records: Sequence[Record] | None = None,
-             scenarios: dict[str, Task] | None = None, cache: str | Path | None = None,
+             scenarios: dict[str, Task] | None = None, cache: ExecutionCache | None = None,
              truth: str = "plan", by: str | None = None, chunk: int | None = None,
              plots: bool = True, progress: Callable[[int], None] = lambda n=1: None,
              physics_progress: Callable[[int], None] = lambda n=1: None) -> dict:
@@ -134,7 +134,8 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
     is false (the epsilon sweep behind them is the costly part on large test sets).
 
     ``scenarios`` (by record id) turn on physics for every method: task success is then
-    physical, from final states simulated into ``cache`` (default ``out/executions.jsonl``)
+    physical, from final states simulated into ``cache`` (an ExecutionCache; default
+    ``out/executions.jsonl``)
     on ``physics_executor`` (default ``executor``, which judges plans).
     """
     out = Path(out)
@@ -168,7 +169,7 @@ def evaluate(records: Sequence[Record], methods: Sequence[str], *, calibrate_on:
               "n_test": len(test), "truth": truth, "physics": scenarios is not None,
               **({} if by is None else {"by": by})}
     if scenarios is not None:
-        cache = ExecutionCache(cache or out / "executions.jsonl")
+        cache = cache or ExecutionCache(out / "executions.jsonl")
         done = physical_outcomes(test, {(m, r.id): done[m, r.id] for m in methods for r in test},
                                  methods, scenarios, cache, physics_executor or executor,
                                  physics_progress)

@@ -8,7 +8,7 @@ import pytest
 
 from calibration.errors import InputError
 from calibration.registry import METHODS
-from calibration.records import Record, Step, load_records
+from calibration.records import Record, Step
 from calibration.synthetic import synthetic_records
 from conftest import RECORDS
 from knowno_drake.cli import main

@@ -14,7 +14,7 @@ from conftest import judge
 from station.layout import station
 from station.objects import get_object
 from station.scenario import placements
-from knowno_drake.judge import FinalState, ObjectState, disturbed, goal_reached, state_satisfies
+from knowno_drake.judge import FinalState, ObjectState, disturbed, goal_reached
 from knowno_drake.scenarios.base import Task
 from knowno_drake.scene import station_config
 

@@ -108,9 +108,10 @@ def run(args) -> int:
     inputs = {"records": args.records, "test records": args.test_records,
               "tasks": args.tasks, "backend config": backend_file(args)}
     writes = WRITES + (() if args.records else ("records.jsonl",))
+    cache = None  # default: DIR/executions.jsonl
     if args.cache is not None:  # the cache is read and appended to; DIR's own is not written
         check_output(args.cache, option="--cache", append=True, inputs=inputs)
-        ExecutionCache(args.cache)  # every line validated before any work
+        cache = ExecutionCache(args.cache)  # every line validated before any work
         writes = tuple(w for w in writes if w != "executions.jsonl")
     out = check_output(args.out, directory=True, writes=writes,
                        inputs={**inputs, "execution cache (--cache)": args.cache})
@@ -139,7 +140,7 @@ def run(args) -> int:
                            delta=args.delta, seed=args.seed, out=out,
                            executor=make_executor("serial") if args.executor is None else executor,
                            physics_executor=executor, test_records=test_records,
-                           scenarios=scenarios, cache=args.cache, truth=args.truth, by=args.by,
+                           scenarios=scenarios, cache=cache, truth=args.truth, by=args.by,
                            progress=advance, physics_progress=physics)
     for m, s in summary.items():
         size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
