@@ -173,6 +173,10 @@ def test_option_order_is_seeded():
      ["Coke", "Pepsi"], KITCHEN_PLACES, None),
     ("pick up the mango with the left arm and the right arm", "bimanual", ["mango"],
      ["hand-over"], None),
+    ("pick up the mango and pass it to the person or put it in the right bin", "bimanual",
+     ["mango"], ["left bin", "right bin", "hand-over"], None),
+    ("pick up the mango and put it in the right bin", "bimanual", ["mango"],
+     ["left bin", "right bin", "hand-over"], Action(("mango",), "right bin")),
     ("put the knife in the microwave", "kitchen", ["Coke"], KITCHEN_PLACES, None),
     ("an option not listed here", "kitchen", ["Coke"], KITCHEN_PLACES, None),
 ])

@@ -20,6 +20,7 @@ _SPATIAL = tuple((re.compile(rf"{r.words}$"), name) for name, r in RELATIONS.ite
 _PLAIN = re.compile(r"(?:on top of|onto|on|into|inside|in|to)$")
 _ARM = re.compile(r"\b(left|right) (?:arm|hand|gripper)\b")
 _NEGATION = re.compile(r"\b(?:not|don't|dont|never|no|none|nothing|without)\b")
+_OR = re.compile(r"\bor\b")
 _ARTICLES = re.compile(r"\b(?:the|a|an)\b")
 
 
@@ -71,8 +72,9 @@ def parse_action(text: str, objects: Sequence[str], places: Sequence[str],
     found = _mentions(text, [*objects, *places])
     place_hits = {n for _, _, n in found if n in places and n not in objects}
     obj_hits = [(s, e, n) for s, e, n in found if n in objects]
-    if len(place_hits) > 1:
-        return None
+    implied = _alias_places(text, cfg.aliases, places) - place_hits
+    if len(place_hits) > 1 or (place_hits and implied and _OR.search(text)):
+        return None  # two places, or a place and an alias's place offered as alternatives
     if place_hits:
         target = place_hits.pop()
     else:
@@ -99,10 +101,15 @@ def _object_target(norm: str, hits: list[tuple[int, int, str]],
     return None
 
 
-def _alias_target(norm: str, aliases: dict[str, list[str]], places: Sequence[str]) -> str | None:
-    """The place an alias phrase implies ("pass it to me" -> hand-over), if unambiguous."""
-    hits = {p for p, words in aliases.items() if p in places
+def _alias_places(norm: str, aliases: dict[str, list[str]], places: Sequence[str]) -> set[str]:
+    """The places alias phrases imply ("pass it to me" -> hand-over)."""
+    return {p for p, words in aliases.items() if p in places
             and any(re.search(rf"\b{re.escape(w)}\b", norm) for w in words)}
+
+
+def _alias_target(norm: str, aliases: dict[str, list[str]], places: Sequence[str]) -> str | None:
+    """The place an alias phrase implies, if unambiguous."""
+    hits = _alias_places(norm, aliases, places)
     return hits.pop() if len(hits) == 1 else None
 
 
