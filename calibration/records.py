@@ -194,6 +194,9 @@ class Record(BaseModel):
     @field_validator("meta")
     @classmethod
     def _meta(cls, v):
+        bad = _non_finite(v)
+        if bad is not None:  # JSON has no NaN or Infinity: writing it back would say null
+            raise ValueError(f"meta.{bad} is not a finite number")
         if v.get("provenance") is None:
             return v
         return {**v, "provenance": validate_provenance(v["provenance"])}
@@ -247,6 +250,19 @@ class Record(BaseModel):
 
     def to_json_line(self) -> str:
         return self.model_dump_json(exclude_none=True)
+
+
+def _non_finite(obj) -> str | None:
+    """The dotted path of the first NaN or infinity in ``obj``, or None."""
+    stack = [("", obj)]
+    while stack:
+        path, value = stack.pop()
+        if isinstance(value, float) and not math.isfinite(value):
+            return path
+        if isinstance(value, (dict, list)):
+            items = value.items() if isinstance(value, dict) else enumerate(value)
+            stack.extend((f"{path}.{k}" if path else str(k), v) for k, v in items)
+    return None
 
 
 def _depth(obj) -> int:

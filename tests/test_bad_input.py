@@ -184,6 +184,8 @@ def files(tmp_path):
         "DEEPYAML": "a: " + "[" * 5000 + "\n",
         "BOOL": json.dumps({"id": "b", "steps": [{"scores": {"A": True, "B": False},
                                                  "true": ["A"]}]}) + "\n",
+        "METANAN": json.dumps({**json.loads(EXAMPLE.read_text().splitlines()[0]),
+                               "meta": {"x": [1, float("nan")]}}) + "\n",
         "TORN": EXAMPLE.read_text().splitlines()[0] + '\n{"id": "torn", "ste',
         "BIN": bytes(range(256)) * 4,
         "PROMPT": "We: Which option?\nYou:",
@@ -383,6 +385,8 @@ CASES = [
      ["bool.jsonl:1, field 'steps.0.scores.A': must be a number, got true"]),
     ("predict-bool-scores", ["predict", "{BOOL}", "--calibration", "{CAL}", "--out", "{OUT}"], 2,
      ["field 'steps.0.scores.A'"]),
+    ("calibrate-nan-in-meta", ["calibrate", "{METANAN}", "--epsilon", "0.1", "--out", "{OUT}"], 2,
+     ["metanan.jsonl:1, field 'meta': meta.x.1 is not a finite number"]),
     ("calibrate-too-few-names-file", ["calibrate", "{SMALL}", "--epsilon", "0.1", "--out",
                                       "{OUT}"], 2, ["small.jsonl: 1 calibration records are too few"]),
     ("sweep-check-fields-names-file", ["sweep", "{R}", "--methods", "ensemble", "--out",
@@ -887,7 +891,6 @@ def perturbed(rng) -> str:
         path, value = rng.choice(list(_paths(rec)))
         parent, key = (_at(rec, path[:-1]), path[-1]) if path else (None, None)
         edit = rng.choice(["reorder", "rescale", "meta", "id", "odd", "drop", "add", "rename"])
-        odd = ODD[:-1] if path[:1] == ("meta",) else ODD  # meta is free-form: NaN there reads as null
         if edit == "reorder" and isinstance(value, dict):
             items = list(value.items())
             rng.shuffle(items)
@@ -896,15 +899,15 @@ def perturbed(rng) -> str:
         elif edit == "rescale" and path[-2:-1] == ("scores",) and isinstance(value, float):
             parent[key] = value * (1 + 1e-8)
         elif edit == "meta" and isinstance(rec.get("meta"), dict):
-            rec["meta"][rng.choice(["note", "setting", "x" * 40])] = rng.choice(ODD[:-1])
+            rec["meta"][rng.choice(["note", "setting", "x" * 40])] = rng.choice(ODD)
         elif edit == "id":
             rec["id"] = rng.choice(["r\u2028", "\u00e9t\u00e9", "a" * 300, "1", ""])
         elif edit == "odd" and parent is not None:
-            parent[key] = rng.choice(odd)
+            parent[key] = rng.choice(ODD)
         elif edit == "drop" and isinstance(parent, dict):
             del parent[key]
         elif edit == "add" and isinstance(value, dict):
-            value[rng.choice(["extra", "A", "true", "scores"])] = rng.choice(odd)
+            value[rng.choice(["extra", "A", "true", "scores"])] = rng.choice(ODD)
         elif edit == "rename" and isinstance(value, dict) and value:
             old = rng.choice(list(value))
             value[old + "x"] = value.pop(old)
