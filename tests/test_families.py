@@ -74,3 +74,24 @@ def test_a_random_person_keeps_the_revealed_preferences_only():
     for o in hidden:  # the sampler's hidden table does not decide the unrevealed items
         agree = sum(p[o] == sorting.plate(o) for p in people) / len(people)
         assert 0.35 < agree < 0.65, o
+
+
+def test_the_generalisation_report_draws_decision_points_of_every_split():
+    """docs/results/generalization.py's scenes and decision points (no LLM): each split of
+    each setting gives scenes, and a decision point's history is acceptable steps."""
+    import importlib.util
+    from pathlib import Path
+
+    import numpy as np
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "results" / "generalization.py"
+    spec = importlib.util.spec_from_file_location("generalization", path)
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    for setting in SETTINGS:
+        for split in report.SPLITS:
+            tasks = report.tasks(setting, split, 2)
+            assert split == "held-out combinations" and setting == "sorting" or tasks
+            for t in tasks:
+                history, acceptable = report.decision_point(t, np.random.default_rng(1))
+                assert acceptable or history, t.id
