@@ -41,18 +41,33 @@ def to_lab(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(arr, cv2.COLOR_RGB2Lab).reshape(np.shape(rgb))
 
 
+def _box(mask: np.ndarray, pad: int = 0) -> tuple[slice, slice] | None:
+    """Rows and columns of the bounding box of ``mask``'s nonzero pixels grown by ``pad``
+    (clipped to the image), or None for an empty mask."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return None
+    h, w = mask.shape
+    return (slice(max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, h)),
+            slice(max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, w)))
+
+
 def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.ndarray]:
     """One uint8 mask per entry of ``object_rgb`` (colours in [0, 1]): 2 on its anchor
     component, 1 on its other components of at least ``_MIN_PIXELS``, 0 elsewhere.
 
-    Labels are computed once per distinct pixel colour (rendered images have few). The
-    anchor is the component with the most pixels discounted by their mean colour distance,
-    so an object's lit top beats a larger, shaded crescent of a similar-coloured neighbour;
-    other components (a bowl's rim around its inner bottom) are kept for :func:`locate`.
+    Labels are computed once per distinct pixel colour (rendered images have few, in long
+    runs along a row: only the runs' colours are sorted). The anchor is the component with
+    the most pixels discounted by their mean colour distance, so an object's lit top beats a
+    larger, shaded crescent of a similar-coloured neighbour; other components (a bowl's rim
+    around its inner bottom) are kept for :func:`locate`. Components are found in the
+    bounding box of their label's pixels, which holds them all.
     """
-    pixels = np.ascontiguousarray(rgb[..., :3]).reshape(-1, 3).astype(np.int32)
-    packed = (pixels[:, 0] << 16) | (pixels[:, 1] << 8) | pixels[:, 2]
-    colors, inverse = np.unique(packed, return_inverse=True)
+    c = rgb[..., :3].astype(np.int32)
+    packed = ((c[..., 0] << 16) | (c[..., 1] << 8) | c[..., 2]).ravel()
+    starts = np.flatnonzero(np.concatenate([[True], packed[1:] != packed[:-1]]))
+    colors, run_color = np.unique(packed[starts], return_inverse=True)
+    inverse = np.repeat(run_color.ravel(), np.diff(np.append(starts, packed.size)))
     unique_rgb = np.stack([(colors >> 16) & 255, (colors >> 8) & 255, colors & 255], axis=1)
     # Background colours also in shade: a robot link's dark side must not pass for an object.
     shaded = [np.array(c) * k for c in background_rgb for k in _SHADES]
@@ -61,18 +76,25 @@ def segment(rgb: np.ndarray, object_rgb: list, background_rgb: list) -> list[np.
     label = np.argmin(dist, axis=1)
     nearest = dist[np.arange(len(label)), label]
     label[nearest > _MAX_LAB_DISTANCE] = -1
-    label = label[inverse.ravel()].reshape(rgb.shape[:2])
-    nearest = nearest[inverse.ravel()].reshape(rgb.shape[:2])
+    label = label[inverse].reshape(rgb.shape[:2])
+    nearest = nearest[inverse].reshape(rgb.shape[:2])
     masks = []
     for k in range(len(object_rgb)):
-        n, comp, stats, _ = cv2.connectedComponentsWithStats((label == k).astype(np.uint8))
-        keep = [c for c in range(1, n) if stats[c, cv2.CC_STAT_AREA] >= _MIN_PIXELS]
-        mask = np.isin(comp, keep).astype(np.uint8)
-        if keep:
-            score = [stats[c, cv2.CC_STAT_AREA] / (1.0 + (nearest[comp == c].mean() / 2.0) ** 2)
-                     for c in keep]
-            mask[comp == keep[int(np.argmax(score))]] = 2
+        mine = label == k
+        mask = np.zeros(rgb.shape[:2], np.uint8)
         masks.append(mask)
+        box = _box(mine)
+        if box is None:
+            continue
+        n, comp, stats, _ = cv2.connectedComponentsWithStats(mine[box].astype(np.uint8))
+        keep = [c for c in range(1, n) if stats[c, cv2.CC_STAT_AREA] >= _MIN_PIXELS]
+        if not keep:
+            continue
+        sub, near = mask[box], nearest[box]
+        sub[np.isin(comp, keep)] = 1
+        score = [stats[c, cv2.CC_STAT_AREA] / (1.0 + (near[comp == c].mean() / 2.0) ** 2)
+                 for c in keep]
+        sub[comp == keep[int(np.argmax(score))]] = 2
     return masks
 
 
@@ -96,12 +118,15 @@ def _fit_sphere(pts: np.ndarray, radius: float, guess: np.ndarray) -> np.ndarray
     return c
 
 
-def _suction_pixel(mask: np.ndarray) -> tuple[int, int]:
-    """The most distant internal pixel of ``mask``; among near-ties (a rectangle's ridge)
-    the one nearest the mask's centroid, so the choice is central and repeatable."""
+def _suction_pixel(mask: np.ndarray, row0: int = 0, col0: int = 0) -> tuple[int, int]:
+    """The most distant internal pixel of ``mask`` (a crop whose first pixel is image pixel
+    (``row0``, ``col0``)), as an image pixel; among near-ties (a rectangle's ridge) the one
+    nearest the mask's centroid, so the choice is central and repeatable."""
     inner = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
     v, u = np.nonzero(inner >= inner.max() - 0.5)
-    cv_, cu = np.mean(np.nonzero(mask), axis=1)
+    mv, mu = np.nonzero(mask)
+    cv_, cu = np.mean([mv + row0, mu + col0], axis=1)
+    v, u = v + row0, u + col0
     k = int(np.argmin((v - cv_) ** 2 + (u - cu) ** 2))
     return int(v[k]), int(u[k])
 
@@ -123,13 +148,21 @@ def locate(mask: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray,
            spec) -> tuple[np.ndarray, np.ndarray, float] | None:
     """(centre, suction point, yaw) in the world of object ``spec`` (an ObjectSpec) under
     ``mask`` (from :func:`segment`), or None when too little of it is visible. Mask pixels
-    farther than the object's footprint from the anchor component are dropped."""
+    farther than the object's footprint from the anchor component are dropped. Works in the
+    mask's bounding box, with a margin of 2 background pixels for the distance transform."""
+    box = _box(mask, pad=2)
+    if box is None:
+        return None
+    rows, cols = box
+    mask, depth = mask[box], depth[box]
     valid = ((mask > 0) & np.isfinite(depth) & (depth > 0)).astype(np.uint8)
     if (valid & (mask == 2)).sum() < _MIN_PIXELS:
         return None
     v, u = np.nonzero(valid)
-    pts = deproject(u.astype(float), v.astype(float), depth[v, u], K, X_WC)
-    anchor = mask[v, u] == 2
+    d = depth[v, u]
+    v, u = v + rows.start, u + cols.start  # image pixels
+    pts = deproject(u.astype(float), v.astype(float), d, K, X_WC)
+    anchor = mask[v - rows.start, u - cols.start] == 2
     near = np.linalg.norm(pts[:, :2] - pts[anchor, :2].mean(axis=0), axis=1) \
         < 1.2 * spec.footprint_radius
     v, u, pts = v[near], u[near], pts[near]
@@ -142,10 +175,10 @@ def locate(mask: np.ndarray, depth: np.ndarray, K: Intrinsics, X_WC: np.ndarray,
     # Grip the top surface (a bowl: its inner bottom, the largest flat region it shows).
     grip = np.zeros_like(valid)
     sel = np.ones(len(v), bool) if spec.shape == "bowl" else pts[:, 2] >= z_top - 0.004
-    grip[v[sel], u[sel]] = 1
-    sv, su = _suction_pixel(grip)
+    grip[v[sel] - rows.start, u[sel] - cols.start] = 1
+    sv, su = _suction_pixel(grip, rows.start, cols.start)
     suction = deproject(np.array([float(su)]), np.array([float(sv)]),
-                        np.array([depth[sv, su]]), K, X_WC)[0]
+                        np.array([depth[sv - rows.start, su - cols.start]]), K, X_WC)[0]
     return center, suction, _yaw(spec, pts[top, :2])
 
 

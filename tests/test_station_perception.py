@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from station.builder import build_station
-from station.objects import objects_of
-from station.perception import to_lab
+from station.cameras import SKY_RGB
+from station.objects import get_object, objects_of
+from station.perception import Intrinsics, locate, segment, to_lab
 from station.scenario import parse_station_config
 from station.simulate import idle_diagram, simulate
 
@@ -68,3 +69,35 @@ def test_perception_is_current_before_the_first_step():
     inner = station.diagram.GetMyContextFromRoot(ctx)
     seen = station.diagram.GetOutputPort("observation").Eval(inner)
     assert sorted(seen.object_names) == ["green bowl", "red block"]
+
+
+def _flat_scene(h=48, w=64):
+    """A sky-coloured RGBA image, depth 1 m everywhere, and a camera at the world origin."""
+    rgb = np.zeros((h, w, 4), np.uint8)
+    rgb[..., :3] = (np.array(SKY_RGB) * 255).astype(np.uint8)
+    return rgb, np.ones((h, w), np.float32), Intrinsics(w, h, 1000.0, 1000.0, w / 2, h / 2), np.eye(4)
+
+
+def test_segment_keeps_components_in_the_corners_and_drops_specks():
+    """Masks are exact where an object's pixels touch the image border and lie far apart."""
+    block = get_object("red block")
+    rgb, *_ = _flat_scene()
+    colour = (np.array(block.rgb) * 255).astype(np.uint8)
+    rgb[0:6, 58:64, :3] = colour  # 36 px in the top-right corner: the anchor
+    rgb[40:48, 0:2, :3] = colour  # 16 px on the bottom-left border: another component
+    rgb[20:22, 30:32, :3] = colour  # a 4 px speck: dropped
+    (mask,) = segment(rgb, [block.rgb], [SKY_RGB])
+    expected = np.zeros(mask.shape, np.uint8)
+    expected[0:6, 58:64], expected[40:48, 0:2] = 2, 1
+    assert np.array_equal(mask, expected)
+
+
+def test_locate_grips_the_centre_of_a_flat_top_in_image_coordinates():
+    """The suction point and centre come from the mask's own pixels wherever it lies."""
+    block = get_object("red block")
+    rgb, depth, K, X_WC = _flat_scene()
+    mask = np.zeros(depth.shape, np.uint8)
+    mask[10:21, 30:45] = 2  # 11 x 15 px, centre pixel (row 15, column 37)
+    center, suction, _ = locate(mask, depth, K, X_WC, block)
+    assert np.allclose(suction, [(37 - K.cx) / K.fx, (15 - K.cy) / K.fy, 1.0])
+    assert np.allclose(center, [(37 - K.cx) / K.fx, (15 - K.cy) / K.fy, 1.0 - block.height / 2])
