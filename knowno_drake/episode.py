@@ -15,7 +15,6 @@ from typing import Callable
 
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
@@ -24,6 +23,7 @@ from calibration.conformal import CalibrationArtifact
 from calibration.records import Record
 from planners.actions import Action
 from station.builder import Station, build_station
+from station.simulate import make_simulator
 from knowno_drake.executive import PlanLog, connect_to_station, executive_for
 from knowno_drake.execute import SIM_S_PER_ACTION, simulate_until
 from knowno_drake.human import HumanSystem, SimulatedHuman, acceptable_labels, is_acceptable
@@ -103,7 +103,7 @@ def run_episode(task: Task, *, artifact: CalibrationArtifact, mcqa: Callable, qu
     instruction = b.AddSystem(ConstantValueSource(AbstractValue.Make(task.instruction)))
     _wire(b, sd, planner, executive, human, instruction, station)
     diagram = b.Build()
-    simulator = Simulator(diagram)
+    simulator = make_simulator(station, diagram)
     context = simulator.get_mutable_context()
     pc, ec = planner.GetMyContextFromRoot(context), executive.GetMyContextFromRoot(context)
     if recording is not None:

@@ -29,6 +29,7 @@ from planners.actions import Action
 from station.builder import build_station
 from station.layout import STATIONS
 from station.objects import get_object
+from station.simulate import make_simulator
 from knowno_drake.executive import connect_to_station, executive_for
 from knowno_drake.journal import Journal
 from knowno_drake.judge import FinalState, snapshot
@@ -132,7 +133,7 @@ def run_actions(config, actions: Sequence[Action], *, planner=None) -> Run:
     b.Connect(replay.GetOutputPort("action"), executive.GetInputPort("action"))
     b.Connect(executive.GetOutputPort("execution_status"), replay.GetInputPort("execution_status"))
     connect_to_station(b, sd, executive, station)
-    simulator = Simulator(b.Build())
+    simulator = make_simulator(station, b.Build())
     context = simulator.get_mutable_context()
     start = {n: tuple(station.object_pose(context, n).translation()) for n in station.object_bodies}
     rc = replay.GetMyContextFromRoot(context)

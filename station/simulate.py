@@ -54,14 +54,21 @@ class SimResult:
         return self.sim_time / max(self.cpu_time, 1e-9)
 
 
+def make_simulator(station: Station, diagram: Diagram) -> Simulator:
+    """A Simulator of ``diagram`` (containing ``station``) with the station's Drake
+    ``simulator_config`` (its YAML: the integrator); every simulation of a station uses it."""
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(station.hardware_scenario.simulator_config, simulator)
+    return simulator
+
+
 def simulate(station: Station, diagram: Diagram, duration: float, *, html: str | None = None,
              on_chunk: Callable[[], None] | None = None,
              chunk: float = 0.1) -> tuple[Simulator, SimResult]:
     """Simulate ``diagram`` (containing ``station``) for ``duration`` s; with ``html``, record
     the run on the station's Meshcat and write the self-contained page there. ``on_chunk``
     is called after every ``chunk`` s of simulated time (progress bars)."""
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(station.hardware_scenario.simulator_config, simulator)
+    simulator = make_simulator(station, diagram)
     if station.config.simulator.target_realtime_rate:
         simulator.set_target_realtime_rate(station.config.simulator.target_realtime_rate)
     recording = html is not None and station.visualizer is not None

@@ -1,6 +1,9 @@
 """Every station builds with its ports and holds still for 1 s of simulated time."""
 import numpy as np
 import pytest
+from pydrake.systems.analysis import ExtractSimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from planners.actions import Observation
 from station.builder import build_station
@@ -37,3 +40,34 @@ def test_station_builds_and_rests(name):
     assert isinstance(obs, Observation)
     assert set(obs.object_names) == set(station.object_bodies)
     assert set(obs.places) == set(scenario.layout.place_names)
+
+
+def _driven(overlay):
+    """The tabletop station with its arm commanded 0.2 rad away from home, and suction off."""
+    station = build_station(default_station_config("tabletop").model_copy(
+        update={"cameras": [], "drake": overlay}))
+    b = DiagramBuilder()
+    inner = b.AddSystem(station.diagram)
+    (robot,) = station.robots
+    goal = b.AddSystem(ConstantVectorSource(np.array(robot.home) + 0.2))
+    b.Connect(goal.get_output_port(), inner.GetInputPort(f"{robot.name}.position"))
+    off = b.AddSystem(ConstantVectorSource(np.zeros(1)))
+    b.Connect(off.get_output_port(), inner.GetInputPort("suction.command"))
+    return station, b.Build()
+
+
+def test_the_yamls_explicit_euler_integrates_the_drivers_exactly():
+    """The simulator config of the YAML reaches the Simulator, and its explicit Euler gives
+    RK3's motion: the only continuous states (PID integrals) have an integrand held
+    constant between plant steps."""
+    runs = []
+    for overlay in (None, {"simulator_config": {"integration_scheme": "runge_kutta3"}}):
+        station, diagram = _driven(overlay)
+        sim, _ = simulate(station, diagram, 0.5)
+        ctx = sim.get_context()
+        runs.append((ExtractSimulatorConfig(sim).integration_scheme, ctx.get_continuous_state_vector().CopyToVector(),
+                     station.plant.GetPositions(station.plant_context(sim.get_mutable_context()))))
+    (euler, xc_e, q_e), (rk3, xc_r, q_r) = runs
+    assert (euler, rk3) == ("explicit_euler", "runge_kutta3")
+    assert np.abs(xc_e).max() > 1e-3  # the integrals did move
+    assert np.allclose(xc_e, xc_r, rtol=0, atol=1e-12) and np.allclose(q_e, q_r, rtol=0, atol=1e-12)

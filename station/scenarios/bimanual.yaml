@@ -8,6 +8,12 @@ plant_config:
   time_step: 0.004
   contact_model: point
   discrete_contact_approximation: sap
+# The only continuous states are the drivers' PID integrals, whose integrand (desired minus
+# measured position, both held between plant steps) is constant over a step: explicit Euler
+# integrates it exactly (to rounding), with one derivative evaluation where RK3 makes three.
+simulator_config:
+  integration_scheme: explicit_euler
+  use_error_control: false
 directives:
 - add_model: {name: table, file: package://knowno_drake/fixtures/bimanual/table.sdf}
 - add_weld: {parent: world, child: table::body}
