@@ -9,6 +9,7 @@ limited reach makes the arm choice the ambiguity). Place names are the target st
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +25,9 @@ UR5_ACCELERATION_LIMITS = (8.0,) * 6
 
 # Plates are thin cylinders at the places named like one.
 PLATE_RGBA = {"blue plate": (0.15, 0.35, 0.85, 1.0), "green plate": (0.2, 0.7, 0.3, 1.0)}
+PLATE_RADIUS = 0.09  # m
+
+_SURFACE_TOL = 0.001  # m: a fixture whose top is this close to z = 0 is part of the surface
 
 IIWA_HOME = (0.0, 0.35, 0.0, -1.6, 0.0, 1.2, 0.0)
 UR5_HOME = (0.0, -1.9, 1.9, -1.571, -1.571, 0.0)
@@ -59,6 +63,19 @@ class Layout:
     @property
     def place_names(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(p.name for p in self.places))
+
+    def surface_clearance(self, xy, radius: float, height: float) -> float:
+        """How far a footprint circle (``radius`` at ``xy``, ``height`` tall, standing on the
+        work surface z = 0) keeps from every fixture that stands up from that surface within
+        its height: a plate, a cooktop, a bin's wall (m; negative: they overlap)."""
+        gaps = [math.dist(xy, p.position[:2]) - PLATE_RADIUS for p in self.places if p.name in PLATE_RGBA]
+        for b in self.fixtures:
+            if b.center[2] + b.size[2] / 2 > _SURFACE_TOL and b.center[2] - b.size[2] / 2 < height:
+                c, s = math.cos(b.yaw), math.sin(b.yaw)
+                dx, dy = xy[0] - b.center[0], xy[1] - b.center[1]
+                out = [abs(c * dx + s * dy) - b.size[0] / 2, abs(-s * dx + c * dy) - b.size[1] / 2]
+                gaps.append(math.hypot(*(max(v, 0.0) for v in out)) if max(out) > 0 else max(out))
+        return min(gaps, default=math.inf) - radius
 
 
 def _table(center_x: float, size_xy: tuple[float, float], name: str = "table") -> Box:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from station.layout import MODELS, PLATE_RGBA, STATIONS, Layout
+from station.layout import MODELS, PLATE_RADIUS, PLATE_RGBA, STATIONS, Layout
 from station.objects import OBJECTS, ObjectSpec, object_sdf
 
 PACKAGE = "knowno_drake"
@@ -70,7 +70,7 @@ def fixture_models(layout: Layout) -> dict[str, str]:
     for place in layout.places:
         if place.name in PLATE_RGBA:
             x, y, z = place.position
-            geo = f"<geometry><cylinder><radius>0.09</radius><length>{z:g}</length></cylinder></geometry>"
+            geo = f"<geometry><cylinder><radius>{PLATE_RADIUS:g}</radius><length>{z:g}</length></cylinder></geometry>"
             groups[fixture_group(place.name)] = [_shape("plate", geo, f"{x:g} {y:g} {z / 2:g} 0 0 0",
                                                         PLATE_RGBA[place.name])]
     groups["floor"] = [_box_visual_collision("floor", (4.0, 4.0, 0.02),

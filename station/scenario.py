@@ -212,8 +212,9 @@ def default_station_config(station: str) -> StationConfig:
 def placements(scenario: StationConfig, *, path: str | None = None) -> list[Placement]:
     """Start poses of every object: explicit ones as given, the rest drawn with the seed.
 
-    Random centres lie in the area (the arm's reach); footprints plus ``min_gap`` do not
-    overlap (the random ones are redrawn together up to ``_RESTARTS`` times). Objects rest
+    Random centres lie in the area (the arm's reach); footprints plus ``min_gap`` overlap
+    neither each other nor a fixture standing on the surface (a plate: a bowl placed over its
+    rim starts pushed off it); the random ones are redrawn together up to ``_RESTARTS`` times. Objects rest
     on the work surface (z = 0) unless a z is given. Raises InputError on an explicit
     overlap, a duplicate name, or when the random ones do not fit in the area. Computed
     once per distinct station, objects and placement (a build asks several times).
@@ -238,11 +239,14 @@ def _placements(key: str, path: str | None) -> tuple[Placement, ...]:
             if _overlaps(spec, obj.position[:2], fixed, rp.min_gap):
                 raise InputError(f"{obj.name!r} overlaps another object", path=path,
                                  field=f"{field}.position")
+            if len(obj.position) == 2 and _on_fixture(spec, obj.position, scenario.layout, 0.0):
+                raise InputError(f"{obj.name!r} overlaps a fixture of the {scenario.station} station",
+                                 path=path, field=f"{field}.position")
             z = obj.position[2] if len(obj.position) == 3 else spec.rest_z
             fixed.append(Placement(spec, (*obj.position[:2], z), obj.yaw, obj.mass or spec.mass))
     free = [o for o in scenario.objects if o.position is None]
     for _ in range(_RESTARTS):
-        done = _draw(free, fixed, area, rp, rng)
+        done = _draw(free, fixed, area, rp, rng, scenario.layout)
         if done is not None:
             return tuple(sorted(done, key=lambda p: names.index(p.spec.name)))
     raise InputError(f"cannot place {', '.join(o.name for o in free)} at random without "
@@ -257,14 +261,21 @@ def _overlaps(spec: ObjectSpec, xy, done: list[Placement], gap: float) -> bool:
                + gap for q in done)
 
 
-def _draw(free, fixed, area, rp: RandomPlacement, rng) -> list[Placement] | None:
-    """One attempt at placing ``free`` objects around ``fixed`` ones (None: no room)."""
+def _on_fixture(spec: ObjectSpec, xy, surface: layout.Layout, gap: float) -> bool:
+    """Whether ``spec``'s footprint at ``xy`` on the work surface comes within ``gap`` of a
+    fixture standing on it (a plate, the cooktop): it would start pushed by it."""
+    return surface.surface_clearance(xy, spec.footprint_radius, spec.height) < gap
+
+
+def _draw(free, fixed, area, rp: RandomPlacement, rng, surface: layout.Layout) -> list[Placement] | None:
+    """One attempt at placing ``free`` objects around ``fixed`` ones and off the fixtures of
+    ``surface`` (None: no room)."""
     done = list(fixed)
     for obj in free:
         spec = get_object(obj.name)
         for _ in range(200):  # centres (where the tool goes) inside the area
             xy = (rng.uniform(*area[0]), rng.uniform(*area[1]))
-            if not _overlaps(spec, xy, done, rp.min_gap):
+            if not _overlaps(spec, xy, done, rp.min_gap) and not _on_fixture(spec, xy, surface, rp.min_gap):
                 break
         else:
             return None

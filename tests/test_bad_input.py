@@ -208,6 +208,7 @@ def files(tmp_path):
         "SIMNAN": block + "  position: [.nan, .nan]\n",
         "SIMINF": block + "  position: [.inf, 0.1]\n",
         "SIMMASS": block + "  mass: .inf\n",
+        "SIMPLATE": "station: tabletop\nobjects:\n- name: red bowl\n  position: [0.5, 0.27]\n",
         "SIMSTEP": "station: tabletop\ndrake:\n  plant_config:\n    time_step: -1\n",
         "SIMPOSE": "station: tabletop\ndrake:\n  directives:\n  - add_model:\n      name: x\n"
                    "      file: package://knowno_drake/objects/red_block.sdf\n"
@@ -217,7 +218,7 @@ def files(tmp_path):
     })
     suffix = {"S": ".jsonl", "CAL": ".json", "DEEPYAML": ".yaml", "PROMPT": ".txt",
               "BADYAML": ".yaml", "ALIAS": ".yaml",
-              **{k: ".yaml" for k in ("SIMNAN", "SIMINF", "SIMMASS", "SIMSTEP", "SIMPOSE", "SIMPKG")}}
+              **{k: ".yaml" for k in ("SIMNAN", "SIMINF", "SIMMASS", "SIMPLATE", "SIMSTEP", "SIMPOSE", "SIMPKG")}}
     paths = {}
     for name, content in f.items():
         p = tmp_path / f"{name.lower()}{suffix.get(name, '.jsonl')}"
@@ -577,6 +578,9 @@ CASES = [
      2, ["siminf.yaml:4, field 'objects.0.position.0': Input should be a finite number"]),
     ("sim-mass-inf", ["sim", "--station", "tabletop", "--station-config", "{SIMMASS}", "--html", "{OUT}"],
      2, ["simmass.yaml:4, field 'objects.0.mass': Input should be a finite number"]),
+    ("sim-object-on-a-plate-rim", ["sim", "--station", "tabletop", "--station-config", "{SIMPLATE}", "--html",
+                                   "{OUT}"], 2,
+     ["simplate.yaml:4, field 'objects.0.position': 'red bowl' overlaps a fixture of the tabletop station"]),
     ("sim-time-step-negative", ["sim", "--station", "tabletop", "--station-config", "{SIMSTEP}", "--html",
                                 "{OUT}"], 2,
      ["simstep.yaml:4, field 'drake.plant_config.time_step': must be a positive number of seconds, got -1"]),

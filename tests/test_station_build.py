@@ -1,10 +1,11 @@
-"""Every station builds with its ports and holds still for 1 s of simulated time."""
+"""Every station builds with its ports and holds still for 1 s of simulated time, crowded
+tables included."""
 import numpy as np
 import pytest
 
 from planners.actions import Observation
 from station.builder import build_station
-from station.scenario import default_station_config
+from station.scenario import default_station_config, parse_station_config, placements
 from station.simulate import idle_diagram, simulate
 
 
@@ -21,14 +22,7 @@ def test_station_builds_and_rests(name):
         assert d.HasOutputPort(port)
     assert not d.HasOutputPort("camera0.rgb_image")
 
-    diagram = idle_diagram(station)
-    sim, _ = simulate(station, diagram, 0.0)
-    ctx = sim.get_mutable_context()
-    start = {n: station.object_pose(ctx, n).translation().copy() for n in station.object_bodies}
-    sim.AdvanceTo(1.0)
-    for n, p0 in start.items():
-        p1 = station.object_pose(ctx, n).translation()
-        assert np.linalg.norm(p1 - p0) < 1e-3, (n, p0, p1)  # no drift, no sinking
+    ctx = _rests(station)
     plant_ctx = station.plant_context(ctx)
     for r in station.robots:
         q = station.plant.GetPositions(plant_ctx, station.plant.GetModelInstanceByName(r.name))
@@ -37,3 +31,23 @@ def test_station_builds_and_rests(name):
     assert isinstance(obs, Observation)
     assert set(obs.object_names) == set(station.object_bodies)
     assert set(obs.places) == set(scenario.layout.place_names)
+
+
+def _rests(station, seconds: float = 1.0):
+    """Idle ``station`` for ``seconds`` and check that no object left its placement by a
+    millimetre (no drift, no sinking, nothing pushed); the root context afterwards."""
+    sim, _ = simulate(station, idle_diagram(station), 0.0)
+    ctx = sim.get_mutable_context()
+    sim.AdvanceTo(seconds)
+    for p in placements(station.config):
+        now = station.object_pose(ctx, p.spec.name).translation()
+        assert np.linalg.norm(now - p.position) < 1e-3, (p.spec.name, p.position, now)
+    return ctx
+
+
+def test_a_bowl_drawn_beside_a_plate_rests():
+    """Random places keep off the plates: this seed once drew the red bowl 1.7 cm over the
+    green plate's rim, and the plate pushed it 1.9 cm away before the arm moved."""
+    names = ("red block", "red bowl", "yellow block", "yellow bowl", "green block", "green bowl")
+    _rests(build_station(parse_station_config({"station": "tabletop", "objects": [{"name": n} for n in names],
+                                               "cameras": [], "random_placement": {"seed": 1283389909}})), 0.5)

@@ -21,6 +21,19 @@ def test_default_scenarios_place_objects_in_the_area_without_overlap(station):
             assert gap >= p.spec.footprint_radius + q.spec.footprint_radius
 
 
+@pytest.mark.parametrize("station, names", [
+    ("tabletop", ["red bowl", "green bowl", "yellow bowl", "blue bowl", "red block", "blue block"]),
+    ("kitchen", ["Coke", "apple", "clean sponge", "rice chips"])])
+def test_random_places_keep_off_the_fixtures(station, names):
+    """No object is drawn over a plate's rim or against the cooktop (it would start pushed)."""
+    for seed in range(60):
+        config = parse_station_config({"station": station, "objects": [{"name": n} for n in names],
+                                       "random_placement": {"seed": seed}})
+        for p in placements(config):
+            clear = config.layout.surface_clearance(p.position[:2], p.spec.footprint_radius, p.spec.height)
+            assert clear >= config.random_placement.min_gap, (seed, p.spec.name, clear)
+
+
 def test_seed_decides_the_random_placement():
     def at(seed):
         return [p.position for p in placements(parse_station_config(
@@ -56,6 +69,8 @@ def test_yaml_file_with_explicit_pose_and_mass(tmp_path):
     ({"station": "tabletop", "objects": [{"name": "red block", "position": [0.4, 0]},
                                         {"name": "blue block", "position": [0.41, 0]}]},
      "objects.1.position"),
+    ({"station": "tabletop", "objects": [{"name": "red bowl", "position": [0.5, 0.27]}]},
+     "objects.0.position"),  # over the blue plate's rim
     ({"station": "tabletop", "objects": [{"name": "red block"}, {"name": "red block"}]},
      "objects.1.name"),
     ({"station": "kitchen", "objects": [{"name": "rice chips"}, {"name": "kettle chips"},
