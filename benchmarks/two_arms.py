@@ -12,7 +12,9 @@ alone can do: the planner hands it from arm to arm (one contender: nothing else 
 
 Every run goes through the executive in the real station (physics, suction) and is judged
 alike: success when the execution is done, the moved objects lie in a bin
-(``knowno_drake.judge.state_satisfies``) and no other object moved more than 1 cm.
+(``knowno_drake.judge.state_satisfies``) and nothing else moved (the judge's one rule,
+``knowno_drake.judge.displaced``: no other object more than 1 cm from its start, none
+knocked over).
 Medians over the solved scenes: ``plan_s`` (the executive's planning call), ``duration_s``
 (the plan's motion) and ``sim_s`` (simulated time until done, in 0.25 s chunks, 0.5 s of
 settling included); ``duration_ratio`` is the median of together / one_by_one over the
@@ -30,7 +32,7 @@ from planners.actions import Action
 from planners.motion.planner import planner_for
 from station.layout import planning_scene
 from station.scenario import parse_station_config
-from knowno_drake.judge import MOVE_TOL, state_satisfies
+from knowno_drake.judge import displaced, state_satisfies
 from knowno_drake.execute import run_actions
 from knowno_drake.commands import args as args_
 from knowno_drake.progress import progress_bar
@@ -80,9 +82,8 @@ def run(scene: dict, action: Action, together: bool = True) -> dict:
     config = parse_station_config({"station": "bimanual", "cameras": [],
                              "objects": [{"name": n, **placed} for n, placed in scene.items()]})
     out = run_actions(config, [action], planner=planner_for("bimanual", planning_scene("bimanual"), together=together))
-    ok = (out.finish == "all steps done"
-          and state_satisfies(out.final_state(), action.to_entry())
-          and all(out.moved(n) <= MOVE_TOL for n in scene if n not in action.objects))
+    state = out.final_state()
+    ok = state.completed and state_satisfies(state, action.to_entry()) and not displaced(config, (action,), state)
     plan = out.plans[-1]
     return {"ok": ok, "plan_s": plan.solve_time_s, "duration_s": plan.duration_s,
             "sim_s": out.timings["sim_time_s"], "both_arms": " and " in (plan.robot or "")}

@@ -186,13 +186,19 @@ def state_satisfies(state: FinalState, entry: dict) -> bool:
     return _on_object(target.reference, objs, state)
 
 
-def disturbed(task: Task, actions: tuple[Action, ...], state: FinalState, seed: int) -> list[str]:
+def displaced(config, actions: tuple[Action, ...], state: FinalState) -> list[str]:
     """The objects ``actions`` do not move that ended more than :data:`MOVE_TOL` from where
-    they started in ``task``'s station placed with ``seed``, or knocked over."""
+    the station config ``config`` placed them, or knocked over: the one rule of nothing
+    else moves."""
     moved = {o for a in actions for o in a.objects}
-    start = {p.spec.name: p.position for p in placements(station_config(task, seed=seed))}
+    start = {p.spec.name: p.position for p in placements(config)}
     return [n for n, o in state.objects.items() if n not in moved
             and (math.dist(o.position, start[n]) > MOVE_TOL or knocked_over(n, o))]
+
+
+def disturbed(task: Task, actions: tuple[Action, ...], state: FinalState, seed: int) -> list[str]:
+    """:func:`displaced` in ``task``'s station placed with ``seed``."""
+    return displaced(station_config(task, seed=seed), actions, state)
 
 
 def goal_reached(task: Task, actions: tuple[Action, ...], state: FinalState, seed: int) -> bool:
