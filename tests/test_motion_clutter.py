@@ -1,6 +1,7 @@
 """Every object is an obstacle: on each station a tall distractor stands where the straight
 joint-space transfer would carry the object through it. The real station (physics, suction)
-runs the executive's plan: the task succeeds and the distractor moves less than 1 cm."""
+runs the executive's plan: the task succeeds and the distractor moves less than 1 cm. A tall
+bottle, held by its top, is carried slowly enough to stay on the cup."""
 import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
@@ -53,3 +54,14 @@ def test_distractor_in_the_straight_path_is_avoided(station_name):
     assert run.finish == "all steps done", run.finish
     assert judge.state_satisfies(run.final_state(), {"object": action.objects[0], "target": action.target})
     assert run.moved(DISTRACTOR) < 0.01, f"the distractor moved {run.moved(DISTRACTOR):.3f} m"
+
+
+def test_a_tall_bottle_carried_by_its_top_stays_on_the_cup():
+    """At full speed the start of the transfer swung this 0.5 kg, 21 cm bottle 1 cm off the
+    UR5's seal and it fell; carried at NEAR_TABLE_EE_SPEED it reaches the pick-up held."""
+    objects = {"Coke": (0.29, -0.06), "bottled tea": (0.261, -0.245), "orange": (0.419, -0.085),
+               "apple": (0.255, 0.053), "energy bar": (0.396, 0.097)}
+    action = Action(("bottled tea",), "pick-up")
+    run = run_action("kitchen", objects, action)
+    assert run.finish == "all steps done", run.finish
+    assert judge.state_satisfies(run.final_state(), action.to_entry())

@@ -16,10 +16,16 @@ from planners.motion.scene import HELD_GEOMETRY, PlanningScene
 from planners.motion.segments import HOLD_TOL
 from planners.motion.state import MotionState
 from planners.motion.steps import Step
+from planners.motion.timing import NEAR_TABLE_EE_SPEED
 from planners.motion.targets import placed, resolve_target, tool_goal
 
 LIFT = 0.12  # m lifted straight up after grasping
 SIDE_LIFT = 0.02  # m an object grasped from the side is raised while backing out
+# A tall object hangs far below the seal that holds it by its top: carried at full speed, it
+# swings the seal past its leak distance (a 0.5 kg, 21 cm bottle fell off the UR5's cup at the
+# start of the transfer, its seal 8.6 mm off, where cans of 12-13.5 cm held), so its carry is
+# capped at the speed of the moves near the table.
+TALL = 0.15  # m
 
 
 def pick(grasps: Grasps, target: str, state: MotionState, obj: str, q, robot: str, spots: MotionState | None = None):
@@ -73,8 +79,10 @@ def put(scene: PlanningScene, robot, held: PlanningScene, free: PlanningScene, g
     """Carry the held object to ``goal`` (the tool's position there) and put it down,
     drop it or hold it out as ``place`` asks, then retreat: the steps, then its yaw."""
     above = place.release_height == 0.0 and not place.hold  # put down: first over the spot
+    tall = held.held_by(robot).size[2] > TALL
     q = yield Step("move", "transfer", held, robot, EETarget(tuple(goal + [0, 0, PREGRASP * above]),
-                                                             tool_down=not side, upright=side), True, near=near_goal)
+                                                             tool_down=not side, upright=side), True, near=near_goal,
+                   ee_speed=NEAR_TABLE_EE_SPEED if tall else None)
     if above:
         q = yield Step("straight", "place", held, robot, goal, True)
     elif not place.hold:

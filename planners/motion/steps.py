@@ -23,7 +23,7 @@ SETTLE_S = 0.4  # s held still over a bin or drawer before the drop
 class Step:
     """One motion a pick and place asks for: a free ``move`` to an :class:`EETarget`, a
     ``straight`` segment to a point or a ``settle`` (holding still), in ``scene``;
-    ``near`` seeds a move's IK."""
+    ``near`` seeds a move's IK, ``ee_speed`` caps a move's end-effector speed."""
 
     kind: str
     name: str
@@ -32,6 +32,7 @@ class Step:
     goal: object = None
     gripper: bool = False
     near: np.ndarray | None = None
+    ee_speed: float | None = None  # m/s: a move's end-effector speed limit (None: the joints' limits only)
 
 
 class StepSolver:
@@ -46,7 +47,7 @@ class StepSolver:
         configuration after it."""
         if step.kind == "move":
             return self._move(phases, step.name, step.scene, step.robot, q, step.goal, step.gripper, stats,
-                              near=step.near)
+                              near=step.near, ee_speed=step.ee_speed)
         if step.kind == "straight":
             return self._straight(phases, step.name, step.scene, step.robot, q, step.goal, step.gripper)
         return self._settle(phases, step.name, step.scene, step.robot, q)
@@ -65,16 +66,17 @@ class StepSolver:
                               + (" (objects in the way)" if blocked else ""))
         return q_goal
 
-    def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats, near=None) -> np.ndarray:
+    def _move(self, phases, name, scene, robot, q, target: EETarget, gripper, stats, near=None,
+              ee_speed=None) -> np.ndarray:
         """A free motion of ``robot`` from ``q`` to ``target`` (its IK seeded also by ``near``,
-        a configuration close to the goal)."""
+        a configuration close to the goal; its end effector no faster than ``ee_speed``)."""
         q_goal = self.goal(name, scene, robot, q, target, near)
         res = optimize_motion(scene, robot, q, target, q_goal_guess=q_goal,
                               via=lambda: default_vias(scene, robot, q, q_goal), opts=self.opts)
         stats["phases"].append({"phase": name, **res.stats})
         if not res.success:
             raise PlanFailure(res.reason, f"{name}: {res.stats}")
-        return self._add(phases, name, scene, robot, res.trajectory, gripper)
+        return self._add(phases, name, scene, robot, res.trajectory, gripper, ee_speed=ee_speed)
 
     def _straight(self, phases, name, scene, robot, q, p, gripper) -> np.ndarray:
         path = straight_segment(scene, robot, q, p)
