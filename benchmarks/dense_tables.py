@@ -2,7 +2,8 @@
 
 Each task of the tabletop, kitchen and bimanual samplers (at the ``dense`` seed of
 ``knowno_drake/scenarios/seeds.py``) gets ``--extra`` more objects of its setting beside
-its own, placed at random on the table (a draw whose objects do not fit on the table, as
+its own, placed at random on the table, each table its own draw
+(``scenario_seed(dense seed, task id)``; a draw whose objects do not fit on the table, as
 five kitchen objects often do not on the counter, is counted as ``unplaceable`` and the
 next task is drawn, up to 5n); the first acceptable action runs through the executive in
 the real station. Judged by the one success judge
@@ -29,7 +30,7 @@ from knowno_drake.execute import run_actions
 from knowno_drake.judge import disturbed, goal_reached
 from knowno_drake.progress import progress_bar
 from knowno_drake.scenarios import get_setting, sample
-from knowno_drake.scenarios.seeds import SEEDS
+from knowno_drake.scenarios.seeds import SEEDS, scenario_seed
 from knowno_drake.scene import station_config
 from _summary import write_summary  # benchmarks/_summary.py, beside this script
 
@@ -86,12 +87,12 @@ def main(argv=None) -> int:
         for station in STATIONS:
             rows, unplaceable = [], 0
             for task in sample(station, 5 * args.n, seed):
-                task = crowded(task, args.extra, rng)
-                config = placeable(task, seed)
+                task, table = crowded(task, args.extra, rng), scenario_seed(seed, task.id)
+                config = placeable(task, table)
                 if config is None:
                     unplaceable += 1
                     continue
-                rows.append(run(task, config, seed))
+                rows.append(run(task, config, table))
                 advance()
                 if len(rows) == args.n:
                     break
