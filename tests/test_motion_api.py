@@ -123,6 +123,25 @@ def test_no_free_spot_for_a_relation_is_blocked():
     assert free.clearance("red block", spot.position[:2], 0.07) >= SPOT_GAP
 
 
+def test_a_relation_spot_stays_on_the_counter():
+    """"Next to the orange" near the counter's front edge, the apple beside it: the first
+    free spot along the relation hung the bottle 1.3 cm over the edge (it fell to the
+    floor); the spot chosen keeps its footprint SPOT_GAP inside the counter."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+    from knowno_drake.executive import object_sizes
+    from station.objects import get_object
+    objects = {"bottled tea": (0.41, -0.036, 1.27), "apple": (0.266, 0.086, 0.294), "orange": (0.262, -0.068, -1.038),
+               "rice chips": (0.345, -0.241, -2.543), "plastic bowl": (0.412, 0.099, 1.676)}
+    state = MotionState({}, {n: RigidTransform(RollPitchYaw(0, 0, yaw), [x, y, get_object(n).rest_z])
+                             for n, (x, y, yaw) in objects.items()}, object_sizes(objects),
+                        round=frozenset(["bottled tea", "apple", "orange", "plastic bowl"]))
+    planner = planner_for("kitchen", planning_scene("kitchen"))
+    spot = resolve_target(planner.scene, "next to orange", state, "bottled tea", None)
+    counter = next(b for b in planner.scene.obstacles if b.name == "counter")
+    inner = np.asarray(counter.size[:2]) / 2 - 0.033 - SPOT_GAP
+    assert np.all(np.abs(np.subtract(spot.position[:2], counter.center[:2])) <= inner + 1e-9), spot.position
+
+
 def test_an_elongated_object_is_grasped_across_its_narrow_side(bimanual):
     from pydrake.math import RigidTransform, RollPitchYaw
     yaw = 0.7

@@ -1,7 +1,8 @@
 """Every object is an obstacle: on each station a tall distractor stands where the straight
 joint-space transfer would carry the object through it. The real station (physics, suction)
 runs the executive's plan: the task succeeds and the distractor moves less than 1 cm. A tall
-bottle, held by its top, is carried slowly enough to stay on the cup."""
+bottle, held by its top, is carried slowly enough to stay on the cup, and a carried can
+passes clear over a can of its height."""
 import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
@@ -65,3 +66,17 @@ def test_a_tall_bottle_carried_by_its_top_stays_on_the_cup():
     run = run_action("kitchen", objects, action)
     assert run.finish == "all steps done", run.finish
     assert judge.state_satisfies(run.final_state(), action.to_entry())
+
+
+def test_a_carried_can_passes_clear_over_a_can_of_its_height():
+    """The Sprite carried next to the apple passes over the Pepsi: planned with the held
+    can 5 mm shorter (HELD_SHRINK) its bottom scraped the Pepsi's top and pushed it 3.4 cm;
+    planned at its full size plus CARRY_MARGIN it clears it."""
+    objects = {"apple": (0.294, 0.088, -0.829), "orange": (0.26, -0.016, -0.556), "Sprite": (0.386, -0.094, 3.061),
+               "Pepsi": (0.416, 0.096, 0.896), "rice chips": (0.274, -0.217, 3.028)}
+    config = parse_station_config({"station": "kitchen", "cameras": [], "objects": [
+        {"name": n, "position": [x, y], "yaw": yaw} for n, (x, y, yaw) in objects.items()]})
+    action = Action(("Sprite",), "next to apple")
+    run = run_actions(config, [action], planner=planner_for("kitchen", planning_scene("kitchen")))
+    assert run.finish == "all steps done", run.finish
+    assert run.moved("Pepsi") < 0.01, f"the Pepsi moved {run.moved('Pepsi'):.3f} m"

@@ -6,6 +6,8 @@ place or settle, retreat), serve the hand-over too. :func:`pick_scenes` are the 
 pick: every object an obstacle, then all but the picked one."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from planners.motion.geometry import Place
@@ -26,6 +28,9 @@ SIDE_LIFT = 0.02  # m an object grasped from the side is raised while backing ou
 # start of the transfer, its seal 8.6 mm off, where cans of 12-13.5 cm held), so its carry is
 # capped at the speed of the moves near the table.
 TALL = 0.15  # m
+# Carried, an object hangs up to ~5 mm below where its seal formed and swings ~4 mm about it:
+# planned at its full size plus this, it no longer scrapes a neighbour it passes just over.
+CARRY_MARGIN = 0.01  # m
 
 
 def pick(grasps: Grasps, target: str, state: MotionState, obj: str, q, robot: str, spots: MotionState | None = None):
@@ -79,8 +84,10 @@ def put(scene: PlanningScene, robot, held: PlanningScene, free: PlanningScene, g
     """Carry the held object to ``goal`` (the tool's position there) and put it down,
     drop it or hold it out as ``place`` asks, then retreat: the steps, then its yaw."""
     above = place.release_height == 0.0 and not place.hold  # put down: first over the spot
-    tall = held.held_by(robot).size[2] > TALL
-    q = yield Step("move", "transfer", held, robot, EETarget(tuple(goal + [0, 0, PREGRASP * above]),
+    obj = held.held_by(robot)
+    # (Backed out from under something, a side-grasped object starts its carry too close to it.)
+    tall, carried = obj.size[2] > TALL, held.with_held(replace(obj, margin=0.0 if side else CARRY_MARGIN))
+    q = yield Step("move", "transfer", carried, robot, EETarget(tuple(goal + [0, 0, PREGRASP * above]),
                                                              tool_down=not side, upright=side), True, near=near_goal,
                    ee_speed=NEAR_TABLE_EE_SPEED if tall else None)
     if above:

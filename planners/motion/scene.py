@@ -33,7 +33,8 @@ class HeldObject:
     its centre sits ``offset`` m along the EE z axis (and ``shift`` along its x and y: held
     off-centre) and its x axis at ``yaw`` about that axis from the EE x axis; held from the
     ``side``, its centre sits ``offset`` along the EE x axis (which points down) and ``yaw``
-    turns it about its own vertical axis."""
+    turns it about its own vertical axis. Its geometry is ``margin`` larger on every side, or
+    without one ``HELD_SHRINK`` lower (resting where it is taken or put is no collision)."""
 
     robot: str
     size: tuple[float, float, float]
@@ -42,6 +43,7 @@ class HeldObject:
     round: bool = False
     side: bool = False
     shift: tuple[float, float] = (0.0, 0.0)
+    margin: float = 0.0  # m the geometry grows by on every side (carried: it hangs and swings); 0: shrunk
 
     def pose_in_tool(self) -> RigidTransform:
         if self.side:
@@ -86,7 +88,8 @@ class PlanningScene:
             X = RigidTransform(RollPitchYaw(0, 0, b.yaw), list(b.center))
             self.plant.RegisterCollisionGeometry(world, X, _shape(b.size, b.round), b.name, CoulombFriction(0.5, 0.5))
         for h in self.held:
-            size = [*h.size[:2], max(h.size[2] - HELD_SHRINK, 0.005)]
+            size = ([v + 2 * h.margin for v in h.size] if h.margin else
+                    [*h.size[:2], max(h.size[2] - HELD_SHRINK, 0.005)])
             body = self.ee_frame(h.robot).body()
             X = self.ee_frame(h.robot).GetFixedPoseInBodyFrame() @ h.pose_in_tool()
             self.plant.RegisterCollisionGeometry(body, X, _shape(size, h.round), f"{HELD_GEOMETRY} {h.robot}",

@@ -53,9 +53,11 @@ def resolve_target(scene: PlanningScene, target: str, state: MotionState, moved:
         alongs = sorted(np.arange(lo + SPOT_GAP, hi - SPOT_GAP + 1e-9, SPOT_STEP / 2), key=lambda a: abs(a - off))
         reach = RELATION_ACROSS - SPOT_GAP
         acrosses = sorted(np.arange(-reach, reach + 1e-9, SPOT_STEP / 2), key=abs)
-        spots = [c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses
-                 if relation_holds(a, abs(b) + SPOT_GAP)]
-        return _free_spot(Place(target, (c[0], c[1], c[2] - sz[2] / 2)), state, moved, spots)
+        bottom = c[2] - sz[2] / 2
+        spots = [p for p in (c[:2] + a * np.array([dx, dy]) + b * np.array([-dy, dx]) for a in alongs for b in acrosses
+                             if relation_holds(a, abs(b) + SPOT_GAP))
+                 if _on_surface(scene, p, _radius(state, moved), bottom)]
+        return _free_spot(Place(target, (c[0], c[1], bottom)), state, moved, spots)
     if ref in state.object_poses and ref != moved:
         # On top of the stack there: what an earlier object of the action was put on it.
         c, sz = state.position(ref), state.size(ref)
@@ -83,6 +85,17 @@ def _radius(state: MotionState, name: str) -> float:
     """The radius of a circle covering ``name``'s footprint at any yaw."""
     half = state.size(name)[:2] / 2
     return float(half[0]) if name in state.round else float(np.hypot(*half))
+
+
+def _on_surface(scene: PlanningScene, p, radius: float, z: float) -> bool:
+    """Whether a footprint of ``radius`` at xy ``p`` lies SPOT_GAP inside the top of a fixture
+    at height ``z`` (the table or counter the reference stands on): not over its edge."""
+    def inside(b) -> bool:
+        c, s = np.cos(b.yaw), np.sin(b.yaw)
+        d = np.asarray(p) - b.center[:2]
+        local = np.abs([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+        return bool(np.all(local + radius + SPOT_GAP <= np.asarray(b.size[:2]) / 2))
+    return any(abs(b.center[2] + b.size[2] / 2 - z) < 0.005 and inside(b) for b in scene.obstacles)
 
 
 def _drop_spots(scene: PlanningScene, place: Place, state: MotionState, moved: str) -> list[np.ndarray]:
