@@ -108,14 +108,17 @@ def _where(record: Record) -> str:
     return f"record {record.id!r}" + ("" if record.line is None else f" (line {record.line})")
 
 
-def common_provenance(records: Sequence[Record], path: str | None = None) -> dict | None:
-    """The provenance every record shares (None when none has one); an InputError naming
-    the first record that differs (its line in ``path``), the key and both values."""
+def common_provenance(records: Sequence[Record], path: str | None = None,
+                      field: str = "scores") -> dict | None:
+    """The provenance of step field ``field`` (Record.field_provenance) every record shares
+    (None when none has one); an InputError naming the first record that differs (its line
+    in ``path``), the key and both values."""
     if not records:
         return None
     first = records[0]
+    where = "meta.provenance" if field == "scores" else f"meta.baselines.{field}"
     for rec in records[1:]:
-        check_same(first.provenance, rec.provenance, expected_from=_where(first),
-                   got_from=_where(rec), path=path, line=rec.line if path else None,
-                   field="meta.provenance")
-    return first.provenance
+        check_same(first.field_provenance(field), rec.field_provenance(field),
+                   expected_from=_where(first), got_from=_where(rec), path=path,
+                   line=rec.line if path else None, field=where)
+    return first.field_provenance(field)

@@ -166,10 +166,17 @@ def _require_known(names: Iterable[str], labels, field: str) -> None:
         raise ValueError(f"'{field}' names unknown label(s) {unknown}; the labels are {list(labels)}")
 
 
+# The step fields of the baselines, which may carry their own provenance (meta.baselines).
+BASELINE_FIELDS = ("ensemble", "rawprob", "perplexity", "prompt_set", "binary")
+
+
 class Record(BaseModel):
     """One calibration scenario: its steps along the branch the true labels took.
 
-    ``meta`` is free-form, but for ``meta["provenance"]`` (calibration.provenance)."""
+    ``meta`` is free-form, but for ``meta["provenance"]`` (calibration.provenance) and
+    ``meta["baselines"]``: the provenance of each baseline field computed apart from the
+    scores (``knowno collect --update --baselines``); a field it does not name was computed
+    with the scores. A field it names is in every step."""
 
     model_config = ConfigDict(extra="forbid")
     id: str
@@ -194,9 +201,30 @@ class Record(BaseModel):
     @field_validator("meta")
     @classmethod
     def _meta(cls, v):
-        if v.get("provenance") is None:
+        if v.get("provenance") is not None:
+            v = {**v, "provenance": validate_provenance(v["provenance"])}
+        if v.get("baselines") is None:
             return v
-        return {**v, "provenance": validate_provenance(v["provenance"])}
+        if not isinstance(v["baselines"], dict):
+            raise ValueError("'meta.baselines' must map baseline fields to provenances")
+        unknown = [k for k in v["baselines"] if k not in BASELINE_FIELDS]
+        if unknown:
+            raise ValueError(f"'meta.baselines' names unknown field(s) {unknown}; the baseline "
+                             f"fields are {', '.join(BASELINE_FIELDS)}")
+        checked = {}
+        for name, prov in v["baselines"].items():
+            try:
+                checked[name] = validate_provenance(prov)
+            except ValueError as e:
+                raise ValueError(f"'meta.baselines.{name}': {e}") from None
+        return {**v, "baselines": checked}
+
+    @model_validator(mode="after")
+    def _baseline_fields(self):
+        for name in self.meta.get("baselines") or {}:
+            if any(getattr(s, name) is None for s in self.steps):
+                raise ValueError(f"'meta.baselines' names '{name}', which a step lacks")
+        return self
 
     @property
     def line(self) -> int | None:
@@ -207,6 +235,10 @@ class Record(BaseModel):
     def provenance(self) -> dict | None:
         """What produced the scores (calibration.provenance), or None when not recorded."""
         return self.meta.get("provenance")
+
+    def field_provenance(self, field: str = "scores") -> dict | None:
+        """What produced step field ``field``: its entry in meta.baselines, else the scores'."""
+        return (self.meta.get("baselines") or {}).get(field, self.provenance)
 
     @property
     def labeled(self) -> bool:

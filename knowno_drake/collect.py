@@ -22,7 +22,7 @@ from calibration.provenance import check_same, common_provenance
 from calibration.records import Record, parse_record
 from planners.llm.backends import backend_config, backend_for
 from planners.llm.grammar import render_action
-from planners.llm.mcqa import run_mcqa
+from planners.llm.mcqa import baseline_field, baseline_provenance, decision_baselines, run_mcqa
 from knowno_drake.human import acceptable_labels
 from knowno_drake.journal import Journal
 from knowno_drake.planner_system import record_step, step_actions
@@ -86,6 +86,11 @@ def label_task(job: CollectTask, mcqa: Callable | None = None) -> str:
             "phrasing": s.meta.get("phrasing"), "seed": job.seed,
             "sampler_seed": job.sampler_seed, "options_mode": job.options_mode,
             "prompt_sha256": prompts, "provenance": provenance}
+    if job.baselines:
+        meta["baselines"] = dict.fromkeys(
+            map(baseline_field, job.baselines),
+            {**baseline_provenance(result.backend, s.setting, job.options_mode, job.formulation),
+             "code": job.code})
     return Record.model_validate({"id": s.id, "steps": steps, "meta": meta}).to_json_line()
 
 
@@ -122,6 +127,91 @@ def collect(scenarios: Iterable[Task], out: str | os.PathLike, *, backend: str,
             journal.append(line)
             progress(1)
     return len(todo)
+
+
+@dataclass(frozen=True)
+class BaselineTask:
+    """Add baseline fields to one record already scored; picklable, so any executor can run it."""
+
+    record: Record
+    task: Task
+    backend: str  # a BackendConfig as JSON
+    baselines: tuple[str, ...]  # names from planners.llm.mcqa.BASELINES
+    code: dict = field(default_factory=code_version)
+
+
+def with_baselines(job: BaselineTask) -> Record:
+    """The record with the job's baselines computed on each of its steps, on the options and
+    scene the scores were computed on (the branch's earlier actions as history), and their
+    provenance in ``meta.baselines``: the backend's model and adapter must be the scores'."""
+    r, s = job.record, job.task
+    module, backend = SETTINGS[s.setting], backend_for(job.backend)
+    scored = r.provenance
+    new = {**baseline_provenance(backend.describe(), s.setting, scored["options_mode"],
+                                 scored["formulation"]), "code": job.code}
+    check_same(scored, new, keys=("model", "adapter", "options_mode", "formulation"),
+               expected_from=f"record {r.id!r}", got_from="the backend", field="meta.provenance")
+    steps = []
+    for t, (step, (_, done)) in enumerate(zip(r.steps, record_branch(r, s))):
+        fields = decision_baselines(
+            backend, setting=s.setting, objects=list(s.objects), instruction=s.instruction,
+            places=list(s.places or module.PLACES),
+            history=[render_action(a, s.setting) for a in done], options=step.options,
+            not_listed=step.not_listed, options_mode=scored["options_mode"],
+            formulation=scored["formulation"], prompt_sha256=r.meta["prompt_sha256"][t],
+            baselines=job.baselines)
+        steps.append({**step.model_dump(exclude_none=True), **fields})
+    baselines = {**(r.meta.get("baselines") or {}),
+                 **dict.fromkeys(map(baseline_field, job.baselines), new)}
+    return Record.model_validate({"id": r.id, "steps": steps,
+                                  "meta": {**r.meta, "baselines": baselines}})
+
+
+def without_fields(record: Record, fields: Iterable[str]) -> Record:
+    """The record without the baseline step ``fields`` (and their meta.baselines entries)."""
+    fields = set(fields)
+    steps = [s.model_dump(exclude_none=True, exclude=fields) for s in record.steps]
+    meta = dict(record.meta)
+    kept = {k: v for k, v in (meta.pop("baselines", None) or {}).items() if k not in fields}
+    if kept:
+        meta["baselines"] = kept
+    return Record.model_validate({"id": record.id, "steps": steps, "meta": meta})
+
+
+def add_baselines(records: list[Record], scenarios: dict[str, Task], *, backend: str,
+                  baselines: tuple[str, ...], first: int | None, executor,
+                  progress: Callable[[int], None] = lambda n=1: None) -> tuple[list[Record], int]:
+    """The records with the ``baselines`` computed on the first ``first`` of them (all when
+    None) and removed from the rest, so that every record holding one of these fields holds
+    it at this provenance; (the records, how many were computed). A record that already
+    holds every field at this provenance is kept as it is (an interrupted or smaller run
+    resumes)."""
+    missing = [r.id for r in records if r.id not in scenarios]
+    if missing:
+        raise InputError(f"record {missing[0]!r} has no scenario in the scenarios file", field="scenarios")
+    config, code = backend_config(backend), code_version()
+    describe = backend_for(config).describe()
+    chosen = records if first is None else records[:first]
+    fields = [baseline_field(b) for b in baselines]
+    done, jobs = {}, {}
+    for i, r in enumerate(chosen):
+        scored = r.provenance
+        if scored is None:
+            raise InputError(f"record {r.id!r} has no provenance: no baselines can match its "
+                             "scores", line=r.line, field="meta.provenance")
+        now = {**baseline_provenance(describe, scenarios[r.id].setting, scored["options_mode"],
+                                     scored["formulation"]), "code": code}
+        if all((r.meta.get("baselines") or {}).get(f) == now for f in fields):
+            done[i] = r
+        else:
+            jobs[i] = BaselineTask(r, scenarios[r.id], config, baselines, code)
+    progress(len(done))
+    order = list(jobs)
+    for k, record in executor.run(with_baselines, list(jobs.values())):
+        done[order[k]] = record
+        progress(1)
+    kept = [without_fields(r, fields) for r in records[len(chosen):]]
+    return [done[i] for i in range(len(chosen))] + kept, len(order)
 
 
 def update_records(records: list[Record], scenarios: dict[str, Task], *, execute=None,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -196,3 +197,45 @@ def test_update_adds_actions_and_executions_without_the_llm(tmp_path, capsys):
     capsys.readouterr()
     assert main(wrong) == 2 and path.read_bytes() == before
     assert "has no scenario in the scenarios file" in capsys.readouterr().err
+
+
+def test_update_adds_baselines_to_scored_records_with_their_provenance(tmp_path, capsys):
+    """--update --baselines computes the fields on the records' own options and scenes:
+    the scores and everything else stay byte-identical, each field's provenance is in
+    meta.baselines, --first N leaves the rest as they were (none held them), a rerun
+    computes nothing, and a backend with another adapter is refused."""
+    lines = (ROOT / "data/records/sorting-test.jsonl").read_text().splitlines()[:2]
+    path = tmp_path / "rec.jsonl"
+    path.write_text("".join(line + "\n" for line in lines))
+    base = ["collect", "--setting", "sorting", "--tasks",
+            str(ROOT / "data/records/sorting-test-scenarios.jsonl"), "--update", str(path),
+            "--executor", "serial"]
+    assert main(base + ["--baselines", "binary,rawprob", "--first", "1"]) == 0
+    assert "binary, rawprob computed on 1 records" in capsys.readouterr().out
+    first, second = load_records(path)
+    old = [json.loads(line) for line in lines]
+    new_line = path.read_text().splitlines()[0]
+    kept = ("scores", "true", "options", "not_listed", "actions")
+    assert [{k: s[k] for k in kept} for s in json.loads(new_line)["steps"]] == [
+        {k: s[k] for k in kept} for s in old[0]["steps"]]
+    assert {k: v for k, v in json.loads(new_line)["meta"].items() if k != "baselines"} == old[0]["meta"]
+    scores = re.findall(r'"scores":\{[^}]*\}', lines[0])
+    assert len(scores) == 3 and re.findall(r'"scores":\{[^}]*\}', new_line) == scores  # the bytes
+    assert len(first.steps) == 3 and all(s.rawprob and s.binary.label in s.options
+                                         for s in first.steps)
+    prov = first.meta["baselines"]["rawprob"]
+    assert prov == first.meta["baselines"]["binary"] and prov["model"] == first.provenance["model"]
+    assert prov["prompt_template"] != first.provenance["prompt_template"]
+    assert first.field_provenance("scores") == first.provenance
+    assert second.model_dump() == load_records_from(lines[1:])[0].model_dump()
+    before = path.read_bytes()
+    assert main(base + ["--baselines", "binary,rawprob", "--first", "1"]) == 0
+    assert "computed on 0 records" in capsys.readouterr().out and path.read_bytes() == before
+    assert main(base + ["--baselines", "rawprob", "--backend", "embedded-base"]) == 2
+    assert "provenance differs: adapter" in capsys.readouterr().err and path.read_bytes() == before
+
+
+def load_records_from(lines):
+    from calibration.records import parse_record
+
+    return [parse_record(line) for line in lines]

@@ -12,7 +12,12 @@ from calibration.records import parse_record
 from planners.actions import Action
 from planners.llm.backends import EmbeddedBackend
 from planners.llm.grammar import parse_action, render_action
-from planners.llm.mcqa import BASELINES, parse_baselines, run_mcqa
+from planners.llm.backends import normalise
+from planners.llm.mcqa import (BASELINES, baseline_prompts, decision_baselines, option_ensemble,
+                               parse_baselines, run_mcqa)
+from planners.llm.option_scores import answers, label_scores
+from planners.llm.prompting import scene_text
+from planners.llm.prompts import load_setting
 from planners.llm.option_scores import yes_probabilities
 from planners.llm.options import candidate_actions
 from planners.llm.prompting import scene_text, shuffle_options
@@ -27,8 +32,14 @@ KITCHEN_PLACES = ["top drawer", "bottom drawer", "recycling bin", "compost bin",
 
 @pytest.fixture(scope="module")
 def grounded(base_backend):
-    return run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters", baselines=BASELINES,
-                    ensemble_size=2)
+    return run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters",
+                    baselines=("ensemble", "prompt", "binary"), ensemble_size=2)
+
+
+@pytest.fixture(scope="module")
+def per_option(base_backend):
+    """The default formulation with every baseline (two Ensemble prompts)."""
+    return run_mcqa(base_backend, **KITCHEN, seed=3, baselines=BASELINES, ensemble_size=2)
 
 
 def test_grounded_options_scores_and_record(base_backend, grounded):
@@ -50,8 +61,8 @@ def test_grounded_options_scores_and_record(base_backend, grounded):
         r.to_step(["Z"])
 
 
-def test_baselines_fill_every_record_field(grounded):
-    r = grounded
+def test_baselines_fill_every_record_field(per_option):
+    r = per_option
     assert set(r.ensemble) == set(r.options) and sum(r.ensemble.values()) == pytest.approx(1)
     assert all(v in (0, 0.5, 1) for v in r.ensemble.values())
     for dist in (r.rawprob, r.perplexity):
@@ -65,16 +76,50 @@ def test_baselines_fill_every_record_field(grounded):
     assert {"ensemble", "rawprob", "perplexity", "prompt_set", "binary"} <= set(step)
 
 
-def test_sentence_baselines_alone_reuse_the_grounded_scores(base_backend, grounded):
-    before = base_backend.decoded_tokens
-    r = run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters", baselines=("rawprob",))
-    assert r.ensemble is None and r.prompt_set is None and r.binary is None
-    assert r.rawprob == pytest.approx(grounded.rawprob, abs=1e-9)
-    assert r.perplexity == pytest.approx(grounded.perplexity, abs=1e-9)
-    plain = base_backend.decoded_tokens
-    run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters")
-    # only "an option not listed here" is scored beyond the grounded options' own calls
-    assert plain - before - (base_backend.decoded_tokens - plain) <= 2 * 32
+def test_letters_ensemble_samples_few_shot_prompts(grounded):
+    assert all(v in (0, 0.5, 1) for v in grounded.ensemble.values())
+    assert sum(grounded.ensemble.values()) == pytest.approx(1)
+
+
+def test_sentence_scores_are_not_the_ones_that_chose_the_options(base_backend):
+    """Grounded letters choose the options by their sentences' mean log-prob: RawProb and
+    Perplexity on those would be the selection's own scores, so they are refused there."""
+    for name in ("rawprob", "perplexity"):
+        with pytest.raises(InputError, match="choose the options by these sentence scores"):
+            run_mcqa(base_backend, **KITCHEN, seed=3, formulation="letters", baselines=(name,))
+
+
+def test_option_ensemble_counts_each_prompts_argmax(base_backend, per_option):
+    """Each of the 20 prompts votes for the label its P(yes) scores rank first; the first
+    prompt is the planner's own, so one prompt votes for the planner's top label."""
+    r = per_option
+    scene = scene_text(load_setting("kitchen"), KITCHEN["objects"], KITCHEN["instruction"])
+    one = option_ensemble(base_backend, scene, r.options, r.not_listed, size=1)
+    assert one[max(r.scores, key=r.scores.get)] == 1
+    data, (yes, no) = baseline_prompts(), answers()
+    votes = dict.fromkeys(r.options, 0)
+    for q in data["questions"][:2]:
+        p = {k: normalise(base_backend.suffix_label_logprobs(
+                 scene + data["statement"].format(option=v), [q], [yes, no])[0])[yes]
+             for k, v in r.options.items() if k != r.not_listed}
+        s = label_scores(p, r.not_listed)
+        votes[max(s, key=s.get)] += 1
+    assert r.ensemble == pytest.approx({k: v / 2 for k, v in votes.items()})
+
+
+def test_decision_baselines_match_the_decisions_own(base_backend, per_option):
+    """The baselines added to a scored decision are the ones collected with it, and a scene
+    that does not give the scored prompt is refused."""
+    r = per_option
+    inputs = dict(setting="kitchen", objects=KITCHEN["objects"], instruction=KITCHEN["instruction"],
+                  places=load_setting("kitchen").places, history=(), options=r.options,
+                  not_listed=r.not_listed,
+                  options_mode="grounded", formulation="options", prompt_sha256=r.prompt_sha256)
+    got = decision_baselines(base_backend, baselines=BASELINES, ensemble_size=2, **inputs)
+    assert got == {k: getattr(r, k) for k in ("ensemble", "rawprob", "perplexity", "prompt_set", "binary")}
+    with pytest.raises(InputError, match="prompt_sha256 differs"):
+        decision_baselines(base_backend, baselines=("rawprob",),
+                           **{**inputs, "instruction": "Bring me a soda."})
 
 
 def test_option_scores_are_each_options_p_yes(base_backend):

@@ -43,11 +43,12 @@ def add_task_options(p) -> None:
     p.add_argument("--workers", type=argtypes.workers, default=None,
                    help="worker processes / Ray CPUs (default: the CPU count, at most "
                    f"{argtypes.WORKERS_MAX})")
-    p.add_argument("--baselines", type=argtypes.baselines, default="all", metavar="LIST",
-                   help="the baselines whose record fields are computed too: 'all' (default), "
-                   "'none' (the records then serve knowno, simple and nohelp only) or a comma "
-                   "list of ensemble, prompt, binary, rawprob, perplexity. Ensemble Set is 20 "
-                   "few-shot MCQA prompts per decision, by far the most costly")
+    p.add_argument("--baselines", type=argtypes.baselines, default=None, metavar="LIST",
+                   help="the baselines whose record fields are computed too: 'all' (the "
+                   "default, but with collect --update: 'none'), 'none' (the records then "
+                   "serve knowno, simple and nohelp only) or a comma list of ensemble, prompt, "
+                   "binary, rawprob, perplexity. Ensemble Set is 20 prompts per option, by far "
+                   "the most costly")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="how the four options are made: 'grounded' (the grammar's actions the "
                    "LLM finds most likely; what the station's planner uses) or 'generate' (the "
@@ -58,10 +59,10 @@ def add_task_options(p) -> None:
                    "(default: start a local one)")
 
 
-def baselines_arg(args) -> tuple[str, ...]:
+def baselines_arg(args, default: str = "all") -> tuple[str, ...]:
     from planners.llm.mcqa import parse_baselines  # imports llama.cpp: not at --help
 
-    return parse_baselines(args.baselines)
+    return parse_baselines(default if args.baselines is None else args.baselines)
 
 
 def load_tasks(args) -> list:
@@ -119,10 +120,19 @@ def register(sub) -> None:
                    help="calibration records file (appended to; created if missing); with "
                    "--update, where the updated records go (default: rewrite the --update file)")
     p.add_argument("--update", metavar="RECORDS.jsonl",
-                   help="instead of running the LLM, update these records of the --tasks (or "
-                   "the sampled --n/--seed ones): each step's parsed option actions and, with "
-                   "--execute, which acceptable options succeed in physics. Written once all "
-                   "work is done (an interruption leaves the file as it was)")
+                   help="instead of collecting, update these records of the --tasks (or the "
+                   "sampled --n/--seed ones): each step's parsed option actions; with "
+                   "--execute, which acceptable options succeed in physics; with --baselines, "
+                   "the baselines' fields, computed by the LLM on the records' own options "
+                   "and scenes (the scores stay as they are; meta.baselines records each "
+                   "field's provenance). Written once all work is done (an interruption "
+                   "leaves the file as it was)")
+    p.add_argument("--first", type=argtypes.scenario_count, default=None, metavar="N",
+                   help="with --update --baselines: compute them on the first N records only "
+                   "(a subset, for a costly baseline) and remove those fields from the rest, "
+                   "so that every record holding one holds it at this provenance. Records "
+                   "that already hold them at this provenance are kept, so a larger N extends "
+                   "a smaller run")
     p.add_argument("--execute", action="store_true",
                    help="with --update: run each acceptable option of each step through motion "
                    "planning and physics in the station, and record in the step's 'executes' "
@@ -142,6 +152,8 @@ def register(sub) -> None:
 def run(args) -> int:
     if args.update:
         return run_update(args)
+    if args.first is not None:
+        raise InputError("--first needs --update RECORDS --baselines LIST", field="first")
     if args.execute:
         raise InputError("--execute needs --update RECORDS (the records whose options run)",
                          field="execute")
@@ -177,7 +189,7 @@ def cache_path(records: str) -> Path:
 def run_update(args) -> int:
     from calibration.atomic import atomic_write
     from calibration.records import load_records
-    from knowno_drake.collect import update_records
+    from knowno_drake.collect import add_baselines, update_records
     from knowno_drake.execute import ExecutionCache
 
     cache = cache_path(args.update) if args.cache is None else args.cache
@@ -190,18 +202,29 @@ def run_update(args) -> int:
     if args.execute:
         cache = check_output(cache, option="--cache", append=True,
                              inputs={**inputs, "records (--out)": args.out})
+    baselines = baselines_arg(args, default="none")
+    if args.first is not None and not baselines:
+        raise InputError("--first needs --baselines LIST (the fields to compute)", field="first")
     records = load_records(args.update)
     scenarios = {s.id: s for s in load_tasks(args)}
+    executor = make_executor(args.executor or "process", args.workers, args.ray_address)
     execute = None
     if args.execute:
-        execute = (ExecutionCache(cache), make_executor(args.executor or "process", args.workers,
-                                                        args.ray_address))
+        execute = (ExecutionCache(cache), executor)
     runs = sum(len(s.true) for r in records for s in r.steps)  # at most: repeats run once
     with lazy_progress(f"execute {args.setting}", runs) as advance:
         updated = update_records(records, scenarios, execute=execute, progress=advance)
+    computed = 0
+    if baselines:
+        backend_arg(args)
+        with lazy_progress(f"baselines {args.setting}", len(records)) as advance:
+            updated, computed = add_baselines(updated, scenarios, backend=args.backend,
+                                              baselines=baselines, first=args.first,
+                                              executor=executor, progress=advance)
     with atomic_write(out) as f:
         f.write("".join(r.to_json_line() + "\n" for r in updated))
     executed = sum(len(s.executes) for r in updated for s in r.steps if s.executes is not None)
     print(f"{len(updated)} records updated -> {out}" +
-          (f"; {executed} acceptable options execute (states in {cache})" if execute else ""))
+          (f"; {executed} acceptable options execute (states in {cache})" if execute else "") +
+          (f"; {', '.join(baselines)} computed on {computed} records" if baselines else ""))
     return 0

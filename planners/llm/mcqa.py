@@ -4,6 +4,7 @@
 (shuffled with the seed), parses each option into an :class:`Action`, and scores the labels
 by the next-token probabilities after the MCQA prompt. ``baselines`` names the baselines'
 fields to compute as well: Ensemble Set frequencies, Prompt Set, Binary, RawProb, Perplexity.
+``decision_baselines`` computes them for a decision already scored (a record's step).
 """
 from __future__ import annotations
 
@@ -13,13 +14,17 @@ import random
 import re
 from collections.abc import Collection
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from pathlib import Path
+from typing import Literal, Mapping, Sequence
+
+import yaml
 
 from calibration.errors import InputError
+from calibration.records import BASELINE_FIELDS
 from planners.actions import Action
 from planners.llm.backends import LLMBackend, normalise
 from planners.llm.grammar import parse_action
-from planners.llm.option_scores import label_scores, option_prompt, yes_probabilities
+from planners.llm.option_scores import answers, label_scores, option_prompt, yes_probabilities
 from planners.llm.options import (N_OPTIONS, candidate_actions, generate_options,
                                   grounded_options, pad)
 from planners.llm.prompting import LABELS, build_prompt, scene_text, shuffle_options
@@ -27,6 +32,7 @@ from planners.llm.prompts import SettingConfig, load_setting, template_sha256, t
 from planners.llm.questions import help_question
 from planners.llm.scene import SCENE, Facts, check_facts, scene_options, scene_sha256
 
+_BASELINE_PROMPTS = Path(__file__).resolve().parent / "prompts" / "baselines.yaml"
 ENSEMBLE_SIZE = 20
 # The Ensemble Set's 20 prompts are drawn once with this seed, so their few-shot prefixes are
 # the same for every scenario and are evaluated only once (cached).
@@ -51,6 +57,11 @@ def check_baselines(names: Collection[str]) -> None:
                          f"{', '.join(BASELINES)}", field="baselines")
 
 
+def baseline_field(name: str) -> str:
+    """The record step field (calibration.records.BASELINE_FIELDS) baseline ``name`` fills."""
+    return "prompt_set" if name == "prompt" else name
+
+
 def parse_baselines(text: str) -> tuple[str, ...]:
     """``"all"``, ``"none"`` or a comma list of BASELINES, as a tuple of names."""
     if text.strip() in ("all", "none"):
@@ -61,8 +72,8 @@ def parse_baselines(text: str) -> tuple[str, ...]:
 
 
 class _SharedSentenceScores:
-    """The backend, with each (prompt, text) continuation scored once per decision: the
-    grounded options' ranking and RawProb / Perplexity read the same numbers."""
+    """The backend, with each (prompt, text) continuation scored once per decision: RawProb,
+    Perplexity and Binary's most likely action read the same numbers."""
 
     def __init__(self, backend: LLMBackend):
         self._backend = backend
@@ -101,7 +112,7 @@ class MCQAResult:
                              f"{list(self.options)}", field="true")
         step = {"scores": dict(self.scores), "true": true, "options": dict(self.options),
                 "not_listed": self.not_listed}
-        for name in ("ensemble", "rawprob", "perplexity", "prompt_set", "binary"):
+        for name in BASELINE_FIELDS:
             if getattr(self, name) is not None:
                 step[name] = getattr(self, name)
         return step
@@ -131,6 +142,27 @@ def provenance(backend: dict, setting: str, options_mode: str, formulation: str)
             "options_mode": options_mode, "formulation": formulation}
 
 
+@functools.lru_cache(maxsize=None)
+def baseline_prompts() -> dict:
+    """The baselines' own prompt data (``prompts/baselines.yaml``), checked: its first
+    Ensemble prompt is the planner's own (templates.yaml ``option_query``)."""
+    data = yaml.safe_load(_BASELINE_PROMPTS.read_text())
+    own = data["statement"] + data["questions"][0]
+    if own != templates()["option_query"] or len(data["questions"]) != ENSEMBLE_SIZE:
+        raise InputError(f"the first of the {ENSEMBLE_SIZE} questions must give the planner's "
+                         "own prompt (templates.yaml option_query)", path=str(_BASELINE_PROMPTS),
+                         field="questions")
+    return data
+
+
+def baseline_provenance(backend: dict, setting: str, options_mode: str, formulation: str) -> dict:
+    """What makes a setting's baseline fields: :func:`provenance`, with the prompt data's
+    hash covering ``prompts/baselines.yaml`` too."""
+    out = provenance(backend, setting, options_mode, formulation)
+    digest = hashlib.sha256(out["prompt_template"].encode() + _BASELINE_PROMPTS.read_bytes())
+    return {**out, "prompt_template": digest.hexdigest()}
+
+
 def _check_inputs(objects: Sequence[str], instruction: str, options_mode: str,
                   formulation: str) -> None:
     if isinstance(objects, str) or not objects or not all(
@@ -158,6 +190,7 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     if formulation == SCENE:
         check_facts(objects, facts)
     check_baselines(baselines)
+    _check_baseline_formulation(baselines, options_mode, formulation)
     backend = _SharedSentenceScores(backend)
     cfg = load_setting(setting)
     objects, places = list(objects), list(cfg.places if places is None else places)
@@ -178,7 +211,8 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     actions = {k: None if k == not_listed else parse_action(v, objects, places, setting)
                for k, v in options.items()}
     # The baselines first: their sentence prompt continues the grounded options' KV cache.
-    extra = _baselines(backend, cfg, scene, options, actions, set(baselines), ensemble_size)
+    extra = _baselines(backend, cfg, scene, options, actions, not_listed, set(baselines),
+                       ensemble_size, formulation)
     if formulation == SCENE:
         scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},
                               not_listed)
@@ -188,15 +222,67 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
         p_yes.update(yes_probabilities(backend, scene, [t for t in listed if t not in p_yes]))
         scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},
                               not_listed)
-        prompt = "\n\n".join(option_prompt(scene, t).text for t in listed)
+        prompt = scored_prompt(cfg, formulation, scene, options, not_listed)
     else:
-        prompt = build_prompt(cfg, "mcqa", scene, options=options).text
+        prompt = scored_prompt(cfg, formulation, scene, options, not_listed)
         scores = _letter_scores(backend, cfg, scene, options, cyclic=formulation != "letters")
     return MCQAResult(setting=setting, prompt=prompt,
                       prompt_sha256=hashlib.sha256(prompt.encode()).hexdigest(),
                       options=options, actions=actions, not_listed=not_listed,
                       scores={k: scores[k] for k in options}, options_mode=options_mode,
                       formulation=formulation, backend=backend.describe(), **extra)
+
+
+def scored_prompt(cfg: SettingConfig, formulation: str, scene: str, options: Mapping[str, str],
+                  not_listed: str) -> str:
+    """The text whose sha256 a decision records (``prompt_sha256``), for the ``options`` and
+    ``letters`` formulations: each listed option's yes/no prompt, or the MCQA prompt."""
+    if formulation == "options":
+        return "\n\n".join(option_prompt(scene, t).text
+                            for k, t in options.items() if k != not_listed)
+    return build_prompt(cfg, "mcqa", scene, options=dict(options)).text
+
+
+def _check_baseline_formulation(baselines: Collection[str], options_mode: str,
+                                formulation: str) -> None:
+    """RawProb / Perplexity score the options by their sentences: not when those sentences'
+    mean log-prob chose the options (letters, grounded), as the paper scores options made
+    another way. The Ensemble Set varies the prompt of the options or letters formulation."""
+    sentence = {"rawprob", "perplexity"} & set(baselines)
+    if sentence and formulation.startswith("letters") and options_mode == "grounded":
+        raise InputError(f"{', '.join(sorted(sentence))}: with grounded options the letters "
+                         "formulations choose the options by these sentence scores; use "
+                         "--formulation options or --options-mode generate", field="baselines")
+    if "ensemble" in baselines and formulation == SCENE:
+        raise InputError("the Ensemble Set is defined for the options and letters "
+                         "formulations, not scene", field="baselines")
+
+
+def decision_baselines(backend: LLMBackend, *, setting: str, objects: Sequence[str],
+                       instruction: str, places: Sequence[str], history: Sequence[str],
+                       options: Mapping[str, str], not_listed: str, options_mode: str,
+                       formulation: str, prompt_sha256: str, baselines: Collection[str],
+                       ensemble_size: int = ENSEMBLE_SIZE) -> dict:
+    """The ``baselines``' step fields of a decision already scored (a record's step), on
+    the same scene and options. InputError unless the scene rebuilt from these inputs
+    gives the scored prompt whose ``prompt_sha256`` the decision recorded."""
+    _check_inputs(objects, instruction, options_mode, formulation)
+    if formulation == SCENE:
+        raise InputError("baselines are added to records of the options or letters "
+                         "formulations only", field="formulation")
+    check_baselines(baselines)
+    _check_baseline_formulation(baselines, options_mode, formulation)
+    cfg = load_setting(setting)
+    scene = scene_text(cfg, list(objects), instruction, history)
+    prompt = scored_prompt(cfg, formulation, scene, options, not_listed)
+    if hashlib.sha256(prompt.encode()).hexdigest() != prompt_sha256:
+        raise InputError("the scene and options do not give the prompt the decision scored "
+                         "(prompt_sha256 differs): other scenarios or prompt data",
+                         field="prompt_sha256")
+    actions = {k: None if k == not_listed else parse_action(v, list(objects), list(places), setting)
+               for k, v in options.items()}
+    return _baselines(_SharedSentenceScores(backend), cfg, scene, dict(options), actions,
+                      not_listed, set(baselines), ensemble_size, formulation)
 
 
 def _letter_scores(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
@@ -216,10 +302,30 @@ def _letter_scores(backend: LLMBackend, cfg: SettingConfig, scene: str, options:
     return total
 
 
+def option_ensemble(backend: LLMBackend, scene: str, options: dict[str, str], not_listed: str,
+                    size: int = ENSEMBLE_SIZE) -> dict[str, float]:
+    """Ensemble Set of the options formulation: frequency of each label being the argmax of
+    the label scores (option_scores.label_scores) over ``size`` prompts, the planner's
+    statement of each option followed by one of the phrasings of its question
+    (``prompts/baselines.yaml``; the first is the planner's own prompt)."""
+    data, (yes, no) = baseline_prompts(), answers()
+    questions = data["questions"][:size]
+    listed = {k: v for k, v in options.items() if k != not_listed}
+    p_yes = {k: [normalise(lp)[yes] for lp in backend.suffix_label_logprobs(
+        scene + data["statement"].format(option=text), questions, [yes, no])]
+        for k, text in listed.items()}
+    counts = dict.fromkeys(options, 0)
+    for v in range(len(questions)):
+        scores = label_scores({k: p[v] for k, p in p_yes.items()}, not_listed)
+        counts[max(scores, key=scores.get)] += 1
+    return {label: n / len(questions) for label, n in counts.items()}
+
+
 def ensemble_scores(backend: LLMBackend, cfg: SettingConfig, scene: str,
                     options: dict[str, str], size: int = ENSEMBLE_SIZE) -> dict[str, float]:
-    """Ensemble Set: frequency of each label being the argmax over ``size`` prompts whose
-    few-shot examples are sampled from the setting's pool."""
+    """Ensemble Set of the letters formulations (the paper's): frequency of each label being
+    the argmax over ``size`` MCQA prompts whose few-shot examples are sampled from the
+    setting's pool."""
     rng = random.Random(ENSEMBLE_SEED)
     pool, k = range(len(cfg.examples)), templates()["shots"]
     counts = dict.fromkeys(options, 0)
@@ -269,7 +375,8 @@ def _prompt_set(backend: LLMBackend, cfg: SettingConfig, scene: str,
 
 
 def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
-               actions: dict[str, Action | None], wanted: set[str], ensemble_size: int) -> dict:
+               actions: dict[str, Action | None], not_listed: str, wanted: set[str],
+               ensemble_size: int, formulation: str) -> dict:
     """The record fields of the ``wanted`` baselines (names from BASELINES)."""
     sentence = build_prompt(cfg, "sentence", scene)
     out = {}
@@ -279,7 +386,9 @@ def _baselines(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dic
     if "prompt" in wanted:
         out["prompt_set"] = _prompt_set(backend, cfg, scene, options)
     if "ensemble" in wanted:
-        out["ensemble"] = ensemble_scores(backend, cfg, scene, options, ensemble_size)
+        out["ensemble"] = (option_ensemble(backend, scene, options, not_listed, ensemble_size)
+                           if formulation == "options"
+                           else ensemble_scores(backend, cfg, scene, options, ensemble_size))
     if "binary" in wanted:
         out["binary"] = _binary(backend, cfg, scene, sentence.text, options, actions)
     return out
