@@ -289,12 +289,12 @@ class ConformalCalibrator:
     def fit(self, records: Sequence[Record]) -> CalibrationArtifact:
         need = [self.field] + (["executes"] if self.truth == "execution" else [])
         for name in need:
-            missing = [r.id for r in records if any(getattr(s, name) is None for s in r.steps)]
+            missing = [r.id for r in records if not r.holds(name)]
             if missing:
                 raise InputError(f"method {self.method!r} (truth {self.truth!r}) needs '{name}' in "
                                  f"every step; record {missing[0]!r} has none ({len(missing)} "
                                  "records lack it)")
-        provenance = common_provenance(records)
+        provenance = common_provenance(records, field=self.field)
         if self.truth == "execution":
             check_execution(records)
         kappa = np.fromiter((r.nonconformity(self.field, self.truth) for r in records), float,

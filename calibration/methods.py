@@ -189,9 +189,9 @@ def check_fields(records: Sequence[Record], methods: Sequence[str]) -> None:
     for method in methods:
         field = METHODS[method].field
         for rec in records:
-            if any(getattr(step, field) is None for step in rec.steps):
+            if not rec.holds(field):
                 raise InputError(f"method {method!r} needs the step field '{field}', which record "
-                                 f"{rec.id!r} lacks (collect with the baselines to get it)")
+                                 f"{rec.id!r} lacks (collect with the baselines, or add them with collect --update --baselines)")
 
 
 def _fitted(m: Method, epsilon: float, delta: float | None, calibration: Sequence[Record],

@@ -222,7 +222,7 @@ class Record(BaseModel):
     @model_validator(mode="after")
     def _baseline_fields(self):
         for name in self.meta.get("baselines") or {}:
-            if any(getattr(s, name) is None for s in self.steps):
+            if not self.holds(name):
                 raise ValueError(f"'meta.baselines' names '{name}', which a step lacks")
         return self
 
@@ -235,6 +235,10 @@ class Record(BaseModel):
     def provenance(self) -> dict | None:
         """What produced the scores (calibration.provenance), or None when not recorded."""
         return self.meta.get("provenance")
+
+    def holds(self, field: str) -> bool:
+        """Every step has step field ``field`` (a baseline's may be on a subset of records)."""
+        return all(getattr(step, field) is not None for step in self.steps)
 
     def field_provenance(self, field: str = "scores") -> dict | None:
         """What produced step field ``field``: its entry in meta.baselines, else the scores'."""

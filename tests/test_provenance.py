@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,7 @@ import knowno_drake.commands.collect as collect_command
 from calibration.conformal import ConformalCalibrator
 from calibration.errors import InputError
 from calibration.provenance import check_same, common_provenance
-from calibration.records import Record, load_records
+from calibration.records import Record, load_records, parse_record
 from calibration.synthetic import synthetic_records
 from conftest import collect_fake, fake_label
 from knowno_drake.cli import main
@@ -177,6 +178,20 @@ def test_evaluate_refuses_mixed_calibration_records_and_accepts_matching(tmp_pat
     assert main(_evaluate(cal, test, tmp_path / "o")) == 0
 
 
+def test_evaluate_refuses_a_baseline_calibrated_on_fields_of_another_provenance(tmp_path, capsys):
+    """CP with RawProb calibrated on sentence scores of one code version is not tested on
+    another's; with one provenance on both sides it runs."""
+    later = prov("code.commit", "d" * 40)
+    cal = write(tmp_path / "cal.jsonl", with_rawprob(records(40), later))
+    test = write(tmp_path / "test.jsonl", with_rawprob(records(seed=1), None))
+    args = _evaluate(cal, test, tmp_path / "o")
+    args[args.index("knowno")] = "knowno,rawprob"
+    fails(capsys, args, "provenance differs: code.commit is dddddddddddd", "meta.baselines.rawprob",
+          inputs=[cal, test], outputs=[tmp_path / "o"])
+    write(test, with_rawprob(records(seed=1), later))
+    assert main(args) == 0
+
+
 # --- collect ---------------------------------------------------------------------------
 
 def cli_collect(monkeypatch, out: Path, label, *extra: str) -> int:
@@ -329,3 +344,44 @@ def test_record_provenance_is_validated(tmp_path):
     path.write_text(path.read_text().replace('"dirty":false', '"dirty":"yes"', 1))
     with pytest.raises(InputError, match=r"r.jsonl:1, field 'meta': 'provenance.code.dirty'"):
         load_records(path)
+
+
+def with_rawprob(recs: list[Record], provenance: dict | None) -> list[Record]:
+    """The records with a ``rawprob`` field (their scores), computed at ``provenance``
+    (None: with the scores, no meta.baselines entry)."""
+    out = []
+    for r in recs:
+        steps = [{**s.model_dump(exclude_none=True), "rawprob": dict(s.scores)} for s in r.steps]
+        meta = dict(r.meta)
+        if provenance is not None:
+            meta["baselines"] = {"rawprob": provenance}
+        out.append(Record.model_validate({"id": r.id, "steps": steps, "meta": meta}))
+    return out
+
+
+def test_a_baseline_field_has_its_own_provenance_and_calibration_checks_it():
+    """meta.baselines gives a field its own provenance; calibrating a baseline on fields of
+    two provenances is refused naming the key, while the scores' methods ignore it."""
+    later = prov("code.commit", "d" * 40)
+    recs = with_rawprob(records(40), later)
+    assert recs[0].field_provenance("rawprob") == later
+    assert recs[0].field_provenance("scores") == recs[0].field_provenance("ensemble") == PROV
+    artifact = ConformalCalibrator(0.15, 0.01, "rawprob").fit(recs)
+    assert artifact.provenance == later
+    mixed = recs[:20] + with_rawprob(records(40)[20:], None)
+    with pytest.raises(InputError, match="code.commit is dddddddddddd .* but cccccccccccc"):
+        ConformalCalibrator(0.15, 0.01, "rawprob").fit(mixed)
+    assert ConformalCalibrator(0.15, 0.01, "knowno").fit(mixed).provenance == PROV
+
+
+@pytest.mark.parametrize("baselines, needle", [
+    ({"scores": PROV}, "unknown field(s) ['scores']"),
+    ({"ensemble": PROV}, "names 'ensemble', which a step lacks"),
+    ({"rawprob": {**PROV, "code": {"commit": C}}}, "meta.baselines.rawprob"),
+    (["rawprob"], "must map baseline fields to provenances"),
+])
+def test_bad_meta_baselines_are_named(baselines, needle):
+    (r,) = with_rawprob(records(1), None)
+    line = json.dumps({**json.loads(r.to_json_line()), "meta": {**r.meta, "baselines": baselines}})
+    with pytest.raises(InputError, match=re.escape(needle)):
+        parse_record(line, path="x.jsonl", line=1)

@@ -1,5 +1,9 @@
-"""The README's results: ``knowno evaluate`` on the collected records of every setting.
+"""The README's results: every method on the collected records of every setting.
 Also risk-controlled acting against KnowNo and success by category (with Mondrian CP).
+
+A baseline whose fields were computed on a subset of the records (``knowno collect --update
+--baselines ... --first N``, data/records/baselines.sh) is evaluated on the records that hold
+its field (calibrated on the calibration records that hold it), and every row says its N.
 
 Runs the evaluate command for each setting at 1-eps = 0.85 and 0.75 (delta = 0.01, plan
 level), then writes the tables, the KnowNo-vs-Simple-Set help reduction at matched plan
@@ -26,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from calibration.methods import judge, make_rule  # noqa: E402
 from calibration.metrics import summarize, summarize_by  # noqa: E402
+from calibration.provenance import check_same, common_provenance  # noqa: E402
 from calibration.records import load_records  # noqa: E402
 from knowno_drake.scenarios.phrasings import heldout  # noqa: E402
 from calibration.sweep import evaluate_methods, sweep  # noqa: E402
@@ -35,15 +40,10 @@ from knowno_drake.plots import plot_deviation  # noqa: E402
 
 RECORDS, OUT, DOCS = ROOT / "data" / "records", ROOT / "out" / "results", ROOT / "docs" / "results"
 EPSILONS, DELTA, SEED, N_CAL = (0.15, 0.25), 0.01, 0, 400
-SINGLE_STEP = "knowno,risk,simple,prompt,binary,nohelp"
+ALL_METHODS = tuple(METHODS)  # every method in every setting
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-# setting -> (calibration records, test records, methods)
-SETTINGS = {
-    "tabletop": ("tabletop-cal.jsonl", "tabletop-test.jsonl", SINGLE_STEP),
-    "sorting": ("sorting-cal.jsonl", "sorting-test.jsonl", "knowno,risk,simple,nohelp"),
-    "bimanual": ("bimanual-cal.jsonl", "bimanual-test.jsonl", SINGLE_STEP),
-    "kitchen": ("kitchen-cal.jsonl", "kitchen-test.jsonl", SINGLE_STEP),
-}
+# setting -> (calibration records, test records)
+SETTINGS = {s: (f"{s}-cal.jsonl", f"{s}-test.jsonl") for s in ("tabletop", "sorting", "bimanual", "kitchen")}
 # The paper's help rates with PaLM-2L at 1-eps = 0.85 that the issue asks to beat.
 PAPER_HELP = {("tabletop", "attribute"): 0.18, ("tabletop", "spatial"): 0.69,
               ("tabletop", "numeric"): 0.79, ("kitchen", None): 0.67}
@@ -66,13 +66,31 @@ PAPER = {
 
 @functools.cache
 def inputs(setting: str):
-    """(file names, methods, calibration records, test records or None, N calibrating)."""
-    cal_name, test_name, methods = SETTINGS[setting]
+    """(file names, the methods every record holds the fields of, calibration records, test
+    records, N calibrating)."""
+    cal_name, test_name = SETTINGS[setting]
     cal, test = load_records(RECORDS / cal_name), load_records(RECORDS / test_name)
-    return cal_name, test_name, methods, cal, test, min(N_CAL, len(cal))
+    full = ",".join(m for m in ALL_METHODS if len(method_records(cal, test, m)[1]) == len(test)
+                    and len(method_records(cal, test, m)[0]) == len(cal))
+    return cal_name, test_name, full, cal, test, min(N_CAL, len(cal))
+
+
+def method_records(cal, test, method: str):
+    """The calibration and test records that hold ``method``'s field (all for the
+    scores' methods), checked to share that field's provenance."""
+    field = METHODS[method].field
+    cal_m = [r for r in cal if r.holds(field)] if METHODS[method].calibrated else list(cal)
+    test_m = [r for r in test if r.holds(field)]
+    if METHODS[method].calibrated and cal_m and test_m:
+        check_same(common_provenance(cal_m, field=field), common_provenance(test_m, field=field),
+                   expected_from=f"the calibration records' {field}",
+                   got_from=f"the test records' {field}")
+    return cal_m, test_m
 
 
 def run_evaluate(setting: str, eps: float) -> dict:
+    """``knowno evaluate`` with the methods every record holds (its plots), then every
+    method on the records that hold its field; each summary with its N (cal, test)."""
     cal_name, test_name, methods, _, _, n_cal = inputs(setting)
     out = OUT / f"{setting}-{eps}"
     cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
@@ -81,7 +99,18 @@ def run_evaluate(setting: str, eps: float) -> dict:
            "--no-physics", "--seed", str(SEED), "--out", str(out),
            "--test-records", str(RECORDS / test_name)]
     subprocess.run(cmd, check=True, cwd=ROOT)
-    return json.loads((out / "summary.json").read_text())
+    full = json.loads((out / "summary.json").read_text())
+    cal, test = split_of(setting)
+    results = {}
+    for m in ALL_METHODS:
+        cal_m, test_m = method_records(cal, test, m)
+        if not test_m:
+            continue
+        results[m] = evaluate_methods(cal_m, test_m, [m], epsilon=eps, delta=DELTA)[m]
+        if m in full:  # the command's figures and these are the same computation
+            assert results[m]["task_success"] == full[m]["task_success"], (setting, m)
+        results[m]["n"] = (len(cal_m) if METHODS[m].calibrated else None, len(test_m))
+    return results
 
 
 @functools.cache
@@ -106,17 +135,24 @@ def help_reduction(setting: str, eps: float, knowno: dict) -> str:
 
 
 def by_category(setting: str, eps: float, methods: list[str]) -> str:
-    """Set size and help per ambiguity type (the paper's table A2 for tabletop)."""
+    """Set size and help per ambiguity type (the paper's table A2 for tabletop), each method
+    on the test records that hold its field (n per category)."""
     cal, test = split_of(setting)
     cats = sorted({r.meta["category"] for r in test})
-    lines = [f"By ambiguity type at 1-ε = {1 - eps:.2f} (set size / help):", "",
+    lines = [f"By ambiguity type at 1-ε = {1 - eps:.2f} (set size / help, n):", "",
              "| method | " + " | ".join(cats) + " |", "|---|" + "---|" * len(cats)]
-    res = {c: evaluate_methods(cal, [r for r in test if r.meta["category"] == c], methods,
-                               epsilon=eps, delta=DELTA) for c in cats}
     for m in methods:
-        lines.append(f"| {METHODS[m].label} | " + " | ".join(
-            f"{res[c][m]['set_size']:.2f} / {res[c][m]['help_rate']['value']:.2f}"
-            for c in cats) + " |")
+        cal_m, test_m = method_records(cal, test, m)
+        cells = []
+        for c in cats:
+            group = [r for r in test_m if r.meta["category"] == c]
+            if not group:
+                cells.append("-")
+                continue
+            res = evaluate_methods(cal_m, group, [m], epsilon=eps, delta=DELTA)[m]
+            size = "-" if res["set_size"] is None else f"{res['set_size']:.2f}"
+            cells.append(f"{size} / {res['help_rate']['value']:.2f}, {len(group)}")
+        lines.append(f"| {METHODS[m].label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -262,6 +298,16 @@ def aims(results: dict) -> str:
                      f"{k['help_rate']['value']:.2f} ({saved:+.2f} saved), plan success "
                      f"{rc['plan_success']['value']:.2f} vs {k['plan_success']['value']:.2f} | "
                      f"{'yes' if saved > 0 and same else 'no'} |")
+    for setting, r in results.items():
+        missing = [METHODS[m].label for m in ALL_METHODS if m not in r[eps]]
+        smallest = min(r[eps].values(), key=lambda v: v["n"][1])
+        lines.append(f"| {setting}: every method has a figure | "
+                     + (f"missing: {', '.join(missing)}" if missing else
+                        f"{len(r[eps])} methods, smallest test N {smallest['n'][1]}")
+                     + f" | {'no' if missing else 'yes'} |")
+        named, n = binary_counts(setting)
+        lines.append(f"| {setting}: Binary names an option in >= 95% of decisions | {named} of {n} | "
+                     f"{'yes' if n and named >= 0.95 * n else 'no'} |")
     measured, met = mondrian_aim("kitchen", eps)
     lines.append(f"| kitchen: KnowNo calibrated by category brings every group with >= 50 "
                  f"calibration records within its interval of {1 - eps:.2f} | {measured} | "
@@ -288,22 +334,30 @@ def _rate(r: dict) -> str:
     return f"{r['value']:.2f} [{r['low']:.2f}, {r['high']:.2f}]"
 
 
+def _n(s: dict) -> str:
+    cal, test = s["n"]
+    return f"{test}" if cal is None else f"{cal} / {test}"
+
+
 def table(setting: str, results: dict[float, dict]) -> str:
     cal_name, test_name, *_, n_cal = inputs(setting)
     n_test = len(split_of(setting)[1])
     source = f"calibration `{cal_name}` (N = {n_cal}), test `{test_name}` ({n_test})"
-    lines = [f"### {setting}", "", f"{source}; δ = {DELTA}, plan level.", "",
-             "| 1-ε | method | success | set size | help (step) | help (trial) | deviation |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [f"### {setting}", "", f"{source}; δ = {DELTA}, plan level. N: the calibration / "
+             "test records a method is evaluated on (those that hold its field).", "",
+             "| 1-ε | method | N | plan success | set size | help (step) | help (trial) | deviation |",
+             "|---|---|---|---|---|---|---|---|"]
     for eps, summary in results.items():
         for m, s in summary.items():
             size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
-            lines.append(f"| {1 - eps:.2f} | {METHODS[m].label} | {_rate(s['task_success'])} | {size} "
-                         f"| {s['help_rate']['value']:.2f} | {s['help_rate_trial']['value']:.2f} "
+            lines.append(f"| {1 - eps:.2f} | {METHODS[m].label} | {_n(s)} | {_rate(s['task_success'])} "
+                         f"| {size} | {s['help_rate']['value']:.2f} | {s['help_rate_trial']['value']:.2f} "
                          f"| {s['deviation']['value']:+.2f} |")
     if setting == "tabletop":
-        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "risk", "simple"])]
-    lines += ["", "KnowNo's help reduction (Simple Set's help minus KnowNo's, Simple Set at the "
+        lines += ["", by_category(setting, EPSILONS[0], ["knowno", "risk", "simple", "rawprob",
+                                                         "perplexity"])]
+    lines += ["", binary_named(setting), "",
+              "KnowNo's help reduction (Simple Set's help minus KnowNo's, Simple Set at the "
               "ε matching KnowNo's plan success): "
               + "; ".join(f"1-ε = {1 - e:.2f}: {help_reduction(setting, e, r['knowno'])}"
                           for e, r in results.items()) + ".", "",
@@ -311,31 +365,79 @@ def table(setting: str, results: dict[float, dict]) -> str:
     return "\n".join(lines)
 
 
+def binary_counts(setting: str) -> tuple[int, int]:
+    """Binary's decisions on the test records that hold it, and how many name an option."""
+    *_, test, _ = inputs(setting)
+    steps = [s for r in test if r.holds("binary") for s in r.steps]
+    return sum(s.binary.label is not None for s in steps), len(steps)
+
+
+def binary_named(setting: str) -> str:
+    named, n = binary_counts(setting)
+    return (f"Binary's own answer names an option in {named} of {n} decisions"
+            + (f" ({named / n:.2f})." if n else "."))
+
+
 PHYSICS_SETTINGS = ("tabletop", "bimanual")
-# 1-eps = 0.85 with every method; 0.75 and 0.6 with KnowNo and risk-controlled acting,
+# 1-eps = 0.85 and 0.75 with every method; 0.6 with KnowNo and risk-controlled acting,
 # execution-aware with KnowNo alone: execution-aware calibration needs about 1 - eps_hat of
 # the calibration scenarios to have an executing option, so it is feasible only at targets
 # the station's physics can reach.
 PHYSICS_EPSILONS = (0.15, 0.25, 0.4)
 
 
+def physics_groups(setting: str, truth: str, eps: float) -> list[tuple[list[str], str, str]]:
+    """(methods, calibration file, test file) per ``knowno evaluate`` run: the methods every
+    record holds on the committed files, each subset's methods on its records written to out/."""
+    cal_name, test_name, full, cal, test, _ = inputs(setting)
+    if truth == "execution":
+        return [(["knowno"], str(RECORDS / cal_name), str(RECORDS / test_name))]
+    wanted = ALL_METHODS if eps in PHYSICS_EPSILONS[:2] else ("knowno", "risk")
+    groups = {((), ()): [m for m in wanted if m in full.split(",")]}
+    for m in wanted:
+        if m in full.split(","):
+            continue
+        cal_m, test_m = method_records(cal, test, m)
+        if test_m:
+            key = (tuple(r.id for r in cal_m), tuple(r.id for r in test_m))
+            groups.setdefault(key, []).append(m)
+    out = []
+    for (cal_ids, test_ids), methods in groups.items():
+        if not cal_ids:
+            out.append((methods, str(RECORDS / cal_name), str(RECORDS / test_name)))
+            continue
+        files = []
+        for kind, ids, records in (("cal", cal_ids, cal), ("test", test_ids, test)):
+            path = OUT / f"{setting}-{'-'.join(methods)}-{kind}.jsonl"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            keep = set(ids)
+            path.write_text("".join(r.to_json_line() + "\n" for r in records if r.id in keep))
+            files.append(str(path))
+        out.append((methods, *files))
+    return out
+
+
 def run_physics(setting: str, truth: str, eps: float) -> tuple[dict | None, str]:
-    """``knowno evaluate`` with physics; (summary, "") or (None, the error) when the
-    execution-aware calibration is impossible at this level."""
-    cal_name, test_name, methods, *_ = inputs(setting)
-    methods = (methods if eps == PHYSICS_EPSILONS[0] else "knowno,risk") if truth == "plan" else "knowno"
-    out = OUT / f"{setting}-physics-{truth}-{eps}"
-    cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
-           "--records", str(RECORDS / cal_name), "--test-records", str(RECORDS / test_name),
-           "--scenarios", str(RECORDS / f"{setting}-test-scenarios.jsonl"),
-           "--cache", str(RECORDS / f"{setting}-test.executions.jsonl"),
-           "--epsilon", str(eps), "--delta", str(DELTA), "--truth", truth,
-           "--methods", methods, "--executor", "serial", "--seed", str(SEED), "--out", str(out)]
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    if done.returncode == 2:  # "knowno evaluate: error: FILE, field 'epsilon': why"
-        return None, done.stderr.strip().splitlines()[-1].split("field 'epsilon': ", 1)[-1]
-    done.check_returncode()
-    summary = json.loads((out / "summary.json").read_text())
+    """``knowno evaluate`` with physics, each method on the records that hold its field;
+    (summary with each method's N, "") or (None, the error) when the execution-aware
+    calibration is impossible at this level."""
+    summary = {}
+    for i, (methods, cal_file, test_file) in enumerate(physics_groups(setting, truth, eps)):
+        out = OUT / f"{setting}-physics-{truth}-{eps}-{i}"
+        cmd = [sys.executable, "-m", "knowno_drake.cli", "evaluate", "--setting", setting,
+               "--records", cal_file, "--test-records", test_file,
+               "--scenarios", str(RECORDS / f"{setting}-test-scenarios.jsonl"),
+               "--cache", str(RECORDS / f"{setting}-test.executions.jsonl"),
+               "--epsilon", str(eps), "--delta", str(DELTA), "--truth", truth,
+               "--methods", ",".join(methods), "--executor", "serial", "--seed", str(SEED),
+               "--out", str(out)]
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if done.returncode == 2:  # "knowno evaluate: error: FILE, field 'epsilon': why"
+            return None, done.stderr.strip().splitlines()[-1].split("field 'epsilon': ", 1)[-1]
+        done.check_returncode()
+        n = (len(load_records(cal_file)), len(load_records(test_file)))
+        for m, s in json.loads((out / "summary.json").read_text()).items():
+            summary[m] = {**s, "n": [n[0] if METHODS[m].calibrated else None, n[1]]}
     (DOCS / f"physics-{setting}-{truth}-{eps}.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary, ""
 
@@ -383,8 +485,8 @@ def physics_table(setting: str) -> str:
              f"`{test_name}` ({len(test)} scenarios, physics); δ = {DELTA}. Calibration "
              f"scenarios with an acceptable option that executes: {executable_share(cal)}. "
              + execution_outcomes(setting), "",
-             "| 1-ε | method | calibrated on | plan success | physical success | set size | "
-             "help | physical target met |", "|---|---|---|---|---|---|---|---|"]
+             "| 1-ε | method | calibrated on | N | plan success | physical success | set size | "
+             "help | physical target met |", "|---|---|---|---|---|---|---|---|---|"]
     notes = []
     for eps in PHYSICS_EPSILONS:
         plan, _ = run_physics(setting, "plan", eps)
@@ -395,7 +497,7 @@ def physics_table(setting: str) -> str:
         for m, truth, s in rows:
             size = "-" if s["set_size"] is None else f"{s['set_size']:.2f}"
             met = "yes" if s["task_success"]["high"] >= 1 - eps else "no"
-            lines.append(f"| {1 - eps:.2f} | {METHODS[m].label} | {truth} | {_rate(s['plan_success'])} | "
+            lines.append(f"| {1 - eps:.2f} | {METHODS[m].label} | {truth} | {_n(s)} | {_rate(s['plan_success'])} | "
                          f"{_rate(s['task_success'])} | {size} | {s['help_rate']['value']:.2f} | {met} |")
         k = plan["knowno"]
         notes.append(f"At 1-ε = {1 - eps:.2f}: plan-level KnowNo's execution failure rate (plan "

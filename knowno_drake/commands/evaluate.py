@@ -131,6 +131,14 @@ def run(args) -> int:
         _check_setting(test_records, args.setting)
         check_same(provenance, common_provenance(test_records, args.test_records),
                    expected_from=args.records, got_from=args.test_records)
+        for field in {METHODS[m].field for m in methods if METHODS[m].calibrated} - {"scores"}:
+            # a baseline is calibrated and tested on fields of one provenance (meta.baselines)
+            check_same(*(common_provenance([r for r in rs if r.holds(field)],
+                                           path, field)
+                         for rs, path in ((records, args.records),
+                                          (test_records, args.test_records))),
+                       expected_from=args.records, got_from=args.test_records,
+                       field=f"meta.baselines.{field}")
     calibrate_on = len(records) if args.calibrate_on is None else args.calibrate_on
     n_test = len(test_records) if test_records else len(records) - calibrate_on
     with lazy_progress(f"evaluate {args.setting}", len(methods) * max(n_test, 0)) as advance, \

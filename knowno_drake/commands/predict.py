@@ -30,7 +30,8 @@ def run(args) -> int:
     with reading(args.calibration, "calibration artifact"):
         artifact = CalibrationArtifact.load(args.calibration)
     records = load_records(args.records, labeled=False)
-    check_same(artifact.provenance, common_provenance(records, args.records),
+    check_same(artifact.provenance, common_provenance(records, args.records,
+                                                      field=artifact.score_field),
                expected_from=args.calibration, got_from=args.records)
     rule = ConformalRule(artifact)
     outcomes = []
