@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+from contextlib import contextmanager
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,8 @@ from calibration.provenance import check_same, common_provenance
 from calibration.records import Record, parse_record
 from planners.llm.backends import backend_config, backend_for
 from planners.llm.grammar import render_action
-from planners.llm.mcqa import baseline_field, baseline_provenance, decision_baselines, run_mcqa
+from planners.llm.mcqa import (baseline_field, baseline_provenance, decision_baselines, run_mcqa,
+                               scored_scene)
 from knowno_drake.human import acceptable_labels
 from knowno_drake.journal import Journal
 from knowno_drake.planner_system import record_step, step_actions
@@ -129,6 +131,12 @@ def collect(scenarios: Iterable[Task], out: str | os.PathLike, *, backend: str,
     return len(todo)
 
 
+def _check_scenarios(records: list[Record], scenarios: dict[str, Task]) -> None:
+    missing = [r.id for r in records if r.id not in scenarios]
+    if missing:
+        raise InputError(f"record {missing[0]!r} has no scenario in the scenarios file", field="scenarios")
+
+
 @dataclass(frozen=True)
 class BaselineTask:
     """Add baseline fields to one record already scored; picklable, so any executor can run it."""
@@ -140,31 +148,51 @@ class BaselineTask:
     code: dict = field(default_factory=code_version)
 
 
+def _decisions(record: Record, task: Task, baselines: tuple[str, ...]):
+    """Each step of a scored record with the inputs of mcqa.scored_scene: its scenario,
+    options and prompt hash, and the branch's earlier actions as history."""
+    scored = record.provenance
+    for t, (step, (_, done)) in enumerate(zip(record.steps, record_branch(record, task))):
+        yield t, step, dict(
+            setting=task.setting, objects=list(task.objects), instruction=task.instruction,
+            history=[render_action(a, task.setting) for a in done], options=step.options,
+            not_listed=step.not_listed, options_mode=scored["options_mode"],
+            formulation=scored["formulation"], prompt_sha256=record.meta["prompt_sha256"][t],
+            baselines=baselines)
+
+
 def with_baselines(job: BaselineTask) -> Record:
     """The record with the job's baselines computed on each of its steps, on the options and
-    scene the scores were computed on (the branch's earlier actions as history), and their
-    provenance in ``meta.baselines``: the backend's model and adapter must be the scores'."""
+    scene the scores were computed on, and their provenance in ``meta.baselines``: the
+    backend's model and adapter must be the scores'."""
     r, s = job.record, job.task
-    module, backend = SETTINGS[s.setting], backend_for(job.backend)
-    scored = r.provenance
+    backend, scored = backend_for(job.backend), r.provenance
     new = {**baseline_provenance(backend.describe(), s.setting, scored["options_mode"],
                                  scored["formulation"]), "code": job.code}
     check_same(scored, new, keys=("model", "adapter", "options_mode", "formulation"),
-               expected_from=f"record {r.id!r}", got_from="the backend", field="meta.provenance")
+               expected_from=f"record {r.id!r}", got_from="the backend", line=r.line,
+               field="meta.provenance")
     steps = []
-    for t, (step, (_, done)) in enumerate(zip(r.steps, record_branch(r, s))):
-        fields = decision_baselines(
-            backend, setting=s.setting, objects=list(s.objects), instruction=s.instruction,
-            places=list(s.places or module.PLACES),
-            history=[render_action(a, s.setting) for a in done], options=step.options,
-            not_listed=step.not_listed, options_mode=scored["options_mode"],
-            formulation=scored["formulation"], prompt_sha256=r.meta["prompt_sha256"][t],
-            baselines=job.baselines)
+    places = list(s.places or SETTINGS[s.setting].PLACES)
+    for t, step, decision in _decisions(r, s, job.baselines):
+        with _at_step(r, t):
+            fields = decision_baselines(backend, places=places, **decision)
         steps.append({**step.model_dump(exclude_none=True), **fields})
     baselines = {**(r.meta.get("baselines") or {}),
                  **dict.fromkeys(map(baseline_field, job.baselines), new)}
     return Record.model_validate({"id": r.id, "steps": steps,
                                   "meta": {**r.meta, "baselines": baselines}})
+
+
+@contextmanager
+def _at_step(record: Record, t: int):
+    """InputErrors of one step's work name the record, its line and the step."""
+    try:
+        yield
+    except InputError as e:
+        field = f"meta.{e.field}" if e.field == "prompt_sha256" else f"steps.{t}.{e.field}"
+        raise InputError(f"record {record.id!r} step {t}: {e.message}", line=record.line,
+                         field=field) from None
 
 
 def without_fields(record: Record, fields: Iterable[str]) -> Record:
@@ -186,9 +214,7 @@ def add_baselines(records: list[Record], scenarios: dict[str, Task], *, backend:
     it at this provenance; (the records, how many were computed). A record that already
     holds every field at this provenance is kept as it is (an interrupted or smaller run
     resumes)."""
-    missing = [r.id for r in records if r.id not in scenarios]
-    if missing:
-        raise InputError(f"record {missing[0]!r} has no scenario in the scenarios file", field="scenarios")
+    _check_scenarios(records, scenarios)
     config, code = backend_config(backend), code_version()
     describe = backend_for(config).describe()
     chosen = records if first is None else records[:first]
@@ -203,8 +229,11 @@ def add_baselines(records: list[Record], scenarios: dict[str, Task], *, backend:
                                      scored["formulation"]), "code": code}
         if all((r.meta.get("baselines") or {}).get(f) == now for f in fields):
             done[i] = r
-        else:
-            jobs[i] = BaselineTask(r, scenarios[r.id], config, baselines, code)
+            continue
+        for t, _, decision in _decisions(r, scenarios[r.id], baselines):
+            with _at_step(r, t):  # every decision checked before any LLM work
+                scored_scene(**decision)
+        jobs[i] = BaselineTask(r, scenarios[r.id], config, baselines, code)
     progress(len(done))
     order = list(jobs)
     for k, record in executor.run(with_baselines, list(jobs.values())):
@@ -220,9 +249,7 @@ def update_records(records: list[Record], scenarios: dict[str, Task], *, execute
     (no LLM); with ``execute`` (an ExecutionCache and an executor), also ``executes``: the
     true labels whose action, after the branch's earlier actions, reaches the goal in
     physics, with ``meta.execution`` saying which code simulated and judged them."""
-    missing = [r.id for r in records if r.id not in scenarios]
-    if missing:
-        raise InputError(f"record {missing[0]!r} has no scenario in the scenarios file", field="scenarios")
+    _check_scenarios(records, scenarios)
     plans = {r.id: record_branch(r, scenarios[r.id]) for r in records}
     tasks = {}
     if execute is not None:

@@ -233,6 +233,17 @@ def test_update_adds_baselines_to_scored_records_with_their_provenance(tmp_path,
     assert "computed on 0 records" in capsys.readouterr().out and path.read_bytes() == before
     assert main(base + ["--baselines", "rawprob", "--backend", "embedded-base"]) == 2
     assert "provenance differs: adapter" in capsys.readouterr().err and path.read_bytes() == before
+    wrong = json.loads(lines[1])
+    wrong["meta"]["prompt_sha256"][1] = "0" * 64  # not the prompt its step-2 scene gives
+    path.write_text(lines[0] + "\n" + json.dumps(wrong) + "\n")
+    before = path.read_bytes()
+    assert main(base + ["--baselines", "rawprob"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "rec.jsonl:2" in err[0] and "'meta.prompt_sha256'" in err[0]
+    assert "step 1: the scene and options do not give the prompt" in err[0]
+    assert path.read_bytes() == before
+    assert main(base + ["--first", "1"]) == 2
+    assert "--first needs --baselines" in capsys.readouterr().err
 
 
 def load_records_from(lines):

@@ -393,21 +393,21 @@ def physics_groups(setting: str, truth: str, eps: float) -> list[tuple[list[str]
     if truth == "execution":
         return [(["knowno"], str(RECORDS / cal_name), str(RECORDS / test_name))]
     wanted = ALL_METHODS if eps in PHYSICS_EPSILONS[:2] else ("knowno", "risk")
-    groups = {((), ()): [m for m in wanted if m in full.split(",")]}
+    out = [([m for m in wanted if m in full.split(",")], str(RECORDS / cal_name), str(RECORDS / test_name))]
+    groups, cals = {}, {}  # one run per test subset, calibrated on its calibrated methods' records
     for m in wanted:
-        if m in full.split(","):
-            continue
         cal_m, test_m = method_records(cal, test, m)
-        if test_m:
-            key = (tuple(r.id for r in cal_m), tuple(r.id for r in test_m))
-            groups.setdefault(key, []).append(m)
-    out = []
-    for (cal_ids, test_ids), methods in groups.items():
-        if not cal_ids:
-            out.append((methods, str(RECORDS / cal_name), str(RECORDS / test_name)))
+        if m in full.split(",") or not test_m:
             continue
+        key = tuple(r.id for r in test_m)
+        groups.setdefault(key, []).append(m)
+        if METHODS[m].calibrated:
+            ids = tuple(r.id for r in cal_m)
+            assert cals.setdefault(key, ids) == ids, (setting, m)  # rawprob, perplexity: one subset
+    for test_ids, methods in groups.items():
         files = []
-        for kind, ids, records in (("cal", cal_ids, cal), ("test", test_ids, test)):
+        for kind, ids, records in (("cal", cals.get(test_ids, tuple(r.id for r in cal)), cal),
+                                   ("test", test_ids, test)):
             path = OUT / f"{setting}-{'-'.join(methods)}-{kind}.jsonl"
             path.parent.mkdir(parents=True, exist_ok=True)
             keep = set(ids)

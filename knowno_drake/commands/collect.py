@@ -5,7 +5,7 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from calibration.atomic import check_output, reading
-from calibration.errors import InputError
+from calibration.errors import InputError, located
 from planners.llm.backends import backend_config
 from knowno_drake.collect import collect
 from knowno_drake.commands import args as argtypes
@@ -211,16 +211,17 @@ def run_update(args) -> int:
     execute = None
     if args.execute:
         execute = (ExecutionCache(cache), executor)
+    computed = 0
+    if baselines:  # first, on the records as read: errors name their lines
+        backend_arg(args)
+        with lazy_progress(f"baselines {args.setting}", len(records)) as advance, \
+                located(args.update):
+            records, computed = add_baselines(records, scenarios, backend=args.backend,
+                                              baselines=baselines, first=args.first,
+                                              executor=executor, progress=advance)
     runs = sum(len(s.true) for r in records for s in r.steps)  # at most: repeats run once
     with lazy_progress(f"execute {args.setting}", runs) as advance:
         updated = update_records(records, scenarios, execute=execute, progress=advance)
-    computed = 0
-    if baselines:
-        backend_arg(args)
-        with lazy_progress(f"baselines {args.setting}", len(records)) as advance:
-            updated, computed = add_baselines(updated, scenarios, backend=args.backend,
-                                              baselines=baselines, first=args.first,
-                                              executor=executor, progress=advance)
     with atomic_write(out) as f:
         f.write("".join(r.to_json_line() + "\n" for r in updated))
     executed = sum(len(s.executes) for r in updated for s in r.steps if s.executes is not None)

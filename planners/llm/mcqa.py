@@ -258,14 +258,13 @@ def _check_baseline_formulation(baselines: Collection[str], options_mode: str,
                          "formulations, not scene", field="baselines")
 
 
-def decision_baselines(backend: LLMBackend, *, setting: str, objects: Sequence[str],
-                       instruction: str, places: Sequence[str], history: Sequence[str],
-                       options: Mapping[str, str], not_listed: str, options_mode: str,
-                       formulation: str, prompt_sha256: str, baselines: Collection[str],
-                       ensemble_size: int = ENSEMBLE_SIZE) -> dict:
-    """The ``baselines``' step fields of a decision already scored (a record's step), on
-    the same scene and options. InputError unless the scene rebuilt from these inputs
-    gives the scored prompt whose ``prompt_sha256`` the decision recorded."""
+def scored_scene(*, setting: str, objects: Sequence[str], instruction: str,
+                 history: Sequence[str], options: Mapping[str, str], not_listed: str,
+                 options_mode: str, formulation: str, prompt_sha256: str,
+                 baselines: Collection[str]) -> str:
+    """The scene text of a decision already scored (a record's step), for its ``baselines``;
+    InputError unless the scene rebuilt from these inputs gives the scored prompt whose
+    ``prompt_sha256`` the decision recorded. No LLM: callers check every decision first."""
     _check_inputs(objects, instruction, options_mode, formulation)
     if formulation == SCENE:
         raise InputError("baselines are added to records of the options or letters "
@@ -279,10 +278,21 @@ def decision_baselines(backend: LLMBackend, *, setting: str, objects: Sequence[s
         raise InputError("the scene and options do not give the prompt the decision scored "
                          "(prompt_sha256 differs): other scenarios or prompt data",
                          field="prompt_sha256")
-    actions = {k: None if k == not_listed else parse_action(v, list(objects), list(places), setting)
+    return scene
+
+
+def decision_baselines(backend: LLMBackend, *, places: Sequence[str],
+                       ensemble_size: int = ENSEMBLE_SIZE, **decision) -> dict:
+    """The ``baselines``' step fields of a decision already scored (the inputs of
+    :func:`scored_scene`, and the scene's ``places``), on the same scene and options."""
+    scene = scored_scene(**decision)
+    setting, options, not_listed = decision["setting"], decision["options"], decision["not_listed"]
+    actions = {k: None if k == not_listed else
+               parse_action(v, list(decision["objects"]), list(places), setting)
                for k, v in options.items()}
-    return _baselines(_SharedSentenceScores(backend), cfg, scene, dict(options), actions,
-                      not_listed, set(baselines), ensemble_size, formulation)
+    return _baselines(_SharedSentenceScores(backend), load_setting(setting), scene, dict(options),
+                      actions, not_listed, set(decision["baselines"]), ensemble_size,
+                      decision["formulation"])
 
 
 def _letter_scores(backend: LLMBackend, cfg: SettingConfig, scene: str, options: dict[str, str],
