@@ -149,8 +149,8 @@ def baseline_prompts() -> dict:
     data = yaml.safe_load(_BASELINE_PROMPTS.read_text())
     own = data["statement"] + data["questions"][0]
     if own != templates()["option_query"] or len(data["questions"]) != ENSEMBLE_SIZE:
-        raise InputError(f"the first of the {ENSEMBLE_SIZE} questions must give the planner's "
-                         "own prompt (templates.yaml option_query)", path=str(_BASELINE_PROMPTS),
+        raise InputError(f"needs {ENSEMBLE_SIZE} questions, the first giving the planner's own "
+                         "prompt (templates.yaml option_query)", path=str(_BASELINE_PROMPTS),
                          field="questions")
     return data
 
@@ -216,16 +216,15 @@ def run_mcqa(backend: LLMBackend, *, setting: str, objects: Sequence[str], instr
     if formulation == SCENE:
         scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},
                               not_listed)
-        prompt = scene_prompt
     elif formulation == "options":
         listed = [v for k, v in options.items() if k != not_listed]
         p_yes.update(yes_probabilities(backend, scene, [t for t in listed if t not in p_yes]))
         scores = label_scores({k: p_yes[v] for k, v in options.items() if k != not_listed},
                               not_listed)
-        prompt = scored_prompt(cfg, formulation, scene, options, not_listed)
     else:
-        prompt = scored_prompt(cfg, formulation, scene, options, not_listed)
         scores = _letter_scores(backend, cfg, scene, options, cyclic=formulation != "letters")
+    prompt = (scene_prompt if formulation == SCENE
+              else scored_prompt(cfg, formulation, scene, options, not_listed))
     return MCQAResult(setting=setting, prompt=prompt,
                       prompt_sha256=hashlib.sha256(prompt.encode()).hexdigest(),
                       options=options, actions=actions, not_listed=not_listed,
