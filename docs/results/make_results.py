@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 from calibration.methods import judge, make_rule  # noqa: E402
 from calibration.metrics import summarize, summarize_by  # noqa: E402
 from calibration.provenance import check_same, common_provenance  # noqa: E402
-from calibration.records import load_records  # noqa: E402
+from calibration.records import BASELINE_FIELDS, load_records  # noqa: E402
 from knowno_drake.scenarios.phrasings import heldout  # noqa: E402
 from calibration.sweep import evaluate_methods, sweep  # noqa: E402
 from knowno_drake.evaluate import calibration_and_test  # noqa: E402
@@ -365,6 +365,22 @@ def table(setting: str, results: dict[float, dict]) -> str:
     return "\n".join(lines)
 
 
+def coverage_table() -> str:
+    """Which records hold each baseline's field, and the code that computed it."""
+    lines = ["| setting | field | test records | calibration records | computed by |",
+             "|---|---|---|---|---|"]
+    for setting in SETTINGS:
+        *_, cal, test, _ = inputs(setting)
+        for field in BASELINE_FIELDS:
+            held = [r for r in test if r.holds(field)]
+            cal_held = [r for r in cal if r.holds(field)]
+            codes = {(r.field_provenance(field) or {}).get("code", {}).get("commit") or "-"
+                     for r in held + cal_held}
+            lines.append(f"| {setting} | `{field}` | {len(held)} of {len(test)} | "
+                         f"{len(cal_held)} of {len(cal)} | {', '.join(c[:7] for c in sorted(codes))} |")
+    return "\n".join(lines)
+
+
 def binary_counts(setting: str) -> tuple[int, int]:
     """Binary's decisions on the test records that hold it, and how many name an option."""
     *_, test, _ = inputs(setting)
@@ -530,6 +546,10 @@ def main() -> None:
              "calibrate --by category`): each category calibrated on its own calibration "
              "records (cal N), as a deployment that observes the category could.\n\n"
              + "\n".join(category_table(s, EPSILONS[0]) for s in SETTINGS))
+    text += ("\n### The baselines' records\n\nThe records that hold each baseline's field "
+             "(the first of each file: `knowno collect --update --baselines ... --first N`, "
+             "`data/records/baselines.sh`) and the commit of the code that computed it "
+             "(`meta.baselines`, else the scores' provenance).\n\n" + coverage_table() + "\n")
     text += "\n### Aims at 1-ε = 0.85\n\n" + aims(results) + "\n"
     text += "\n### The planner's scores\n\n" + planner_summary() + "\n"
     (DOCS / "results.md").write_text(f"# Results with the embedded model\n\n{text}")
