@@ -204,7 +204,8 @@ def test_update_adds_baselines_to_scored_records_with_their_provenance(tmp_path,
     the scores and everything else stay byte-identical, each field's provenance is in
     meta.baselines, --first N leaves the rest as they were (none held them), a rerun
     computes nothing, and a backend with another adapter is refused."""
-    lines = (ROOT / "data/records/sorting-test.jsonl").read_text().splitlines()[:2]
+    lines = [line for line in (ROOT / "data/records/sorting-test.jsonl").read_text().splitlines()
+             if '"baselines"' not in line][:2]  # scored records without the baselines yet
     path = tmp_path / "rec.jsonl"
     path.write_text("".join(line + "\n" for line in lines))
     base = ["collect", "--setting", "sorting", "--tasks",
