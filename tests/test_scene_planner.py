@@ -112,9 +112,6 @@ def _plate_margins(p_yes, items) -> list[float]:
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="the committed scene adapter started from the shipped "
-                   "one and had 225 steps (about 110 sorting decisions): unrevealed items "
-                   "still follow the hidden table (mean margin 0.25; 13 of 17 items)")
 def test_the_scene_adapter_reads_revealed_preferences_and_not_the_hidden_table():
     """Sorting training drew a random person per scenario, so for the items the instruction
     does not reveal the scene adapter's P(yes) does not follow the sampler's hidden table,

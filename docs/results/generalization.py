@@ -75,8 +75,8 @@ def tasks(setting: str, split: str, n: int) -> list:
 
 def decision_point(task, rng) -> tuple[list[str], list[dict]]:
     """(history, acceptable entries) at a random step of a random acceptable branch."""
-    from knowno_drake.human import entry_action
     from knowno_drake.scenarios import SETTINGS as MODULES
+    from planners.actions import Action
     from planners.llm.grammar import render_action
 
     module, done = MODULES[task.setting], ()
@@ -84,7 +84,7 @@ def decision_point(task, rng) -> tuple[list[str], list[dict]]:
         acceptable = module.acceptable_at(task, done)
         if not acceptable:
             break
-        done = done + (entry_action(acceptable[int(rng.integers(len(acceptable)))]),)
+        done = done + (Action.from_entry(acceptable[int(rng.integers(len(acceptable)))]),)
     return ([render_action(a, task.setting) for a in done],
             module.acceptable_at(task, done))
 
