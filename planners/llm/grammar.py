@@ -79,8 +79,8 @@ def parse_action(text: str, objects: Sequence[str], places: Sequence[str],
         target = place_hits.pop()
     else:
         target = _object_target(text, obj_hits, cfg)
-        if target is None:
-            target = _alias_target(text, cfg.aliases, places)
+        if target is None:  # the place an alias implies, if just one ("pass it" -> hand-over)
+            target = next(iter(implied)) if len(implied) == 1 else None
         else:
             obj_hits = [h for h in obj_hits if h[2] != target[1]]
             target = f"{target[0]} {target[1]}".strip()
@@ -105,12 +105,6 @@ def _alias_places(norm: str, aliases: dict[str, list[str]], places: Sequence[str
     """The places alias phrases imply ("pass it to me" -> hand-over)."""
     return {p for p, words in aliases.items() if p in places
             and any(re.search(rf"\b{re.escape(w)}\b", norm) for w in words)}
-
-
-def _alias_target(norm: str, aliases: dict[str, list[str]], places: Sequence[str]) -> str | None:
-    """The place an alias phrase implies, if unambiguous."""
-    hits = _alias_places(norm, aliases, places)
-    return hits.pop() if len(hits) == 1 else None
 
 
 def _object_list(objects: Sequence[str]) -> str:
