@@ -3,9 +3,11 @@
 # one serial worker, in rounds that extend each subset (--first N keeps what a smaller
 # round computed), so that whatever is done by DEADLINE holds every baseline in every
 # setting. A command still running at DEADLINE is stopped; its file stays as it was.
-# Run from a clean checkout: ./data/records/baselines.sh [DEADLINE, e.g. 11:47]
+# Run from a clean checkout: ./data/records/baselines.sh DEADLINE [SETTINGS]
+#   e.g. ./data/records/baselines.sh 15:30 "tabletop bimanual kitchen"
 set -u
-DEADLINE=$(date -u -d "${1:-11:47}" +%s)
+DEADLINE=$(date -u -d "${1:?a deadline, e.g. 15:30}" +%s)
+SETTINGS=${2:-tabletop bimanual kitchen sorting}
 PY=${PYTHON:-python}
 R=data/records
 run() {  # setting, records kind (test/cal), N, baselines
@@ -19,20 +21,21 @@ run() {  # setting, records kind (test/cal), N, baselines
         | grep -v -e '^llama' -e '━' | tail -1
     echo "$(date -u +%H:%M:%S) $s-$kind --first $n $b: $(( $(date -u +%s) - t0 )) s (exit ${PIPESTATUS[0]})"
 }
-# round: single-step N (test sentence baselines + Binary, cal sentence scores, Ensemble),
-# then sorting's (three decisions a record; it also gets Prompt Set). The calibration
-# subsets are at least 30 records: CP at 1-eps = 0.85, delta = 0.01 needs 29.
+# One round extends each subset of every setting in SETTINGS: the test records' sentence
+# baselines and Binary to N1 (sorting's also Prompt Set), the calibration records' sentence
+# scores to N2 (at least 30: CP at 1-eps = 0.85, delta = 0.01 needs 29), the Ensemble Set
+# to N3. Two workers may run apart on disjoint SETTINGS (they write different files).
 round() {
-    for s in tabletop bimanual kitchen; do
-        run $s test $1 binary,rawprob,perplexity
+    for s in $SETTINGS; do
+        local test=binary,rawprob,perplexity
+        [ "$s" = sorting ] && test=$test,prompt
+        run $s test $1 $test
         run $s cal $2 rawprob,perplexity
         run $s test $3 ensemble
     done
-    run sorting test $4 binary,rawprob,perplexity,prompt
-    run sorting cal $5 rawprob,perplexity
-    run sorting test $6 ensemble
 }
-round 25 30 10 10 30 5
-round 50 30 20 20 30 10
-round 100 60 40 40 60 20
-round 200 100 100 100 100 50
+round 50 30 20
+round 100 30 50
+round 100 30 100
+round 200 30 100
+round 200 30 200
