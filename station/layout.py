@@ -135,7 +135,9 @@ def _kitchen() -> Layout:
     cooktop = Box("cooktop", (0.24, 0.3, 0.02), (0.6, -0.15, 0.01), rgba=(0.1, 0.1, 0.1, 1.0))
     places = (
         Place("top drawer", (0.44, 0.47, -0.12), release_height=0.12),
-        Place("bottom drawer", (0.15, 0.47, -0.39), release_height=0.15),
+        # Released 0.22 m over its floor: at 0.15 a flat chips bag put the tool 0.2 m under the
+        # counter, where the UR5 has no collision-free IK (tests/test_execute.py).
+        Place("bottom drawer", (0.15, 0.47, -0.39), release_height=0.22),
         Place("recycling bin", (0.22, -0.47, -0.29), release_height=0.35),
         Place("compost bin", (0.44, -0.47, -0.29), release_height=0.35),
         Place("landfill bin", (0.0, -0.47, -0.29), release_height=0.35),

@@ -5,8 +5,11 @@ the tool point is within ``seal_distance`` of an object's collision surface (a S
 signed-distance query; inside counts too, which is how the iiwa hands hold an object
 between their fingers). While sealed, the cup holds the object at the relative pose it had
 when the seal formed, by a stiff spatial spring-damper (plus the object's weight as
-feed-forward) applied as an external force on the object and its reaction on the tool,
-saturated at the cup's ``rated_force`` -- the pull a vacuum cup can exert. A too-heavy
+feed-forward) applied as an external force on the object, saturated at the cup's
+``rated_force`` -- the pull a vacuum cup can exert. The tool bears the reaction of the spring
+and the weight; the damper's, computed from the light wrist's velocity one step late, made
+the UR5's wrist chatter at the time step (wrist_2 at +-3 rad/s carrying a 0.5 kg bottle), so
+it acts on the object only. A too-heavy
 object therefore stays down while the tool rises, slips past ``leak_distance`` and the
 seal breaks, as on hardware; turning the command off releases it.
 
@@ -143,30 +146,33 @@ class SuctionGrippers(LeafSystem):
         X_WOd = X_WT.multiply(RigidTransform(Quaternion(x[4:8] / np.linalg.norm(x[4:8])), x[1:4]))
         X_WO, X_WB = poses[int(body_o.index())], poses[int(body_t.index())]
         V_WO, V_WB = vels[int(body_o.index())], vels[int(body_t.index())]
-        p_WO = X_WO.translation()
+        p_WO, R_WO = X_WO.translation(), X_WO.rotation().matrix()
         # Velocity of the desired object origin, moving rigidly with the tool body.
         v_des = V_WB.translational() + np.cross(V_WB.rotational(), X_WOd.translation()
                                                  - X_WB.translation())
         w2, c = self._omega ** 2, 2 * _ZETA * self._omega
         # Gravity feed-forward: the cup pulls what holding the weight needs, then the spring.
-        f = self._mass[i] * (w2 * (X_WOd.translation() - p_WO) + c * (v_des - V_WO.translational())
-                             + _UP_G)
+        m, I_W = self._mass[i], R_WO @ self._inertia[i] @ R_WO.T
+        f_k = m * (w2 * (X_WOd.translation() - p_WO) + _UP_G)
+        f_c = m * c * (v_des - V_WO.translational())
         aa = AngleAxis((X_WOd.rotation().multiply(X_WO.rotation().inverse())).matrix())
-        R = X_WO.rotation().matrix()
-        tau = R @ self._inertia[i] @ R.T @ (w2 * aa.angle() * aa.axis() + c * (V_WB.rotational() - V_WO.rotational()))
-        f = _clip(f, self._rated)
-        tau = _clip(tau, self._rated * 0.05)
+        tau_k = I_W @ (w2 * aa.angle() * aa.axis())
+        tau_c = I_W @ (c * (V_WB.rotational() - V_WO.rotational()))
+        s_f = _scale(f_k + f_c, self._rated)
+        s_tau = _scale(tau_k + tau_c, self._rated * 0.05)
         on_object = ExternallyAppliedSpatialForce()
         on_object.body_index = body_o.index()
         on_object.p_BoBq_B = np.zeros(3)
-        on_object.F_Bq_W = SpatialForce(tau, f)
+        on_object.F_Bq_W = SpatialForce(s_tau * (tau_k + tau_c), s_f * (f_k + f_c))
+        # The tool bears the spring and the weight, not the damper (see the module docstring).
         on_tool = ExternallyAppliedSpatialForce()
         on_tool.body_index = body_t.index()
         on_tool.p_BoBq_B = X_WB.inverse().multiply(p_WO)
-        on_tool.F_Bq_W = SpatialForce(-tau, -f)
+        on_tool.F_Bq_W = SpatialForce(-s_tau * tau_k, -s_f * f_k)
         return [on_object, on_tool]
 
 
-def _clip(v: np.ndarray, limit: float) -> np.ndarray:
+def _scale(v: np.ndarray, limit: float) -> float:
+    """The factor that brings ``v``'s norm within ``limit`` (1 when it is)."""
     n = np.linalg.norm(v)
-    return v if n <= limit else v * (limit / n)
+    return 1.0 if n <= limit else limit / n

@@ -8,7 +8,7 @@ import pytest
 
 from planners.actions import Action
 from conftest import judge
-from knowno_drake.execute import ExecTask, ExecutionCache, execute
+from knowno_drake.execute import ExecTask, ExecutionCache, execute, run_actions
 from knowno_drake.scenarios.base import Task
 from knowno_drake.executors import make_executor
 from test_episode import SCENARIO  # Coke can at the left, asked for the left bin
@@ -105,3 +105,36 @@ def test_a_cached_state_of_another_station_is_refused(tmp_path):
     with pytest.raises(InputError, match=r"c.jsonl:1, field 'state.station': the state of .* is of "
                                          r"station 'tabletop', not 'bimanual'"):
         ExecutionCache(path).state(job)
+
+
+# Kitchen counters from benchmarks/dense_tables.py where the UR5 failed (kitchen-3-12 and a
+# chips bag for the bottom drawer), each with the objects where that table had them.
+def _kitchen(objects: dict) -> object:
+    from station.scenario import parse_station_config
+    return parse_station_config({"station": "kitchen", "cameras": [], "objects": [
+        {"name": n, "position": list(xy), "yaw": yaw} for n, (xy, yaw) in objects.items()]})
+
+
+def test_a_tall_bottle_lifted_beside_an_orange_leaves_it_where_it_was():
+    # With soft joint gains (kp 200) the wrist lagged 6 deg under the bottle's weight, the
+    # lift drifted 1.5 cm sideways and the bottle's foot rolled the orange off the counter.
+    config = _kitchen({"Coke": ((0.282, -0.151), -2.83), "bottled tea": ((0.363, -0.060), -0.838),
+                       "orange": ((0.270, -0.006), -0.265), "dirty sponge": ((0.398, 0.077), -2.065),
+                       "Pepsi": ((0.396, -0.174), -2.478)})
+    action = Action(("bottled tea",), "pick-up")
+    state = run_actions(config, [action]).final_state()
+    assert state.completed, state.finish
+    assert judge.state_satisfies(state, {"object": "bottled tea", "target": "pick-up"})
+    assert judge.displaced(config, (action,), state) == []
+
+
+def test_a_flat_chips_bag_goes_into_the_bottom_drawer():
+    # Released 0.15 m over the drawer's floor, a 4 cm bag put the tool 0.2 m below the
+    # counter, where the UR5 found no collision-free IK.
+    config = _kitchen({"kettle chips": ((0.3, -0.1), 0.3), "apple": ((0.3, 0.08), 0.0)})
+    action = Action(("kettle chips",), "bottom drawer")
+    state = run_actions(config, [action]).final_state()
+    assert state.completed, state.finish
+    assert judge.state_satisfies(state, {"object": "kettle chips", "target": "bottom drawer"})
+    assert not judge.state_satisfies(state, {"object": "kettle chips", "target": "top drawer"})
+    assert judge.displaced(config, (action,), state) == []

@@ -38,14 +38,16 @@ directives:
     child: ur5::base_link
     X_PC: {translation: [0, 0, 0]}
 model_drivers:
+  # kp 1600, kd 80: critically damped at 40 rad/s; at kp 200 a 0.5 kg payload, which the
+  # driver's model lacks, left the wrist 6 deg behind (docs/design.md, Drivers).
   ur5: !InverseDynamicsDriver
     gains:
-      shoulder_pan_joint: {kp: 200, ki: 5, kd: 30}
-      shoulder_lift_joint: {kp: 200, ki: 5, kd: 30}
-      elbow_joint: {kp: 200, ki: 5, kd: 30}
-      wrist_1_joint: {kp: 200, ki: 5, kd: 30}
-      wrist_2_joint: {kp: 200, ki: 5, kd: 30}
-      wrist_3_joint: {kp: 200, ki: 5, kd: 30}
+      shoulder_pan_joint: {kp: 1600, ki: 5, kd: 80}
+      shoulder_lift_joint: {kp: 1600, ki: 5, kd: 80}
+      elbow_joint: {kp: 1600, ki: 5, kd: 80}
+      wrist_1_joint: {kp: 1600, ki: 5, kd: 80}
+      wrist_2_joint: {kp: 1600, ki: 5, kd: 80}
+      wrist_3_joint: {kp: 1600, ki: 5, kd: 80}
 cameras:
   # From beyond the table (the UR5 stands at x = 0), looking at (0.46, 0, 0).
   camera0:
