@@ -14,7 +14,8 @@ SEEDS = {
     "calibration": range(0, 1),   # data/records/S-cal.jsonl
     "test": range(1, 2),          # data/records/S-test.jsonl
     "validation": range(2, 3),    # fine-tuning's before/after accuracy (benchmarks/finetune.py)
-    "dense": range(3, 4),         # benchmarks/dense_tables.py: tasks on crowded tables
+    "dense": range(3, 5),         # benchmarks/dense_tables.py: tasks on crowded tables (3 was
+                                  # debugged on; 4 is the fresh check)
     "demo": range(7, 8),          # knowno demo's episodes
     "train": range(1000, 2000),   # knowno finetune
 }
