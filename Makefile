@@ -30,8 +30,10 @@ $(STAMP): $(VENV)/.installed-all
 demo: $(VENV)/.installed-demo
 	$(VENV)/bin/knowno demo --out out/demo
 
+# One worker per core (at most 4), a test file per worker: the files share their module
+# fixtures (a loaded model, a trained adapter) and nothing else, so they run side by side.
 test: $(VENV)/.installed-test
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --numprocesses auto --maxprocesses 4 --dist loadfile
 
 # Named mutants of the judge, decide, the conformal quantile and the option parser, each
 # run against its fast tests in a temporary copy; the report lists every survivor.
