@@ -108,4 +108,4 @@ def test_the_example_scenario_file_is_valid():
     assert scenario.station == "kitchen" and scenario.observation == "perception"
     assert len(placements(scenario)) == 3
     gains = drake_scenario(scenario).model_drivers["ur5"].gains  # the overlay merges
-    assert gains["wrist_3_joint"].kp == 100 and gains["elbow_joint"].kp == 200
+    assert gains["wrist_3_joint"].kp == 100 and gains["elbow_joint"].kp == 1600
