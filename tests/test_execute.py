@@ -109,7 +109,8 @@ def test_a_cached_state_of_another_station_is_refused(tmp_path):
 
 # Kitchen counters from benchmarks/dense_tables.py where the UR5 failed (kitchen-3-12 and a
 # chips bag for the bottom drawer), each with the objects where that table had them.
-def _kitchen(objects: dict) -> object:
+def _kitchen(objects: dict):
+    """The kitchen's station config with ``objects`` (name -> ((x, y), yaw)) placed so."""
     from station.scenario import parse_station_config
     return parse_station_config({"station": "kitchen", "cameras": [], "objects": [
         {"name": n, "position": list(xy), "yaw": yaw} for n, (xy, yaw) in objects.items()]})
