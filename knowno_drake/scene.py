@@ -5,12 +5,18 @@
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
+from planners.actions import Action
+from planners.motion.planner import planner_for
+from planners.motion.state import MotionState
+from station.layout import planning_scene
 from station.objects import get_object
 from station.scenario import RandomPlacement, parse_station_config
+from knowno_drake.executive import ROUND, object_sizes
 from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
 
@@ -18,7 +24,7 @@ PLACEMENT_GAP = RandomPlacement().min_gap
 BIMANUAL_DEPTHS = (0.38, 0.59)  # station x where the iiwas reach tool-down
 
 
-def _bimanual_xy(across: float, away: float) -> list[float]:
+def bimanual_xy(across: float, away: float) -> list[float]:
     """Station (x, y) of a bimanual setting position: ``across`` the table (left < 0, the
     left arm's side, station +y) and ``away`` from the arms in [0.3, 0.6], mapped into the
     depths where the iiwas reach tool-down (an object next to an arm's base is too close)."""
@@ -26,23 +32,43 @@ def _bimanual_xy(across: float, away: float) -> list[float]:
     return [lo + (away - 0.3) / 0.3 * (hi - lo), -across]
 
 
-def _clear_of(name: str, across: float, away: float,
-              placed: list[tuple[str, list[float]]]) -> list[float]:
+@functools.cache
+def bimanual_planner():
+    """The bimanual station's motion planner (built once: its reach check places objects)."""
+    return planner_for("bimanual", planning_scene("bimanual"))
+
+
+def motion_state(where: dict[str, list[float]]) -> MotionState:
+    """The objects at their station (x, y), resting on the table, as the motion planner sees them."""
+    return MotionState({}, {n: (*xy, get_object(n).extent[2] / 2) for n, xy in where.items()}, object_sizes(where),
+                       round=frozenset(n for n in where if get_object(n).shape in ROUND))
+
+
+def _clear_of(name: str, across: float, away: float, placed: list[tuple[str, list[float]]],
+              entries: list[Action]) -> list[float]:
     """The station (x, y) of a bimanual position, or the nearest one where ``name``
-    overlaps no object in ``placed`` and the same arms reach it (the sampler draws the
-    positions independently; only which arms reach an object carries meaning)."""
+    overlaps no object in ``placed``, the same arms reach it, and each of the acceptable
+    ``entries`` that move it is within its arm's reach (the motion planner's own check:
+    the sampler draws the positions independently, and only which arms reach an object
+    carries meaning). An object no entry moves, with no free spot left where the same arms
+    reach, goes to the nearest free spot of the table."""
     bimanual = get_setting("bimanual")
     arms = bimanual.reachable_arms(across)
 
-    def free(p):
-        return all(math.dist(p, q) >= get_object(name).footprint_radius
+    def fits(p):
+        free = all(math.dist(p, q) >= get_object(name).footprint_radius
                    + get_object(other).footprint_radius + PLACEMENT_GAP for other, q in placed)
-    want = _bimanual_xy(across, away)
-    candidates = [[float(x), -float(a)] for x in np.linspace(*BIMANUAL_DEPTHS, 8)
-                  for a in np.linspace(-bimanual.HALF_WIDTH, bimanual.HALF_WIDTH, 31)
-                  if bimanual.reachable_arms(a) == arms]
-    return next((p for p in [want, *sorted(candidates, key=lambda p: math.dist(p, want))]
-                 if free(p)), want)
+        return free and all(bimanual_planner().reaches(a, motion_state({**dict(placed), name: p}))
+                            for a in entries)
+    want = bimanual_xy(across, away)
+
+    def same_arms(p):  # station y is minus across
+        return bimanual.reachable_arms(-p[1]) == arms
+    grid = [[float(x), -float(a)] for x in np.linspace(*BIMANUAL_DEPTHS, 8)
+            for a in np.linspace(-bimanual.HALF_WIDTH, bimanual.HALF_WIDTH, 31)]
+    candidates = sorted((p for p in grid if same_arms(p) or not entries),
+                        key=lambda p: (not same_arms(p), math.dist(p, want)))
+    return next((p for p in [want, *candidates] if fits(p)), want)
 
 
 def station_config(task: Task, *, seed: int = 0):
@@ -50,9 +76,10 @@ def station_config(task: Task, *, seed: int = 0):
     them, moved off each other where they overlap; the rest at seeded random places), no
     cameras (the oracle observes)."""
     positions, placed = task.meta.get("positions", {}), []
+    entries = [Action.from_entry(e) for e in task.acceptable]
     for o in task.objects:
         if o in positions:
-            placed.append((o, _clear_of(o, *positions[o], placed)))
+            placed.append((o, _clear_of(o, *positions[o], placed, [a for a in entries if o in a.objects])))
     where = dict(placed)
     objects = [{"name": o, **({"position": where[o]} if o in where else {})}
                for o in task.objects]

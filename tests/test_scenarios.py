@@ -8,6 +8,7 @@ import pytest
 from scipy.stats import chisquare
 
 from calibration.errors import InputError
+from knowno_drake import scene
 from knowno_drake.scenarios import SETTINGS, bimanual, kitchen, sample, sorting, tabletop
 from knowno_drake.scenarios.io import parse_task, read_tasks, write_tasks
 from planners.actions import Action, entry_objects
@@ -94,6 +95,19 @@ def test_bimanual_arm_is_reachable_and_positions_recorded(drawn):
             assert entry["target"] == f"{entry['arm']} bin"
         if s.category == "pass_to_me":
             assert entry["arm"] == s.meta["human"] and len(bimanual.reachable_arms(x)) == 2
+
+
+@pytest.mark.parametrize("seed", range(20, 25))
+def test_bimanual_stations_put_every_acceptable_object_within_its_named_arms_reach(seed):
+    """The motion planner's own reach check, at the station positions of the scenario: on
+    the positions as drawn, about 7 % of the named arms cannot reach (an object next to an
+    arm's base)."""
+    planner = scene.bimanual_planner()
+    for task in sample("bimanual", 60, seed=seed):
+        where = {o.name: list(o.position) for o in scene.station_config(task).objects}
+        state = scene.motion_state(where)
+        for entry in task.acceptable:
+            assert planner.reaches(Action.from_entry(entry), state), (task.id, entry, where)
 
 
 def test_kitchen_multi_label_and_unsafe(drawn):

@@ -54,6 +54,20 @@ class MotionPlanner:
         return solve_ik(scene or self.scene, robot, EETarget(tuple(p)), seeds_toward(self.scene, robot, q, p),
                         min_distance=margin)
 
+    def reaches(self, action: Action, state: MotionState) -> bool:
+        """True when, for every object of ``action`` from ``state``, a robot the action may
+        use passes :func:`~planners.motion.pick_place.pick`'s reach check of it and the target
+        (inverse kinematics only: no motion is planned, no hand-over considered)."""
+        q = self.scene.full_q(state.q)
+
+        def reached(obj, robot):
+            try:
+                pick(self.grasps, action.target, state, obj, q, robot)
+            except PlanFailure:
+                return False
+            return True
+        return all(any(reached(obj, r) for r in self.candidate_robots(action)) for obj in action.objects)
+
     def plan(self, action: Action, state: MotionState) -> PlanResult:
         """Plan ``action`` from ``state``; a failure is a result with its reason."""
         t0 = time.perf_counter()
