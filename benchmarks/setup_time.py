@@ -25,7 +25,9 @@ def timed(cmd: list[str], cwd: Path, env: dict, log) -> float:
     t0 = time.perf_counter()
     done = subprocess.run(cmd, cwd=cwd, env=env, stdout=log, stderr=subprocess.STDOUT)
     if done.returncode:
-        sys.exit(f"setup_time: {' '.join(cmd)} failed (exit {done.returncode}); see {log.name}")
+        log.flush()
+        tail = Path(log.name).read_text(errors="replace").splitlines()[-20:]
+        sys.exit("\n".join(tail + [f"setup_time: {' '.join(cmd)} failed (exit {done.returncode})"]))
     return time.perf_counter() - t0
 
 
