@@ -73,10 +73,10 @@ def _clear_of(name: str, across: float, away: float, placed: list[tuple[str, lis
 
 def station_config(task: Task, *, seed: int = 0):
     """The station config of ``task``: its objects (bimanual ones where the setting put
-    them, moved off each other where they overlap; the rest at seeded random places), no
-    cameras (the oracle observes)."""
+    them, moved where they overlap or where the arm of a first-step acceptable entry does
+    not reach them; the rest at seeded random places), no cameras (the oracle observes)."""
     positions, placed = task.meta.get("positions", {}), []
-    entries = [Action.from_entry(e) for e in task.acceptable]
+    entries = [Action.from_entry(e) for e in get_setting(task.setting).acceptable_at(task, ())] if positions else []
     for o in task.objects:
         if o in positions:
             placed.append((o, _clear_of(o, *positions[o], placed, [a for a in entries if o in a.objects])))

@@ -200,7 +200,8 @@ def files(tmp_path):
         item = scen[0].to_dict()
         f[name] = json.dumps({**item, "meta": {**item.get("meta", {}),
                                                "positions": {scen[0].objects[0]: xy}}}) + "\n"
-    good = json.loads((RECORDS / "bimanual-cal.executions.jsonl").read_text().splitlines()[0])
+    good = next(row for row in map(json.loads, (RECORDS / "bimanual-cal.executions.jsonl").read_text().splitlines())
+                if row["id"] == "bimanual-0-0")  # it moves the banana (workers write lines as they finish)
     for name, change in CACHE_LINES.items():  # execution-cache lines, bad
         row = json.loads(json.dumps(good))
         change(row)

@@ -166,10 +166,10 @@ def test_physics_for_every_method_from_the_records_own_options(tmp_path, capsys)
         s = summary[m]
         assert s["task_success_from"] == "physics" and s["n"] == 3
         assert s["task_success"]["value"] <= s["plan_success"]["value"]
-    # No Help acts on 1-1 (the Sprite can handed over with the left arm: its goal) and on
-    # 1-2 (the right bin, which the right arm cannot reach: not done, so not its goal)
+    # No Help acts on 1-1 (the Sprite can handed over with the left arm) and on 1-2 (to the
+    # right bin with the right arm, the object placed where that arm reaches it): both done
     assert summary["nohelp"]["plan_success"]["value"] == pytest.approx(2 / 3)
-    assert summary["nohelp"]["task_success"]["value"] == pytest.approx(1 / 3)
+    assert summary["nohelp"]["task_success"]["value"] == pytest.approx(2 / 3)
     assert "| No Help |" in (tmp_path / "a" / "report.md").read_text()
     assert run(tmp_path / "b") == summary
     assert cache.read_text().splitlines() == runs
