@@ -23,7 +23,7 @@ import statistics
 import time
 
 from planners.actions import Action
-from planners.llm.backends import backend_config, backend_for
+from planners.llm.backends import backend_for
 from knowno_drake.scenarios.seeds import scenario_seed
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.seeds import SEEDS
@@ -74,12 +74,13 @@ def main() -> None:
                     help="scenarios for the Ensemble Set timing (its 20 prefixes are cached "
                     "once and that cost is spread over these scenarios)")
     ap.add_argument("--threads", type=int, default=1,
-                    help="CPU threads (1 is fastest on a shared box)")
+                    help="CPU threads evaluating prompts, in every backend (1 is fastest on a shared box)")
     args = ap.parse_args()
-    tuned, bare = (backend_for(backend_config(k)) for k in ("embedded", "embedded-base"))
+    tuned, bare = (backend_for(BackendConfig(kind=k, n_threads=args.threads).model_dump_json())
+                   for k in ("embedded", "embedded-base"))
     decision_s, decision_tokens = decisions(tuned, "options", args.n)
     letters_s, _ = decisions(bare, "letters", args.n)
-    scene = backend_for(BackendConfig(adapter_path=str(SCENE_ADAPTER)).model_dump_json())
+    scene = backend_for(BackendConfig(adapter_path=str(SCENE_ADAPTER), n_threads=args.threads).model_dump_json())
     scene_s, scene_tokens = decisions(scene, SCENE, args.n)
     cfg, scen = scenarios(args.n)
     prompts = [build_prompt(cfg, "mcqa", scene, options=opts) for scene, opts in scen]
