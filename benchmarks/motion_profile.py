@@ -3,7 +3,8 @@
 Per family (the first --n problems): the CPU time of ``optimize_motion`` and the shares
 spent inside SNOPT and in the dense verification of candidates (the rest: building the
 problems, IK for the alternative initialisations, searching a candidate for the points to
-constrain). Then the CPU of one SNOPT major iteration on the first clutter problem, with
+constrain), and how many times the alternative initialisations (``default_vias``: an IK
+through a raised midpoint) were asked for, at what CPU each. Then the CPU of one SNOPT major iteration on the first clutter problem, with
 the iteration cap reached on purpose (tolerances 1e-12, 30 iterations from the straight
 guess), without collision constraints and with them at several control-point and sample
 counts. CPU times (this process), so a loaded machine moves them little.
@@ -43,11 +44,17 @@ def problem_scene(scene, p):
 
 def family_line(scene, family: str, problems) -> str:
     total = snopt = check = 0.0
-    solves, ok = [], 0
+    solves, ok, vias = [], 0, []  # the CPU of each alternative initialisation asked for
+
+    def timed_vias(s, q0, q1):
+        t0 = time.process_time()
+        out = default_vias(s, ROBOT, q0, q1)
+        vias.append(time.process_time() - t0)
+        return out
     for p in problems:
         s, q0, q1 = problem_scene(scene, p)
         t0 = time.process_time()
-        res = optimize_motion(s, ROBOT, q0, q1, q_goal_guess=q1, via=lambda: default_vias(s, ROBOT, q0, q1))
+        res = optimize_motion(s, ROBOT, q0, q1, q_goal_guess=q1, via=lambda: timed_vias(s, q0, q1))
         total += time.process_time() - t0
         snopt, check = snopt + res.stats["snopt_cpu_s"], check + res.stats["check_cpu_s"]
         solves.append(res.stats["solves"])
@@ -55,7 +62,8 @@ def family_line(scene, family: str, problems) -> str:
     return (f"motion_profile[{family}]: n={len(problems)} success={ok / len(problems):.3f} "
             f"cpu_s_per_problem={total / len(problems):.3f} snopt_share={snopt / total:.3f} "
             f"verify_share={check / total:.3f} other_share={1 - (snopt + check) / total:.3f} "
-            f"solves_per_problem={np.mean(solves):.2f}")
+            f"solves_per_problem={np.mean(solves):.2f} vias_asked={len(vias)} "
+            f"vias_cpu_s_each={np.mean(vias) if vias else 0.0:.3f}")
 
 
 def iteration_line(scene, p) -> str:

@@ -192,12 +192,16 @@ def optimize_goals(scene: PlanningScene, q0: np.ndarray, goals: dict, *, q_goal_
             return MotionResult(True, "ok", traj, verdict, stats)
         guess = result_guess(kto, result)
 
+    def vias():
+        for v in via() if callable(via) else via:  # asked for only once the first guess has failed
+            yield straight_guess([q0, *v, q_goal_guess], opts)
+
     def initial():
-        vias = (straight_guess([q0, *v, q_goal_guess], opts) for v in (via() if callable(via) else via))
+        rest = vias()
         if via_first:
-            yield from itertools.islice(vias, 1)
+            yield from itertools.islice(rest, 1)
         yield guess
-        yield from vias
+        yield from rest
 
     longer = replace(opts, major_iterations=4 * opts.major_iterations)
     stuck = []
