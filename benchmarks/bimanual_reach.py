@@ -16,6 +16,7 @@ from pathlib import Path
 from planners.actions import Action
 from knowno_drake import scene
 from knowno_drake.progress import progress_bar
+from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.io import read_tasks
 from _summary import write_summary  # benchmarks/_summary.py, beside this script
 
@@ -33,7 +34,7 @@ def main(argv=None) -> int:
     with progress_bar("bimanual_reach", len(tasks)) as advance:
         for task in tasks:
             where = {o.name: list(o.position) for o in scene.station_config(task).objects}
-            actions = [Action.from_entry(e) for e in task.acceptable]
+            actions = [Action.from_entry(e) for e in get_setting("bimanual").acceptable_at(task, ())]
             drawn = {o: scene.bimanual_xy(*task.meta["positions"][o]) for a in actions for o in a.objects}
             drawn_unreached += not all(planner.reaches(a, scene.motion_state({o: drawn[o] for o in a.objects}))
                                        for a in actions)

@@ -139,7 +139,7 @@ class Executive(LeafSystem):
                                               for o in obs.objects},
                            object_sizes={o.name: self._sizes[o.name] for o in obs.objects if o.name in self._sizes},
                            suction_points={o.name: o.suction_point for o in obs.objects if o.suction_point},
-                           round=frozenset(o.name for o in obs.objects if get_object(o.name).shape in ROUND))
+                           round=round_objects(o.name for o in obs.objects))
 
     def _start(self, context, s: ExecState, cmd: PlannedAction, t: float) -> ExecState:
         hold = self._holds(context)
@@ -210,6 +210,11 @@ class _Constant:
 def object_sizes(names) -> dict[str, tuple[float, float, float]]:
     """Full extents (x, y, z) of the station's objects, as the motion planner wants them."""
     return {n: get_object(n).extent for n in names}
+
+
+def round_objects(names) -> frozenset[str]:
+    """The station's objects among ``names`` whose footprint is a circle (``ROUND`` shapes)."""
+    return frozenset(n for n in names if get_object(n).shape in ROUND)
 
 
 def executive_for(station, planner: MotionPlanner | None = None) -> Executive:

@@ -16,7 +16,7 @@ from planners.motion.state import MotionState
 from station.layout import planning_scene
 from station.objects import get_object
 from station.scenario import RandomPlacement, parse_station_config
-from knowno_drake.executive import ROUND, object_sizes
+from knowno_drake.executive import object_sizes, round_objects
 from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
 
@@ -41,7 +41,7 @@ def bimanual_planner():
 def motion_state(where: dict[str, list[float]]) -> MotionState:
     """The objects at their station (x, y), resting on the table, as the motion planner sees them."""
     return MotionState({}, {n: (*xy, get_object(n).extent[2] / 2) for n, xy in where.items()}, object_sizes(where),
-                       round=frozenset(n for n in where if get_object(n).shape in ROUND))
+                       round=round_objects(where))
 
 
 def _clear_of(name: str, across: float, away: float, placed: list[tuple[str, list[float]]],
