@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # llama.cpp's native build uses AMX here and segfaults in decode: pin the ISA. Its multimodal
-# library (mtmd) is left out: nothing here loads it, and it was 67 s of the 339 s build.
+# library (mtmd) is left out: nothing here loads it (benchmarks/setup_time.py times the set-up).
 export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON -DLLAVA_BUILD=OFF
 
 .PHONY: install demo test mutants bench results records finetune clean
