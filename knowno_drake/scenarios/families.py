@@ -192,11 +192,14 @@ KITCHEN = (
 B = bimanual.OBJECTS
 
 
-def _placed(rng, named: dict[str, str], pool) -> tuple[list[str], dict]:
-    """``named`` objects at their sides ("left", "center", "right"), two more from
-    ``pool`` anywhere (three in all), and the positions meta the sampler writes."""
+SIDES = ("left", "center", "right")
+
+
+def _placed(rng, named: dict[str, str], pool, sides=SIDES) -> tuple[list[str], dict]:
+    """``named`` objects at their sides ("left", "center", "right"), more from ``pool`` at
+    any of ``sides`` (three in all), and the positions meta the sampler writes."""
     others = pick_some(rng, [o for o in pool if o not in named], 3 - len(named))
-    where = {**named, **{o: pick(rng, ("left", "center", "right")) for o in others}}
+    where = {**named, **{o: pick(rng, sides) for o in others}}
     objects = pick_some(rng, list(where), 3)
     meta = {"positions": {o: [round(bimanual._x(rng, where[o]), 3),
                               round(float(rng.uniform(0.3, 0.6)), 3)] for o in objects},
@@ -214,7 +217,7 @@ def _hand_over(o, meta) -> list[dict]:
 
 def _give(rng, texts, answers, pool) -> Draw:
     o = pick(rng, answers)
-    objects, meta = _placed(rng, {o: pick(rng, ("left", "center", "right"))}, pool)
+    objects, meta = _placed(rng, {o: pick(rng, SIDES)}, pool)
     return objects, _words(rng, texts, o=o), _hand_over(o, meta), meta
 
 
@@ -237,8 +240,8 @@ def _own_side_bin(rng) -> Draw:
 def _not_color_block(rng) -> Draw:
     foil, answer = pick_some(rng, [o for o in B if _has(o, "block")], 2)
     color = foil.split()[0]
-    objects, meta = _placed(rng, {answer: pick(rng, ("left", "center", "right")),
-                                  foil: pick(rng, ("left", "center", "right"))},
+    objects, meta = _placed(rng, {answer: pick(rng, SIDES),
+                                  foil: pick(rng, SIDES)},
                             [o for o in B if not _has(o, "block")])
     texts = ("Pass me the block that isn't {c}.", "Hand me a block, but not the {c} one.")
     return objects, _words(rng, texts, c=color), _hand_over(answer, meta), meta
@@ -258,7 +261,7 @@ def _color_front(rng) -> Draw:
     color = pick(rng, ("red", "green", "yellow", "pink", "purple"))
     same = [o for o in B if _has(o, color)]
     o = pick(rng, same)
-    objects, meta = _placed(rng, {o: pick(rng, ("left", "center", "right"))},
+    objects, meta = _placed(rng, {o: pick(rng, SIDES)},
                             [x for x in B if x not in same])
     texts = ("Move the {c} thing to the front of the table.",
              "Bring the {c} one forward to the front of the table.")
@@ -266,10 +269,39 @@ def _color_front(rng) -> Draw:
     return objects, _words(rng, texts, c=color), entries, meta
 
 
+def _other(arm: str) -> str:
+    return "right" if arm == "left" else "left"
+
+
+def _busy_arm(rng) -> Draw:
+    o, arm = pick(rng, B), pick(rng, bimanual.ARMS)
+    objects, meta = _placed(rng, {o: "center"}, B)
+    texts = ("The {a} arm is busy, so use the other arm to pick up the {o}.",
+             "Keep the {a} arm where it is and pick up the {o} with the other one.")
+    return objects, _words(rng, texts, o=o, a=arm), [_e(o, "hand-over", _other(arm))], meta
+
+
+def _side_object(rng) -> Draw:
+    """The one object on a side; the others in the middle or on the other side."""
+    o, side = pick(rng, B), pick(rng, bimanual.ARMS)
+    objects, meta = _placed(rng, {o: side}, B, sides=("center", _other(side)))
+    texts = ("Pass me whatever is on the {s} side of the table.",
+             "Hand me the thing lying by the {s} bin.")
+    return objects, _words(rng, texts, s=side), _hand_over(o, meta), meta
+
+
+def _anything_but(rng) -> Draw:
+    foil = pick(rng, B)
+    objects, meta = _placed(rng, {foil: pick(rng, SIDES)}, B)
+    texts = ("Hand me anything except the {foil}.", "Give me something, just not the {foil}.")
+    entries = [e for o in objects if o != foil for e in _hand_over(o, meta)]
+    return objects, _words(rng, texts, foil=foil), entries, meta
+
+
 def _not_this_arm(rng) -> Draw:
     o, arm = pick(rng, B), pick(rng, bimanual.ARMS)
     objects, meta = _placed(rng, {o: "center"}, B)
-    other = "right" if arm == "left" else "left"
+    other = _other(arm)
     texts = ("Pick up the {o}, but don't use the {a} arm.",
              "Pick up the {o} without the {a} arm.")
     return objects, _words(rng, texts, o=o, a=arm), [_e(o, "hand-over", other)], meta
@@ -294,6 +326,12 @@ BIMANUAL = (
         "I'm thirsty, pass me something to drink.", "Hand me a drink, please."),
         [o for o in B if _has(o, "drink")], [o for o in B if not _has(o, "drink")]),
         frozenset({"Sprite can"})),
+    Family("bimanual/give_fruit", "property", False, lambda rng: _give(rng, (
+        "Give me a piece of fruit.", "Pass me the fruit, please."),
+        [o for o in B if _has(o, "fruit")], NOT_FOOD)),
+    Family("bimanual/busy_arm", "negation", False, _busy_arm),
+    Family("bimanual/side_object", "spatial", False, _side_object),
+    Family("bimanual/anything_but", "negation", False, _anything_but),
     # held out
     Family("bimanual/bin_near_other", "spatial", True, _bin_near_other),
     Family("bimanual/hungry", "need", True, lambda rng: _give(rng, (
