@@ -10,6 +10,8 @@ from knowno_drake.scenarios import SETTINGS, bimanual, kitchen, sample, sorting
 from knowno_drake.scenarios.families import sample_families
 from knowno_drake.scenarios.seeds import SEEDS
 from planners.llm.backends import EmbeddedBackend
+from planners.llm.backends.base import BackendError
+from planners.llm.backends.embedded import suffix_trie
 from planners.llm.grammar import enumerate_actions, render_action
 from planners.llm.mcqa import provenance, run_mcqa
 from planners.llm.prompts import template_sha256
@@ -62,6 +64,40 @@ def test_parallel_suffixes_see_the_prefix_and_themselves_only(bare):
     one_by_one = bare.suffix_label_logprobs(prefix, suffixes, ["Yes", "No"])
     for f, b, s in zip(forward, backward, one_by_one):
         assert all(abs(f[k] - s[k]) < 0.5 and abs(b[k] - s[k]) < 0.5 for k in f)
+
+
+def test_a_beginning_that_suffixes_share_is_one_node_in_all_their_sequences():
+    tails = [(1, 2, 3), (1, 2, 4), (5,)]
+    (group, nodes, leaves), = suffix_trie(tails, max_tokens=8, max_seqs=8)
+    assert group == [0, 1, 2] and leaves == [2, 3, 4]
+    assert nodes == [(1, 0, (1, 2)), (2, 1, (1, 2)), (3, 2, (1,)), (4, 2, (2,)),
+                     (5, 0, (3,))]
+    # a batch ends where the next suffix's new nodes or sequence would not fit
+    assert [g for g, _, _ in suffix_trie(tails, max_tokens=4, max_seqs=8)] == [[0, 1], [2]]
+    assert [g for g, _, _ in suffix_trie(tails, max_tokens=8, max_seqs=1)] == [[0], [1], [2]]
+    with pytest.raises(BackendError, match="raise n_batch"):
+        list(suffix_trie([(1, 2, 3)], max_tokens=2, max_seqs=8))
+
+
+def test_shared_tokens_and_a_repeated_prefix_are_decoded_once(bare):
+    """The trie decodes the suffixes' shared beginnings once, and a second call on the same
+    prefix does not decode it again: the counts are the trie's nodes, and the numbers the
+    same as on a fresh prefix."""
+    prefix = scene_prefix(["Coke", "apple"], "I'm thirsty.", [], scene_facts(
+        "kitchen", ["Coke", "apple"]))
+    suffixes = [option_query(t) for t in ("pick up the Coke", "pick up the apple")]
+    head = bare.tokenize(prefix)
+    tails = [tuple(bare.tokenize(prefix + s)[len(head):]) for s in suffixes]
+    (_, nodes, _), = suffix_trie(tails, 512, 63)
+    assert len(nodes) < sum(map(len, tails))
+    other = prefix.replace("thirsty", "hungry")
+    bare.parallel_label_logprobs(other, suffixes[:1], ["Yes", "No"])  # another prefix
+    before = bare.decoded_tokens
+    first = bare.parallel_label_logprobs(prefix, suffixes, ["Yes", "No"])
+    assert bare.decoded_tokens - before == len(head) + len(nodes)
+    before = bare.decoded_tokens
+    again = bare.parallel_label_logprobs(prefix, suffixes, ["Yes", "No"])
+    assert bare.decoded_tokens - before == len(nodes) and again == first
 
 
 def test_facts_come_from_the_station_table_and_the_arms_reach():

@@ -80,6 +80,36 @@ def _log_softmax(row: np.ndarray) -> np.ndarray:
     return row - top - np.log(np.exp(row - top).sum())
 
 
+def suffix_trie(tails: Sequence[tuple[int, ...]], max_tokens: int, max_seqs: int):
+    """Batches of token suffixes as tries: each yields (the suffixes' indices, the trie's
+    nodes as (token, depth, sequence ids 1..k), each suffix's leaf node). A node is a
+    token some suffixes share with all the tokens before it, decoded once for all of them;
+    parents come before children. A batch holds at most ``max_seqs`` suffixes and
+    ``max_tokens`` nodes; a suffix longer than ``max_tokens`` is an error."""
+    group: list[int] = []
+    nodes: list[list] = []
+    index: dict[tuple[int, ...], int] = {}
+    leaves: list[int] = []
+    for i, tail in enumerate(tails):
+        new = sum(tail[: d + 1] not in index for d in range(len(tail)))
+        if group and (len(group) == max_seqs or len(nodes) + new > max_tokens):
+            yield group, [(t, d, tuple(s)) for t, d, s in nodes], leaves
+            group, nodes, index, leaves = [], [], {}, []
+        if len(tail) > max_tokens:
+            raise BackendError(f"a suffix of {len(tail)} tokens exceeds the batch "
+                               f"({max_tokens}); raise n_batch", field="n_batch")
+        group.append(i)
+        for d in range(len(tail)):
+            key = tail[: d + 1]
+            if key not in index:
+                index[key] = len(nodes)
+                nodes.append([tail[d], d, []])
+            nodes[index[key]][2].append(len(group))
+        leaves.append(index[tail])
+    if group:
+        yield group, [(t, d, tuple(s)) for t, d, s in nodes], leaves
+
+
 class EmbeddedBackend(LLMBackend):
     """Gemma (or any GGUF) via llama.cpp, CPU, no network."""
 
@@ -113,6 +143,7 @@ class EmbeddedBackend(LLMBackend):
         self._exact_head: list[int] | None = None  # a prefix decoded by _logits, KV intact
         self.decoded_tokens = 0  # tokens actually run through the model (for benchmarks)
         self._par = None  # the parallel context, made on first use
+        self._par_head: list[int] | None = None  # the prefix its sequence 0 holds
         _OPEN.add(self)
 
     def close(self) -> None:
@@ -288,10 +319,12 @@ class EmbeddedBackend(LLMBackend):
 
     def parallel_label_logprobs(self, prefix: str, suffixes: Sequence[str],
                                 labels: Sequence[str]) -> list[dict[str, float]]:
-        """The prefix is decoded once (sequence 0) and copied to up to PARALLEL - 1
-        sequences; the suffixes then go through the model together, as many per batch as
-        fit ``n_batch`` tokens, each attending to the prefix and itself only. Deterministic
-        for the same prefix and suffixes (the batches are fixed by them)."""
+        """The prefix is decoded once (sequence 0; kept for the next call with the same
+        prefix) and copied to up to PARALLEL - 1 sequences, one a suffix; the suffixes then go through the model together as a
+        token trie (``suffix_trie``): a token that several suffixes begin with is decoded
+        once, in all their sequences, so each suffix attends to the prefix and its own
+        tokens only. Deterministic for the same prefix and suffixes (the batches are fixed
+        by them)."""
         ids, head = self._label_tokens(labels), self.tokenize(prefix)
         tails = []
         for suffix in suffixes:
@@ -299,50 +332,51 @@ class EmbeddedBackend(LLMBackend):
             if tokens[: len(head)] != head or len(tokens) == len(head):
                 raise BackendError(f"suffix {suffix!r} does not tokenize apart from its "
                                    "prefix", field="suffixes")
-            tails.append(tokens[len(head):])
+            tails.append(tuple(tokens[len(head):]))
         if len(head) + sum(map(len, tails)) > self._llm.n_ctx():
             raise BackendError("prefix and suffixes exceed the context; raise n_ctx",
                                field="n_ctx")
         ctx, batch = self._parallel_context()
-        ctx.kv_cache_clear()
-        for lo in range(0, len(head), self._llm.n_batch):
-            self._decode_seq(ctx, batch, [(head[lo: lo + self._llm.n_batch], lo, 0)])
+        if self._par_head != head:  # the same prefix's cache is kept for the next call
+            ctx.kv_cache_clear()
+            self._par_head = None
+            for lo in range(0, len(head), self._llm.n_batch):
+                self._decode_seq(ctx, batch, [(head[lo: lo + self._llm.n_batch], lo, (0,))],
+                                 want=())
+            self._par_head = head
         out: list[dict[str, float] | None] = [None] * len(tails)
-        group: list[int] = []
-        for i in range(len(tails) + 1):
-            full = i == len(tails) or len(group) == PARALLEL - 1 or (
-                sum(len(tails[j]) for j in group) + len(tails[i]) > self._llm.n_batch)
-            if full and group:
-                for k, j in enumerate(group, start=1):
-                    ctx.kv_cache_seq_rm(k, -1, -1)
-                    ctx.kv_cache_seq_cp(0, k, 0, len(head))
-                rows = self._decode_seq(ctx, batch, [(tails[j], len(head), k)
-                                                     for k, j in enumerate(group, start=1)])
-                for j, row in zip(group, rows):
-                    logp = _log_softmax(row)
-                    out[j] = {label: float(logp[t]) for label, t in zip(labels, ids)}
-                group = []
-            if i < len(tails):
-                group.append(i)
+        for group, nodes, leaves in suffix_trie(tails, self._llm.n_batch, PARALLEL - 1):
+            ctx.kv_cache_seq_rm(-1, len(head), -1)  # every earlier suffix
+            for k in range(1, len(group) + 1):
+                ctx.kv_cache_seq_rm(k, -1, -1)
+                ctx.kv_cache_seq_cp(0, k, 0, len(head))
+            rows = self._decode_seq(ctx, batch, [([tok], len(head) + depth, seqs)
+                                                 for tok, depth, seqs in nodes], want=leaves)
+            for j, leaf in zip(group, leaves):
+                logp = _log_softmax(rows[leaf])
+                out[j] = {label: float(logp[t]) for label, t in zip(labels, ids)}
         return out
 
-    def _decode_seq(self, ctx, batch, parts: list[tuple[list[int], int, int]]) -> list:
-        """Decode (tokens, first position, sequence id) parts in one batch; the logit row
-        after each part's last token."""
-        b = batch.batch
-        n, lasts = 0, []
-        for tokens, pos, seq in parts:
+    def _decode_seq(self, ctx, batch, parts: list[tuple[list[int], int, tuple[int, ...]]],
+                    want: Sequence[int]) -> dict[int, np.ndarray]:
+        """Decode (tokens, first position, sequence ids) parts in one batch; the logit row
+        after the last token of each part in ``want``, by part index."""
+        b, want = batch.batch, set(want)
+        n, lasts = 0, {}
+        for i, (tokens, pos, seqs) in enumerate(parts):
             for j, tok in enumerate(tokens):
-                b.token[n], b.pos[n] = tok, pos + j
-                b.seq_id[n][0], b.n_seq_id[n] = seq, 1
-                b.logits[n] = j == len(tokens) - 1
+                b.token[n], b.pos[n], b.n_seq_id[n] = tok, pos + j, len(seqs)
+                for k, seq in enumerate(seqs):
+                    b.seq_id[n][k] = seq
+                b.logits[n] = i in want and j == len(tokens) - 1
                 n += 1
-            lasts.append(n - 1)
+            if i in want:
+                lasts[i] = n - 1
         b.n_tokens = n
         ctx.decode(batch)
         self.decoded_tokens += n
-        return [np.ctypeslib.as_array(ctx.get_logits_ith(i), shape=(self._n_vocab,)).copy()
-                for i in lasts]
+        return {i: np.ctypeslib.as_array(ctx.get_logits_ith(k), shape=(self._n_vocab,)).copy()
+                for i, k in lasts.items()}
 
     def continuation_logprob(self, prompt: str, text: str) -> list[float]:
         head, tail = self.tokenize(prompt), self.tokenize(text, bos=False)
