@@ -28,7 +28,7 @@ from knowno_drake.scenarios.seeds import scenario_seed
 from knowno_drake.scenarios import SETTINGS, sample
 from knowno_drake.scenarios.seeds import SEEDS
 from knowno_drake.scene_facts import task_facts
-from planners.llm.backends import SCENE_ADAPTER, BackendConfig, EmbeddedBackend
+from planners.llm.backends import BackendConfig, EmbeddedBackend
 from planners.llm.grammar import render_action
 from planners.llm.mcqa import ENSEMBLE_SIZE, ensemble_scores, run_mcqa
 from planners.llm.prompting import build_prompt, scene_text, shuffle_options
@@ -80,7 +80,7 @@ def main() -> None:
                    for k in ("embedded", "embedded-base"))
     decision_s, decision_tokens = decisions(tuned, "options", args.n)
     letters_s, _ = decisions(bare, "letters", args.n)
-    scene = backend_for(BackendConfig(adapter_path=str(SCENE_ADAPTER), n_threads=args.threads).model_dump_json())
+    scene = backend_for(scene_backend(BackendConfig(n_threads=args.threads).model_dump_json()))
     scene_s, scene_tokens = decisions(scene, SCENE, args.n)
     cfg, scen = scenarios(args.n)
     prompts = [build_prompt(cfg, "mcqa", scene, options=opts) for scene, opts in scen]

@@ -23,6 +23,7 @@ from calibration.provenance import check_same, common_provenance
 from calibration.records import Record, parse_record
 from planners.llm.backends import backend_config, backend_for
 from planners.llm.grammar import render_action
+from planners.llm.scene import SCENE, scene_backend
 from planners.llm.mcqa import (baseline_field, baseline_provenance, decision_baselines, run_mcqa,
                                scored_scene)
 from knowno_drake.human import acceptable_labels
@@ -34,6 +35,7 @@ from knowno_drake.execute import ExecTask
 from knowno_drake.scenarios import SETTINGS
 from knowno_drake.scenarios.base import Task
 from knowno_drake.scenarios.seeds import scenario_seed
+from knowno_drake.scene_facts import task_facts
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,7 @@ def label_task(job: CollectTask, mcqa: Callable | None = None) -> str:
     """
     s, module = job.task, SETTINGS[job.task.setting]
     mcqa = mcqa or llm_mcqa(job)
+    facts = {"facts": task_facts(s)} if job.formulation == SCENE else {}
     done, steps, prompts, provenance = (), [], [], None
     for t in range(module.STEPS):
         acceptable = module.acceptable_at(s, done)
@@ -75,7 +78,8 @@ def label_task(job: CollectTask, mcqa: Callable | None = None) -> str:
             break
         result = mcqa(setting=s.setting, objects=list(s.objects), instruction=s.instruction,
                       places=list(s.places or module.PLACES),
-                      history=[render_action(a, s.setting) for a in done], seed=job.seed + t)
+                      history=[render_action(a, s.setting) for a in done], seed=job.seed + t,
+                      **facts)
         true = acceptable_labels(result.actions, result.not_listed, acceptable)
         steps.append(record_step(result, true))
         prompts.append(result.prompt_sha256)
@@ -113,6 +117,8 @@ def collect(scenarios: Iterable[Task], out: str | os.PathLike, *, backend: str,
     expected_from = str(out) if journal.entries else None
     have = {r.id for r in journal.entries}
     scenarios, config, code = list(scenarios), backend_config(backend), code_version()
+    if formulation == SCENE:  # its own adapter
+        config = scene_backend(config)
     todo = [CollectTask(s, config, scenario_seed(seed, s.id), baselines, options_mode,
                         formulation, code=code, sampler_seed=sampler_seed)
             for s in scenarios

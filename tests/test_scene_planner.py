@@ -195,3 +195,31 @@ def test_mcqa_command_runs_the_scene_planner_by_name(capsys):
     assert result["formulation"] == "scene" and "Coke (drink" in result["prompt"]
     best = max(result["scores"], key=result["scores"].get)
     assert result["options"][best] == "pick up the Coke"
+
+
+def test_collect_scores_with_the_scene_adapter_and_the_scenarios_facts(tmp_path):
+    """`knowno collect --formulation scene` records the scene adapter's provenance, and the
+    prompt it scored carries each object's facts (a bimanual object's side): the records a
+    scene planner is calibrated on are that planner's."""
+    import hashlib
+    import json
+
+    from knowno_drake.cli import main
+    from planners.llm.backends import SCENE_ADAPTER
+
+    out = tmp_path / "r.jsonl"
+    assert main(["collect", "--setting", "bimanual", "--n", "1", "--seed", "2",
+                 "--baselines", "none", "--executor", "serial", "--formulation", "scene",
+                 "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    provenance = record["meta"]["provenance"]
+    assert provenance["formulation"] == "scene"
+    assert provenance["adapter"] == hashlib.sha256(SCENE_ADAPTER.read_bytes()).hexdigest()
+    task = sample("bimanual", 1, 2)[0]
+    prefix = scene_prefix(task.objects, task.instruction, [], task_facts(task))
+    assert "side" in prefix or "middle" in prefix
+    assert record["meta"]["prompt_sha256"][0] == run_mcqa(
+        EmbeddedBackend(adapter_path=str(SCENE_ADAPTER)), setting="bimanual",
+        objects=list(task.objects), instruction=task.instruction,
+        places=list(SETTINGS["bimanual"].PLACES), history=[], seed=0,
+        formulation="scene", facts=task_facts(task)).prompt_sha256

@@ -90,11 +90,11 @@ def decision_point(task, rng) -> tuple[list[str], list[dict]]:
 
 
 def _backend(planner: str):
-    from planners.llm.backends import backend_for
-    from planners.llm.backends import SCENE_ADAPTER, BackendConfig
+    from planners.llm.backends import BackendConfig, backend_for
+    from planners.llm.scene import scene_backend
 
-    adapter = str(SCENE_ADAPTER) if planner == "scene" else None
-    return backend_for(BackendConfig(kind="embedded", adapter_path=adapter).model_dump_json())
+    config = BackendConfig(kind="embedded").model_dump_json()
+    return backend_for(scene_backend(config) if planner == "scene" else config)
 
 
 def measure(planner: str, settings: list[str], splits: list[str], n: int,

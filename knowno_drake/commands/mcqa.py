@@ -9,19 +9,17 @@ from knowno_drake.commands import args as argtypes
 from knowno_drake.commands.score import add_backend_args, backend_from_args
 
 
-def add_formulation_arg(p: argparse.ArgumentParser, scene: bool = False) -> None:
-    """``--formulation``: how options are scored (shared by the commands that score);
-    ``scene`` offers planners.llm.scene too (it needs the objects' facts)."""
+def add_formulation_arg(p: argparse.ArgumentParser) -> None:
+    """``--formulation``: how options are made and scored (shared by the commands that
+    score)."""
     from planners.llm.mcqa import FORMULATIONS
-    from planners.llm.scene import SCENE
 
-    p.add_argument("--formulation", default="options",
-                   choices=[f for f in FORMULATIONS if scene or f != SCENE],
+    p.add_argument("--formulation", default="options", choices=FORMULATIONS,
                    help="options: P(yes) of each option on its own (the fine-tuned default); "
                    "letters: the paper's MCQA letter probabilities; letters-cyclic: letters "
-                   "averaged over the 5 cyclic label assignments (5 prompts)"
-                   + ("; scene: every grammar action scored with the objects' facts in the "
-                      "prompt, on its own adapter" if scene else ""))
+                   "averaged over the 5 cyclic label assignments (5 prompts); scene: every "
+                   "grammar action scored with the objects' facts in the prompt, on its own "
+                   "adapter")
 
 
 def register(sub) -> None:
@@ -45,7 +43,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the option order")
     p.add_argument("--options-mode", choices=("grounded", "generate"), default="grounded",
                    help="grounded: grammar actions ranked by the LLM; generate: LLM-written")
-    add_formulation_arg(p, scene=True)
+    add_formulation_arg(p)
     p.add_argument("--baselines", nargs="?", const="all", default="none", metavar="LIST",
                    type=argtypes.baselines,
                    help="also compute these baselines: a comma list of ensemble, prompt, "
@@ -93,11 +91,10 @@ def run(args) -> int:
     facts = None
     if args.formulation == "scene":  # its own adapter, and the station's facts
         from knowno_drake.scene_facts import scene_facts
-        from planners.llm.backends import SCENE_ADAPTER
+        from planners.llm.scene import scene_adapter
 
         facts = scene_facts(args.setting, args.objects)
-        if args.backend == "embedded" and args.adapter_path is None:
-            args.adapter_path = str(SCENE_ADAPTER)
+        args.adapter_path = scene_adapter(args.backend, args.adapter_path)
     console = Console()
     with console.status("loading the LLM and scoring..."):
         result = run_mcqa(backend_from_args(args), setting=args.setting, facts=facts,

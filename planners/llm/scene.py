@@ -26,6 +26,7 @@ import yaml
 
 from calibration.errors import InputError
 from planners.actions import Action
+from planners.llm.backends import SCENE_ADAPTER, BackendConfig
 from planners.llm.backends.base import normalise
 from planners.llm.grammar import enumerate_actions, render_action
 from planners.llm.options import N_OPTIONS, done_objects, pad
@@ -50,6 +51,19 @@ def scene_sha256(setting: str) -> str:
     """SHA-256 of what the formulation's prompts are made from: the setting's prompt data
     (``template_sha256``) and ``prompts/scene.yaml``."""
     return hashlib.sha256(template_sha256(setting).encode() + _PATH.read_bytes()).hexdigest()
+
+
+def scene_adapter(kind: str, adapter_path: str | None) -> str | None:
+    """The adapter a backend scores this formulation with: the one named, else, for the
+    embedded model, the formulation's own (``SCENE_ADAPTER``), not the shipped default."""
+    return str(SCENE_ADAPTER) if kind == "embedded" and adapter_path is None else adapter_path
+
+
+def scene_backend(config_json: str) -> str:
+    """A BackendConfig (JSON) with ``scene_adapter``'s adapter."""
+    c = BackendConfig.model_validate_json(config_json)
+    adapter = scene_adapter(c.kind, c.adapter_path)
+    return c.model_copy(update={"adapter_path": adapter}).model_dump_json()
 
 
 def check_facts(objects: Sequence[str], facts: Facts | None) -> None:
