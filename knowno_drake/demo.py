@@ -8,11 +8,13 @@ sampler at the demo seed (``scenarios.seeds``), not picked by hand.
 """
 from __future__ import annotations
 
+import functools
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
 
 from calibration.conformal import CalibrationArtifact, ConformalCalibrator
+from calibration.errors import InputError
 from calibration.provenance import check_same, common_provenance
 from calibration.records import load_records
 from knowno_drake.scenarios.seeds import scenario_seed
@@ -23,7 +25,9 @@ from knowno_drake.report import write_reports
 from knowno_drake.scenarios import get_setting, sample
 from knowno_drake.scenarios.base import Task
 from knowno_drake.scenarios.seeds import SEEDS
+from knowno_drake.scene import observation_facts
 from planners.llm.mcqa import provenance
+from planners.llm.scene import SCENE
 
 RECORDS_DIR = Path(__file__).resolve().parent.parent / "data" / "records"
 SETTINGS = ("tabletop", "bimanual", "kitchen")
@@ -31,6 +35,7 @@ EPSILON, DELTA = 0.15, 0.01
 EPISODES_PER_SETTING = 2
 DEMO_SEED = SEEDS["demo"].start
 INTERACTIVE = ("web", "console", "simulated")  # who answers the robot's questions
+FORMULATIONS = ("options", SCENE)  # the planners that have shipped calibration records
 HumanFactory = Callable[[Task], HumanSystem]
 
 
@@ -41,8 +46,11 @@ def demo_scenarios(per_setting: int = EPISODES_PER_SETTING) -> list[tuple[Task, 
             for setting in SETTINGS for s in sample(setting, per_setting, DEMO_SEED)]
 
 
-def calibration_records(setting: str, directory: Path = RECORDS_DIR) -> Path:
-    return directory / f"{setting}-cal.jsonl"
+def calibration_records(setting: str, directory: Path = RECORDS_DIR,
+                        formulation: str = "options") -> Path:
+    """The shipped calibration records of ``setting`` scored with ``formulation``."""
+    return directory / (f"{setting}-cal.jsonl" if formulation == "options"
+                        else f"{setting}-cal-{formulation}.jsonl")
 
 
 def load_calibration(backend_description: dict, *, directory: Path = RECORDS_DIR,
@@ -52,7 +60,11 @@ def load_calibration(backend_description: dict, *, directory: Path = RECORDS_DIR
     scored by the planner described (``backend.describe()``) with ``formulation``."""
     artifacts = {}
     for setting in SETTINGS:
-        path = calibration_records(setting, directory)
+        path = calibration_records(setting, directory, formulation)
+        if not path.exists():
+            raise InputError(f"no calibration records of this planner; collect them with `knowno "
+                             f"collect --setting {setting} --formulation {formulation} --n 400 "
+                             f"--seed 0 --baselines none --out {path}`", path=str(path))
         records = load_records(path)
         recorded = common_provenance(records, path) or {}
         check_same(recorded, provenance(backend_description, setting, "grounded", formulation),
@@ -88,14 +100,17 @@ def recording_name(i: int, scenario: Task) -> str:
 
 def run_demo(out: Path, *, backend, artifacts: dict[str, CalibrationArtifact], question: Callable,
              meshcat, human_factory: HumanFactory | None = None, scenarios: list[tuple[Task, int]],
-             progress: Callable = lambda n=1: None, title: str | None = None) -> list[EpisodeResult]:
+             progress: Callable = lambda n=1: None, title: str | None = None,
+             formulation: str = "options") -> list[EpisodeResult]:
     """Run each (scenario, seed), record it as Meshcat HTML in ``out``, write ``out/report.md``
-    and ``out/report.html``."""
-    mcqa, results = backend_mcqa(backend), []
+    and ``out/report.html``. The planner scores with ``formulation`` (the scene formulation
+    reads its facts from the station's observation)."""
+    mcqa, results = backend_mcqa(backend, formulation), []
     for i, (s, seed) in enumerate(scenarios, 1):
+        facts = functools.partial(observation_facts, s.setting) if formulation == SCENE else None
         results.append(run_episode(s, artifact=artifacts[s.setting], mcqa=mcqa, question=question,
                                    human=human_factory(s) if human_factory else None, meshcat=meshcat,
-                                   recording=out / recording_name(i, s), seed=seed))
+                                   recording=out / recording_name(i, s), seed=seed, facts=facts))
         progress()
     write_reports(out, title or f"Episodes: the first scenarios of each setting at sampler seed {DEMO_SEED}.",
                   results, artifacts)

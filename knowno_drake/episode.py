@@ -84,9 +84,11 @@ def _record(task: Task, decisions: tuple[Decision, ...], history: tuple[Action, 
 
 def run_episode(task: Task, *, artifact: CalibrationArtifact, mcqa: Callable, question: Callable,
                 human: HumanSystem | None = None, meshcat: Meshcat | None = None,
-                recording: Path | None = None, seed: int = 0) -> EpisodeResult:
+                recording: Path | None = None, seed: int = 0,
+                facts: Callable | None = None) -> EpisodeResult:
     """Simulate ``task`` through the full Diagram; ``human`` defaults to the simulated
-    person of appendix A4. With ``recording`` (needs ``meshcat``) writes a Meshcat HTML."""
+    person of appendix A4. With ``recording`` (needs ``meshcat``) writes a Meshcat HTML.
+    ``facts`` (observation -> facts) is the scene formulation's ``PlannerConfig.facts``."""
     t_start = time.perf_counter()
     setting = get_setting(task.setting)
     if meshcat is not None:
@@ -97,7 +99,8 @@ def run_episode(task: Task, *, artifact: CalibrationArtifact, mcqa: Callable, qu
     sd = b.AddSystem(station.diagram)
     planner = b.AddSystem(KnowNoPlanner(PlannerConfig(
         setting=task.setting, artifact=artifact, mcqa=mcqa, question=question,
-        places=tuple(task.places or setting.PLACES), max_steps=max(setting.STEPS, 1), seed=seed)))
+        places=tuple(task.places or setting.PLACES), max_steps=max(setting.STEPS, 1), seed=seed,
+        facts=facts)))
     executive = b.AddSystem(executive_for(station))
     b.AddSystem(human)
     instruction = b.AddSystem(ConstantValueSource(AbstractValue.Make(task.instruction)))

@@ -123,6 +123,8 @@ class PlannerConfig:
     seed: int = 0
     period_s: float = 0.05
     group: str | None = None  # this episode's meta value of the artifact's ``by`` (Mondrian)
+    # what the objects are and where, for the scene formulation (scene.observation_facts)
+    facts: Callable[[Observation], dict] | None = None
 
 
 def decide(cfg: PlannerConfig, observation: Observation, instruction: str,
@@ -130,9 +132,10 @@ def decide(cfg: PlannerConfig, observation: Observation, instruction: str,
     """Score the options with MCQA, then the one conformal decision (calibration.methods.decide)
     on the scores the artifact was fitted on."""
     t0 = time.perf_counter()
+    facts = {"facts": cfg.facts(observation)} if cfg.facts else {}
     result = cfg.mcqa(setting=cfg.setting, objects=list(observation.object_names),
                       instruction=instruction, places=list(cfg.places or observation.places) or None,
-                      history=tuple(history), seed=cfg.seed + step)
+                      history=tuple(history), seed=cfg.seed + step, **facts)
     t1 = time.perf_counter()
     d = decide_step(scores_of(result, cfg.artifact.score_field), cfg.artifact, result.actions, cfg.group)
     t2 = time.perf_counter()
@@ -254,8 +257,9 @@ def decisions_to_record(decisions: tuple[Decision, ...], *, id: str,
     return Record(id=id, steps=steps, meta={**(meta or {}), "decisions": log})
 
 
-def backend_mcqa(backend) -> Callable:
+def backend_mcqa(backend, formulation: str = "options") -> Callable:
     """The planner's MCQA function on ``backend``: done actions go to the prompt as text."""
     def mcqa(*, setting: str, history: tuple[Action, ...] = (), **kw):
-        return run_mcqa(backend, setting=setting, history=[render_action(a, setting) for a in history], **kw)
+        return run_mcqa(backend, setting=setting, history=[render_action(a, setting) for a in history],
+                        formulation=formulation, **kw)
     return mcqa

@@ -19,6 +19,7 @@ from station.scenario import RandomPlacement, parse_station_config
 from knowno_drake.executive import object_sizes, round_objects
 from knowno_drake.scenarios import get_setting
 from knowno_drake.scenarios.base import Task
+from knowno_drake.scene_facts import scene_facts
 
 PLACEMENT_GAP = RandomPlacement().min_gap
 BIMANUAL_DEPTHS = (0.38, 0.59)  # station x where the iiwas reach tool-down
@@ -30,6 +31,19 @@ def bimanual_xy(across: float, away: float) -> list[float]:
     depths where the iiwas reach tool-down (an object next to an arm's base is too close)."""
     lo, hi = BIMANUAL_DEPTHS
     return [lo + (away - 0.3) / 0.3 * (hi - lo), -across]
+
+
+def bimanual_across(xy) -> float:
+    """The setting's ``across`` of a station (x, y, ...) (``bimanual_xy``'s inverse)."""
+    return -xy[1]
+
+
+def observation_facts(setting: str, observation) -> dict[str, tuple[str, ...]]:
+    """The scene formulation's facts of what the station observes: each object's words and,
+    at the bimanual station, the side and arms its observed position gives."""
+    positions = ({o.name: (bimanual_across(o.position),) for o in observation.objects}
+                 if setting == "bimanual" else None)
+    return scene_facts(setting, observation.object_names, positions)
 
 
 @functools.cache
@@ -62,8 +76,8 @@ def _clear_of(name: str, across: float, away: float, placed: list[tuple[str, lis
                             for a in entries)
     want = bimanual_xy(across, away)
 
-    def same_arms(p):  # station y is minus across
-        return bimanual.reachable_arms(-p[1]) == arms
+    def same_arms(p):
+        return bimanual.reachable_arms(bimanual_across(p)) == arms
     grid = [[float(x), -float(a)] for x in np.linspace(*BIMANUAL_DEPTHS, 8)
             for a in np.linspace(-bimanual.HALF_WIDTH, bimanual.HALF_WIDTH, 31)]
     candidates = sorted((p for p in grid if same_arms(p) or not entries),

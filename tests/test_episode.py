@@ -91,7 +91,12 @@ def test_demo_refuses_records_of_another_planner(tmp_path):
     for other in ({**described, "adapter_sha256": None}, {**described, "model_sha256": "f" * 64}):
         with pytest.raises(InputError, match="differs"):
             load_calibration(other, directory=tmp_path)
+    for setting in SETTINGS:  # the scene planner's file holding the options planner's records
+        (tmp_path / f"{setting}-cal-scene.jsonl").write_bytes(
+            (tmp_path / f"{setting}-cal.jsonl").read_bytes())
     with pytest.raises(InputError, match="differs"):
+        load_calibration(described, directory=tmp_path, formulation="scene")
+    with pytest.raises(InputError, match="no calibration records .* --formulation letters"):
         load_calibration(described, directory=tmp_path, formulation="letters")
 
 

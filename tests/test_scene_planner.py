@@ -223,3 +223,19 @@ def test_collect_scores_with_the_scene_adapter_and_the_scenarios_facts(tmp_path)
         objects=list(task.objects), instruction=task.instruction,
         places=list(SETTINGS["bimanual"].PLACES), history=[], seed=0,
         formulation="scene", facts=task_facts(task)).prompt_sha256
+
+
+def test_the_station_planner_reads_the_sides_the_station_put_the_objects_on():
+    """At the bimanual station the scene planner's facts come from the observation: an
+    object's observed position gives the side and arms the scenario's facts name (the
+    placement keeps which arms reach each object)."""
+    from knowno_drake.scene import observation_facts, station_config
+    from planners.actions import Observation, ObservedObject
+
+    for task in sample("bimanual", 20, 3):
+        config = station_config(task)
+        seen = Observation(objects=tuple(ObservedObject(o.name, (*o.position, 0.02))
+                                         for o in config.objects))
+        assert observation_facts("bimanual", seen) == task_facts(task), task.id
+    kitchen_scene = Observation(objects=(ObservedObject("RedBull", (0.5, -0.3, 0.9)),))
+    assert observation_facts("kitchen", kitchen_scene) == {"RedBull": PROPERTIES["RedBull"]}

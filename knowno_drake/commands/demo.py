@@ -42,10 +42,16 @@ def register(sub) -> None:
 
 
 def add_calibration_options(p) -> None:
-    """``--epsilon`` and ``--delta`` of the calibration on the shipped records (demo, run)."""
+    """``--epsilon``, ``--delta`` and ``--formulation`` of the planner calibrated on the
+    shipped records (demo, run)."""
     from knowno_drake import demo
     from knowno_drake.commands import args as argtypes
 
+    p.add_argument("--formulation", choices=demo.FORMULATIONS, default="options",
+                   help="the planner: 'options' (the default; calibrated on "
+                   "data/records/S-cal.jsonl) or 'scene' (every grammar action scored with "
+                   "the objects' facts, on its own adapter; calibrated on "
+                   "data/records/S-cal-scene.jsonl)")
     p.add_argument("--epsilon", type=argtypes.level, default=demo.EPSILON,
                    help=f"target failure level: task success 1-epsilon (default: {demo.EPSILON})")
     p.add_argument("--delta", type=argtypes.level, default=demo.DELTA,
@@ -73,10 +79,13 @@ def run_and_report(args, scenarios, bar_title: str, title: str | None = None,
                  writes=REPORTS + tuple(demo.recording_name(i, s) for i, (s, _) in enumerate(scenarios, 1)))
     from planners.llm.backends import backend_for, backend_config
     from planners.llm.questions import help_question
+    from planners.llm.scene import SCENE, scene_backend
     from station.viewer import new_meshcat
 
-    backend = backend_for(backend_config("embedded"))
-    artifacts = demo.load_calibration(backend.describe(), epsilon=args.epsilon, delta=args.delta)
+    config = backend_config("embedded")
+    backend = backend_for(scene_backend(config) if args.formulation == SCENE else config)
+    artifacts = demo.load_calibration(backend.describe(), epsilon=args.epsilon, delta=args.delta,
+                                      formulation=args.formulation)
     out, t0, meshcat = Path(args.out), time.perf_counter(), new_meshcat(args.meshcat_host)
     if getattr(args, "meshcat", False):
         print(f"live view: {meshcat.web_url()}")
@@ -84,7 +93,8 @@ def run_and_report(args, scenarios, bar_title: str, title: str | None = None,
             progress_bar_unless_console(args.interactive, bar_title, len(scenarios)) as advance:
         results = demo.run_demo(out, backend=backend, artifacts=artifacts, question=help_question,
                                 meshcat=meshcat, human_factory=human_factory,
-                                scenarios=scenarios, progress=advance, title=title)
+                                scenarios=scenarios, progress=advance, title=title,
+                                formulation=args.formulation)
     print_results(results, out, t0)
 def progress_bar_unless_console(interactive: str, title: str, total: int):
     """A progress bar, except when the person types at the terminal (it would redraw over
