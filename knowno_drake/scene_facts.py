@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Mapping, Sequence
 
 from knowno_drake.scenarios import bimanual
+from planners.llm.scene import ARM_ONLY
 from station.objects import properties
 
 
@@ -19,7 +20,7 @@ def _position_words(x: float) -> tuple[str, ...]:
     arms = bimanual.reachable_arms(x)
     if len(arms) == 2:
         return ("middle", "both arms reach")
-    return (f"{arms[0]} side", f"{arms[0]} arm only", f"near the {arms[0]} bin")
+    return (f"{arms[0]} side", ARM_ONLY.format(arm=arms[0]), f"near the {arms[0]} bin")
 
 
 def object_facts(name: str, x: float | None = None) -> tuple[str, ...]:

@@ -87,6 +87,9 @@ def entry_objects(entry: dict) -> tuple[str, ...]:
     return (objs,) if isinstance(objs, str) else tuple(objs)
 
 
+ARMS = ("left", "right")  # the arms of a two-armed embodiment
+
+
 @dataclass(frozen=True)
 class Action:
     """Move ``objects`` to ``target`` (a place of the setting or ``"<relation> <object>"``).
@@ -106,7 +109,7 @@ class Action:
             raise ValueError(f"Action needs at least one object name, got {self.objects!r}")
         if not isinstance(self.target, str) or not self.target:
             raise ValueError(f"Action needs a target, got {self.target!r}")
-        if self.arm not in (None, "left", "right"):
+        if self.arm not in (None, *ARMS):
             raise ValueError(f"Action.arm must be 'left', 'right' or None, got {self.arm!r}")
 
     def matches(self, acceptable: dict) -> bool:

@@ -8,12 +8,12 @@ import pytest
 
 from knowno_drake.finetune.scene_examples import (make_scene_decisions, random_person,
                                                   scene_tasks)
-from knowno_drake.human import is_acceptable
 from knowno_drake.scenarios import SETTINGS, sample, sorting
 from knowno_drake.scenarios.base import check_entry
 from knowno_drake.scenarios.families import FAMILIES, SPLITS, is_combo, sample_families
 from knowno_drake.scenarios.seeds import SEEDS
-from planners.llm.scene import scene_actions
+from knowno_drake.scene_facts import task_facts
+from planners.llm.scene import feasible_actions
 
 TRAIN = SEEDS["train"].start
 
@@ -34,8 +34,8 @@ def test_family_scenes_are_valid_and_solvable_in_the_grammar(setting, split):
             check_entry(entry, vocabulary=module.OBJECTS, places=module.PLACES,
                         objects=t.objects, where={})
         assert len(set(t.objects)) == len(t.objects) == len(sample(setting, 1, TRAIN)[0].objects)
-        assert any(is_acceptable(a, acceptable)
-                   for a in scene_actions(setting, t.objects, module.PLACES))
+        feasible = feasible_actions(setting, t.objects, module.PLACES, [], task_facts(t))
+        assert all(any(a.matches(e) for a in feasible) for e in acceptable), t.id
 
 
 def test_families_are_written_outside_the_samplers_templates():

@@ -239,3 +239,21 @@ def test_the_station_planner_reads_the_sides_the_station_put_the_objects_on():
         assert observation_facts("bimanual", seen) == task_facts(task), task.id
     kitchen_scene = Observation(objects=(ObservedObject("RedBull", (0.5, -0.3, 0.9)),))
     assert observation_facts("kitchen", kitchen_scene) == {"RedBull": PROPERTIES["RedBull"]}
+
+
+def test_the_scene_planner_never_offers_an_arm_that_does_not_reach():
+    """A bimanual object on one side is only offered with that side's arm: the sampler's
+    `left_arm` scenes (the left arm cannot reach) keep the right arm's actions alone."""
+    from planners.llm.scene import feasible_actions
+
+    tasks = [t for t in sample("bimanual", 80, 3) if t.category == "left_arm"]
+    assert tasks
+    for t in tasks:
+        facts = task_facts(t)
+        named = t.acceptable[0]["object"]
+        arms = {a.arm for a in feasible_actions("bimanual", t.objects, SETTINGS[
+            "bimanual"].PLACES, [], facts) if named in a.objects}
+        assert arms == {"right"}, t.id
+        everything = {a.arm for a in scene_actions("bimanual", t.objects, SETTINGS[
+            "bimanual"].PLACES) if named in a.objects}
+        assert everything == {"left", "right"}

@@ -28,8 +28,8 @@ from knowno_drake.scenarios.seeds import check_seed
 from knowno_drake.scene_facts import task_facts
 from planners.actions import Action
 from planners.llm.grammar import render_action
-from planners.llm.scene import (factorised, mover_query, movers, option_query, scene_actions,
-                                scene_prefix)
+from planners.llm.scene import (factorised, feasible_actions, mover_query, movers,
+                                option_query, scene_prefix)
 
 MAX_POSITIVES = 3
 NEGATIVES = 6
@@ -77,8 +77,9 @@ def scene_decision(task, rng: np.random.Generator, person: dict[str, str] | None
         done = done + (Action.from_entry(acceptable[int(rng.integers(len(acceptable)))]),)
     history = [render_action(a, task.setting) for a in done]
     acceptable = _acceptable(task, done, person)
-    prefix = scene_prefix(objects, task.instruction, history, task_facts(task))
-    actions = scene_actions(task.setting, objects, places, history)
+    facts = task_facts(task)
+    prefix = scene_prefix(objects, task.instruction, history, facts)
+    actions = feasible_actions(task.setting, objects, places, history, facts)
     if factorised(task.setting):
         groups = movers(actions)
         good = [g for g in groups if any(is_acceptable(a, acceptable)

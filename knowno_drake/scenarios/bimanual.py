@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planners.actions import ARMS
 from planners.llm.prompts import load_setting
 from knowno_drake.scenarios.base import Task, pick, pick_some
 from knowno_drake.scenarios.phrasings import phrase
@@ -21,7 +22,6 @@ STATION = "bimanual"
 # The vocabulary is the prompt data's (planners/llm/prompts/bimanual.yaml): written once.
 OBJECTS = tuple(load_setting(NAME).objects)
 PLACES = tuple(load_setting(NAME).places)
-ARMS = ("left", "right")
 CENTER = 0.1  # |x| below this both arms reach; beyond, only the arm on that side
 HALF_WIDTH = 0.45
 CATEGORIES = ("pass_to_me", "left_arm", "closer_bin", "closer_arm", "pick_up", "handle",

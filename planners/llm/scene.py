@@ -1,7 +1,8 @@
 """The ``scene`` formulation: candidates from the scene, facts in the prompt, short queries.
 
 - **Candidates**: every action the setting's grammar allows in the scene
-  (``grammar.enumerate_actions``), no word list in between. Tabletop's grammar is
+  (``grammar.enumerate_actions``), no word list in between, but those with an arm the
+  facts say does not reach the object (``feasible_actions``). Tabletop's grammar is
   combinatorial (movers x relations x references), so it is scored in two stages: first
   which objects move (every mover the grammar allows, ``mover_query``), then every action
   of the ``movers_kept`` best movers of each group size (one, two, three objects).
@@ -25,7 +26,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 import yaml
 
 from calibration.errors import InputError
-from planners.actions import Action
+from planners.actions import ARMS, Action
 from planners.llm.backends import SCENE_ADAPTER, BackendConfig
 from planners.llm.backends.base import normalise
 from planners.llm.grammar import enumerate_actions, render_action
@@ -36,6 +37,7 @@ if TYPE_CHECKING:
     from planners.llm.backends import LLMBackend
 
 SCENE = "scene"
+ARM_ONLY = "{arm} arm only"  # the fact that only this arm reaches an object
 _PATH = Path(__file__).resolve().parent / "prompts" / "scene.yaml"
 Facts = Mapping[str, Sequence[str]]
 
@@ -107,6 +109,16 @@ def scene_actions(setting: str, objects: Sequence[str], places: Sequence[str],
                                                                     history))
 
 
+def feasible_actions(setting: str, objects: Sequence[str], places: Sequence[str],
+                     history: Sequence[str], facts: Facts) -> list[Action]:
+    """The scene's grammar actions (``scene_actions``) but those whose arm the facts say
+    does not reach an object they move (``ARM_ONLY`` names the only arm that does)."""
+    def reaches(a: Action) -> bool:
+        return a.arm is None or not any(ARM_ONLY.format(arm=other) in facts.get(o, ())
+                                        for o in a.objects for other in ARMS if other != a.arm)
+    return [a for a in scene_actions(setting, objects, places, history) if reaches(a)]
+
+
 def factorised(setting: str) -> bool:
     """Whether the setting is scored in two stages (which objects, then where)."""
     return bool(load_setting(setting).groupable)
@@ -134,7 +146,7 @@ def scored_candidates(backend: LLMBackend, setting: str, objects: Sequence[str],
                       facts: Facts) -> tuple[str, dict[str, float]]:
     """The prefix and P(yes) of every scored candidate's option text."""
     prefix = scene_prefix(objects, instruction, history, facts)
-    actions = scene_actions(setting, objects, places, history)
+    actions = feasible_actions(setting, objects, places, history, facts)
     if factorised(setting) and actions:
         groups = movers(actions)
         first = dict(zip(groups, p_yes(backend, prefix, [mover_query(g) for g in groups])))
