@@ -1,4 +1,4 @@
-# knowno-drake: make install | demo | test | mutants | bench | results | records | finetune
+# knowno-drake: make install | demo | test | mutants | bench | results | records | records-scene | finetune
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # library (mtmd) is left out: nothing here loads it (benchmarks/setup_time.py times the set-up).
 export CMAKE_ARGS ?= -DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON -DLLAVA_BUILD=OFF
 
-.PHONY: install demo test mutants bench results records finetune clean
+.PHONY: install demo test mutants bench results records records-scene finetune clean
 
 install: $(STAMP)
 
@@ -63,6 +63,13 @@ records: $(VENV)/.installed-demo
 	    --out data/records/$$s-test.jsonl || exit 1; done
 	$(KNOWNO) collect --setting sorting --n 200 --seed 1 --baselines none --workers 2 \
 	  --out data/records/sorting-test.jsonl
+
+# The scene planner's calibration records (knowno run/demo --formulation scene), on its own
+# adapter: the demo settings at calibration seed 0, the default records' scenarios.
+records-scene: $(VENV)/.installed-demo
+	for s in tabletop bimanual kitchen; do \
+	  $(KNOWNO) collect --setting $$s --n 400 --seed 0 --baselines none --workers 2 \
+	    --formulation scene --out data/records/$$s-cal-scene.jsonl || exit 1; done
 
 # Fine-tune the embedded model and install the adapter as the shipped default (about 80 minutes).
 finetune: $(VENV)/.installed-train
