@@ -320,7 +320,8 @@ def report(journal: Path, n: int) -> str:
         f"planner: {n}. CP at 1-eps = {1 - EPSILON:g}, delta = {DELTA:g}, calibrated by "
         "leave-one-out on the setting's scenes of all splits together. Confident error: every acceptable label scored "
         f"< {CONFIDENT:g}. Recall: an acceptable action among the four options. Median s: "
-        "one decision on one thread of a shared 2-core machine (other jobs running).",
+        "one decision on one thread, two measuring processes side by side on a 2-core "
+        "machine.",
         "", *lines, "", "## Kitchen scenes with a single reading",
         "", "One acceptable action (CP as above, calibrated on all the kitchen scenes).", "",
         *one_lines, "", "## By category", "", *cat_lines, ""])
