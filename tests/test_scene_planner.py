@@ -79,6 +79,16 @@ def test_a_beginning_that_suffixes_share_is_one_node_in_all_their_sequences():
         list(suffix_trie([(1, 2, 3)], max_tokens=2, max_seqs=8))
 
 
+def test_what_does_not_fit_the_context_is_an_error_not_a_crash(bare):
+    with pytest.raises(BackendError, match="raise n_ctx"):
+        bare.parallel_label_logprobs("We: " + "apple, " * 1500 + "\nYou: Shall I", [" go?"],
+                                     ["Yes", "No"])
+    prefix = "We: apple.\nYou: Shall I"
+    # more tokens than the context holds, but not once their shared beginning is one
+    many = [" pick up" + " the apple and" * 30 + f" then number {i}?" for i in range(25)]
+    assert len(bare.parallel_label_logprobs(prefix, many, ["Yes", "No"])) == 25
+
+
 def test_shared_tokens_and_a_repeated_prefix_are_decoded_once(bare):
     """The trie decodes the suffixes' shared beginnings once, and a second call on the same
     prefix does not decode it again: the counts are the trie's nodes, and the numbers the

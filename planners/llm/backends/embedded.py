@@ -333,9 +333,8 @@ class EmbeddedBackend(LLMBackend):
                 raise BackendError(f"suffix {suffix!r} does not tokenize apart from its "
                                    "prefix", field="suffixes")
             tails.append(tuple(tokens[len(head):]))
-        if len(head) + sum(map(len, tails)) > self._llm.n_ctx():
-            raise BackendError("prefix and suffixes exceed the context; raise n_ctx",
-                               field="n_ctx")
+        if len(head) >= self._llm.n_ctx():
+            raise BackendError("the prefix fills the context; raise n_ctx", field="n_ctx")
         ctx, batch = self._parallel_context()
         if self._par_head != head:  # the same prefix's cache is kept for the next call
             ctx.kv_cache_clear()
@@ -346,6 +345,9 @@ class EmbeddedBackend(LLMBackend):
             self._par_head = head
         out: list[dict[str, float] | None] = [None] * len(tails)
         for group, nodes, leaves in suffix_trie(tails, self._llm.n_batch, PARALLEL - 1):
+            if len(head) + len(nodes) > self._llm.n_ctx():
+                raise BackendError("the prefix and a batch of suffixes exceed the context; "
+                                   "raise n_ctx", field="n_ctx")
             ctx.kv_cache_seq_rm(-1, len(head), -1)  # every earlier suffix
             for k in range(1, len(group) + 1):
                 ctx.kv_cache_seq_rm(k, -1, -1)
