@@ -76,18 +76,23 @@ def test_a_random_person_keeps_the_revealed_preferences_only():
         assert 0.35 < agree < 0.65, o
 
 
-def test_the_generalisation_report_draws_decision_points_of_every_split():
-    """docs/results/generalization.py's scenes and decision points (no LLM): each split of
-    each setting gives scenes, and a decision point's history is acceptable steps."""
+def _report_module():
     import importlib.util
     from pathlib import Path
-
-    import numpy as np
 
     path = Path(__file__).resolve().parents[1] / "docs" / "results" / "generalization.py"
     spec = importlib.util.spec_from_file_location("generalization", path)
     report = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(report)
+    return report
+
+
+def test_the_generalisation_report_draws_decision_points_of_every_split():
+    """docs/results/generalization.py's scenes and decision points (no LLM): each split of
+    each setting gives scenes, and a decision point's history is acceptable steps."""
+    import numpy as np
+
+    report = _report_module()
     for setting in SETTINGS:
         for split in report.SPLITS:
             tasks = report.tasks(setting, split, 2)
@@ -95,3 +100,23 @@ def test_the_generalisation_report_draws_decision_points_of_every_split():
             for t in tasks:
                 history, acceptable = report.decision_point(t, np.random.default_rng(1))
                 assert acceptable or history, t.id
+
+
+def test_the_deployed_calibration_is_the_planners_own_records():
+    """The report's deployed CP fits the planner's shipped calibration records, and refuses
+    rows scored by another adapter (mixing provenance is an error)."""
+    from calibration.conformal import ConformalCalibrator
+    from calibration.errors import InputError
+    from calibration.records import load_records
+    from knowno_drake.demo import calibration_records
+
+    report = _report_module()
+    rows = [r for r in report.rows(report.JOURNAL)
+            if r["planner"] == "shipped" and r["setting"] == "kitchen"]
+    fitted = ConformalCalibrator(report.EPSILON, report.DELTA).fit(
+        load_records(calibration_records("kitchen")))
+    assert report.deployed_qhat("shipped", rows) == fitted.qhat
+    other = [{**rows[0], "provenance": {**rows[0]["provenance"], "adapter": "0" * 64}}]
+    with pytest.raises(InputError, match="differs"):
+        report.deployed_qhat("shipped", other)
+    assert report.deployed_qhat("scene+T (T=0.5)", rows) is None

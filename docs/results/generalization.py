@@ -213,6 +213,29 @@ def conformal(group: list[dict]) -> dict[str, tuple] | None:
             for i, r in enumerate(group)}
 
 
+def deployed_qhat(planner: str, group: list[dict]) -> float | None:
+    """The qhat ``knowno run`` would use for ``group``'s setting: CP fitted on the planner's
+    shipped calibration records (``demo.calibration_records``), checked to be scored as
+    the rows were; None when there are none (or for a tempered variant)."""
+    from calibration.conformal import ConformalCalibrator
+    from calibration.provenance import check_same, common_provenance
+    from calibration.records import load_records
+    from knowno_drake.demo import calibration_records
+
+    if planner not in PLANNERS:
+        return None
+    path = calibration_records(group[0]["setting"], formulation="scene" if planner == "scene"
+                               else "options")
+    if not path.exists():
+        return None
+    records = load_records(path)
+    for r in group:
+        check_same(common_provenance(records, path), r["provenance"], expected_from=str(path),
+                   got_from=f"{JOURNAL.name} ({r['id']})",
+                   keys=("model", "adapter", "prompt_template", "options_mode", "formulation"))
+    return ConformalCalibrator(EPSILON, DELTA).fit(records).qhat
+
+
 def ece(group: list[dict], bins: int = 10) -> float:
     """Expected calibration error of the top score against top-1 hits."""
     buckets = defaultdict(list)
@@ -267,8 +290,21 @@ def report(journal: Path, n: int) -> str:
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     cat_lines = ["| planner | setting | split | category | N | top-1 | recall | conf. err | "
                  "success | help |", "|" + "---|" * 10]
+    deployed = ["| planner | setting | qhat | split | N | success | help | set size |",
+                "|" + "---|" * 8]
     for planner, mine in by_planner.items():
         for setting in SETTINGS:
+            qhat = deployed_qhat(planner, [r for r in mine if r["setting"] == setting])
+            for split in SPLITS if qhat is not None else ():
+                group = [r for r in mine if r["setting"] == setting and r["split"] == split]
+                if group:
+                    c = summary(group, [_success(r["scores"], r["true"], r["not_listed"], qhat)
+                                        for r in group])
+                    numbers.append({"planner": planner, "setting": setting, "split": split,
+                                    "calibration": "shipped records", "qhat": qhat, **c})
+                    deployed.append("| " + " | ".join(str(x) for x in (
+                        planner, setting, round(qhat, 3), split, c["n"], c["success"],
+                        c["help"], c["set_size"])) + " |")
             cp_all = conformal([r for r in mine if r["setting"] == setting])
             for split in SPLITS:
                 group = [r for r in mine if r["setting"] == setting and r["split"] == split]
@@ -324,7 +360,14 @@ def report(journal: Path, n: int) -> str:
         "machine.",
         "", *lines, "", "## Kitchen scenes with a single reading",
         "", "One acceptable action (CP as above, calibrated on all the kitchen scenes).", "",
-        *one_lines, "", "## By category", "", *cat_lines, ""])
+        *one_lines, "", "## CP as `knowno run` deploys it",
+        "", "Calibrated once on the planner's 400 shipped calibration records of the setting "
+        "(the samplers' scenarios: `data/records/S-cal.jsonl`, the scene planner's "
+        "`S-cal-scene.jsonl`; sorting's scene planner has none), at 1-eps = "
+        f"{1 - EPSILON:g}, delta = {DELTA:g}, then applied to every split: the guarantee "
+        "holds for scenes drawn like the calibration ones, and the held-out splits show what "
+        "happens to success when they are not.", "", *deployed,
+        "", "## By category", "", *cat_lines, ""])
 
 
 def main() -> None:
