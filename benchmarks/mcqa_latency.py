@@ -33,7 +33,7 @@ from planners.llm.grammar import render_action
 from planners.llm.mcqa import ENSEMBLE_SIZE, ensemble_scores, run_mcqa
 from planners.llm.prompting import build_prompt, scene_text, shuffle_options
 from planners.llm.prompts import load_setting
-from planners.llm.scene import SCENE
+from planners.llm.scene import SCENE, scene_backend
 
 INSTRUCTIONS = ["Bring me a drink.", "Put the {o} in the drawer.", "Throw away the {o}.",
                 "I want something to eat.", "Put the {o} in the microwave.", "Bring me the {o}."]
