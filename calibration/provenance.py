@@ -42,6 +42,9 @@ class Provenance(TypedDict):
     code: CodeVersion
 
 
+# The keys that say which planner scored (all but the code version): records of one planner
+# at other commits may calibrate it.
+SCORER = ("model", "adapter", "prompt_template", "options_mode", "formulation")
 _ADAPTER = TypeAdapter(Provenance)
 _HASH = re.compile(r"[0-9a-f]{40,64}")
 

@@ -15,7 +15,7 @@ from typing import Callable, Iterator
 
 from calibration.conformal import CalibrationArtifact, ConformalCalibrator
 from calibration.errors import InputError
-from calibration.provenance import check_same, common_provenance
+from calibration.provenance import SCORER, check_same, common_provenance
 from calibration.records import load_records
 from knowno_drake.scenarios.seeds import scenario_seed
 from knowno_drake.episode import EpisodeResult, run_episode
@@ -69,7 +69,7 @@ def load_calibration(backend_description: dict, *, directory: Path = RECORDS_DIR
         recorded = common_provenance(records, path) or {}
         check_same(recorded, provenance(backend_description, setting, "grounded", formulation),
                    expected_from=str(path), got_from="the planner in use",
-                   keys=("model", "adapter", "prompt_template", "options_mode", "formulation"))
+                   keys=SCORER)
         artifacts[setting] = ConformalCalibrator(epsilon, delta).fit(records)
     return artifacts
 

@@ -105,18 +105,19 @@ def measure(planner: str, settings: list[str], splits: list[str], n: int,
     from knowno_drake.scenarios.seeds import scenario_seed
     from knowno_drake.human import acceptable_labels
     from knowno_drake.progress import progress_bar
+    from knowno_drake.provenance import code_version
     from knowno_drake.scenarios import SETTINGS as MODULES
     from knowno_drake.scenarios.seeds import SEEDS
     from knowno_drake.scene_facts import task_facts
     from planners.llm.mcqa import provenance, run_mcqa
 
     formulation = "scene" if planner == "scene" else "options"
-    backend = _backend(planner)
+    backend, code = _backend(planner), code_version()
     seed = SEEDS["validation"].start
     mine = [r for r in rows(journal) if r["planner"] == planner]
-    for r in mine:  # a resumed run must score with what scored the rows already there
-        check_same(r["provenance"], provenance(backend.describe(), r["setting"], "grounded",
-                                               formulation),
+    for r in mine:  # a resumed run must score with what scored the rows there, same code
+        check_same(r["provenance"], {**provenance(backend.describe(), r["setting"], "grounded",
+                                                  formulation), "code": code},
                    expected_from=f"{journal.name} ({r['id']})", got_from="this run")
     done = {r["id"] for r in mine}
     todo = [(split, t) for setting in settings for split in splits
@@ -140,7 +141,7 @@ def measure(planner: str, settings: list[str], splits: list[str], n: int,
                 "options": r.options, "scores": r.scores, "not_listed": r.not_listed,
                 "true": acceptable_labels(r.actions, r.not_listed, acceptable),
                 "seconds": round(seconds, 3), "tokens": backend.decoded_tokens - before,
-                "provenance": r.provenance}) + "\n")
+                "provenance": {**r.provenance, "code": code}}) + "\n")
             out.flush()
             advance()
 
@@ -218,7 +219,7 @@ def deployed_qhat(planner: str, group: list[dict]) -> float | None:
     shipped calibration records (``demo.calibration_records``), checked to be scored as
     the rows were; None when there are none (or for a tempered variant)."""
     from calibration.conformal import ConformalCalibrator
-    from calibration.provenance import check_same, common_provenance
+    from calibration.provenance import SCORER, check_same, common_provenance
     from calibration.records import load_records
     from knowno_drake.demo import calibration_records
 
@@ -232,7 +233,7 @@ def deployed_qhat(planner: str, group: list[dict]) -> float | None:
     for r in group:
         check_same(common_provenance(records, path), r["provenance"], expected_from=str(path),
                    got_from=f"{JOURNAL.name} ({r['id']})",
-                   keys=("model", "adapter", "prompt_template", "options_mode", "formulation"))
+                   keys=SCORER)
     return ConformalCalibrator(EPSILON, DELTA).fit(records).qhat
 
 
@@ -347,13 +348,16 @@ def report(journal: Path, n: int) -> str:
     (journal.parent / "generalization-summary.json").write_text(
         json.dumps(numbers, indent=1) + "\n")
     n = {p: len(v) for p, v in by_planner.items()}
+    code = sorted({(c["commit"] or "?")[:7] + ("+dirty" if c["dirty"] else "")
+                   for v in by_planner.values() for r in v
+                   for c in [r["provenance"].get("code") or {"commit": None, "dirty": None}]})
     return "\n".join([
         "# Generalisation to instructions not trained on",
         "",
         "Made by `python docs/results/generalization.py report` from the rows of "
         "`generalization.jsonl` (`measure`); the numbers are also in "
         "`generalization-summary.json`. Scenes at the validation seed; decisions per "
-        f"planner: {n}. CP at 1-eps = {1 - EPSILON:g}, delta = {DELTA:g}, calibrated by "
+        f"planner: {n}; measured by the code of commit {', '.join(code)}. CP at 1-eps = {1 - EPSILON:g}, delta = {DELTA:g}, calibrated by "
         "leave-one-out on the setting's scenes of all splits together. Confident error: every acceptable label scored "
         f"< {CONFIDENT:g}. Recall: an acceptable action among the four options. Median s: "
         "one decision on one thread, two measuring processes side by side on a 2-core "
