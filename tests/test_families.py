@@ -103,8 +103,8 @@ def test_the_generalisation_report_draws_decision_points_of_every_split():
 
 
 def test_the_deployed_calibration_is_the_planners_own_records():
-    """The report's deployed CP fits the planner's shipped calibration records, and refuses
-    rows scored by another adapter (mixing provenance is an error)."""
+    """The report's deployed CP fits the planner's shipped calibration records, none for rows
+    of another adapter (an A/B's), and refuses rows of two scorers at once."""
     from calibration.conformal import ConformalCalibrator
     from calibration.errors import InputError
     from calibration.records import load_records
@@ -116,7 +116,8 @@ def test_the_deployed_calibration_is_the_planners_own_records():
     fitted = ConformalCalibrator(report.EPSILON, report.DELTA).fit(
         load_records(calibration_records("kitchen")))
     assert report.deployed_qhat("shipped", rows) == fitted.qhat
-    other = [{**rows[0], "provenance": {**rows[0]["provenance"], "adapter": "0" * 64}}]
+    other = [{**r, "provenance": {**r["provenance"], "adapter": "0" * 64}} for r in rows]
+    assert report.deployed_qhat("shipped", other) is None
     with pytest.raises(InputError, match="differs"):
-        report.deployed_qhat("shipped", other)
+        report.deployed_qhat("shipped", rows[:3] + other[:1])
     assert report.deployed_qhat("scene+T (T=0.5)", rows) is None

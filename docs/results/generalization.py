@@ -216,8 +216,9 @@ def conformal(group: list[dict]) -> dict[str, tuple] | None:
 
 def deployed_qhat(planner: str, group: list[dict]) -> float | None:
     """The qhat ``knowno run`` would use for ``group``'s setting: CP fitted on the planner's
-    shipped calibration records (``demo.calibration_records``), checked to be scored as
-    the rows were; None when there are none (or for a tempered variant)."""
+    shipped calibration records (``demo.calibration_records``); None when there are none
+    of the scorer of ``group``'s rows (another adapter's A/B rows) or for a tempered
+    variant. Rows of more than one scorer are an error."""
     from calibration.conformal import ConformalCalibrator
     from calibration.provenance import SCORER, check_same, common_provenance
     from calibration.records import load_records
@@ -225,15 +226,17 @@ def deployed_qhat(planner: str, group: list[dict]) -> float | None:
 
     if planner not in PLANNERS:
         return None
+    for r in group:
+        check_same(group[0]["provenance"], r["provenance"], keys=SCORER,
+                   expected_from=f"row {group[0]['id']}", got_from=f"row {r['id']}")
     path = calibration_records(group[0]["setting"], formulation="scene" if planner == "scene"
                                else "options")
     if not path.exists():
         return None
     records = load_records(path)
-    for r in group:
-        check_same(common_provenance(records, path), r["provenance"], expected_from=str(path),
-                   got_from=f"{JOURNAL.name} ({r['id']})",
-                   keys=SCORER)
+    recorded = common_provenance(records, path) or {}
+    if any(recorded.get(k) != group[0]["provenance"].get(k) for k in SCORER):
+        return None
     return ConformalCalibrator(EPSILON, DELTA).fit(records).qhat
 
 
@@ -367,7 +370,8 @@ def report(journal: Path, n: int) -> str:
         *one_lines, "", "## CP as `knowno run` deploys it",
         "", "Calibrated once on the planner's 400 shipped calibration records of the setting "
         "(the samplers' scenarios: `data/records/S-cal.jsonl`, the scene planner's "
-        "`S-cal-scene.jsonl`; sorting's scene planner has none), at 1-eps = "
+        "`S-cal-scene.jsonl`; sorting's scene planner, and an adapter measured for an A/B, have "
+        "none), at 1-eps = "
         f"{1 - EPSILON:g}, delta = {DELTA:g}, then applied to every split: the guarantee "
         "holds for scenes drawn like the calibration ones, and the held-out splits show what "
         "happens to success when they are not.", "", *deployed,
