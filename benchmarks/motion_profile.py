@@ -4,10 +4,10 @@ Per family (the first --n problems): the CPU time of ``optimize_motion`` and the
 spent inside SNOPT and in the dense verification of candidates (the rest: building the
 problems, IK for the alternative initialisations, searching a candidate for the points to
 constrain), and how many times the alternative initialisations (``default_vias``: an IK
-through a raised midpoint) were asked for, at what CPU each. Then the CPU of one SNOPT major iteration on the first clutter problem, with
-the iteration cap reached on purpose (tolerances 1e-12, 30 iterations from the straight
-guess), without collision constraints and with them at several control-point and sample
-counts. CPU times (this process), so a loaded machine moves them little.
+through a raised midpoint) were asked for, at what CPU each. Then the CPU of one SNOPT
+major iteration on the first clutter problem, with the iteration cap reached on purpose
+(tolerances 1e-12, 30 iterations from the straight guess), without collision constraints
+and with them at several control-point and sample counts. CPU times (this process), so a loaded machine moves them little.
 
 Prints ``motion_profile[family]: ...`` lines and ``motion_profile[iteration]: ...``, and
 writes them to --out.

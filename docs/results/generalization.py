@@ -285,6 +285,13 @@ def variants(all_rows: list[dict], n: int) -> dict[str, list[dict]]:
     return {k: v for k, v in out.items() if v}
 
 
+def commit_label(code: dict | None) -> str:
+    """A row's code version as its short commit, "+dirty" when it was; "?" when unknown."""
+    if not code or not code.get("commit"):
+        return "?"
+    return code["commit"][:7] + ("+dirty" if code.get("dirty") else "")
+
+
 def report(journal: Path, n: int) -> str:
     """generalization.md's text; also writes the numbers as generalization-summary.json."""
     by_planner = variants(rows(journal), n)
@@ -351,16 +358,16 @@ def report(journal: Path, n: int) -> str:
     (journal.parent / "generalization-summary.json").write_text(
         json.dumps(numbers, indent=1) + "\n")
     n = {p: len(v) for p, v in by_planner.items()}
-    code = sorted({(c["commit"] or "?")[:7] + ("+dirty" if c["dirty"] else "")
-                   for v in by_planner.values() for r in v
-                   for c in [r["provenance"].get("code") or {"commit": None, "dirty": None}]})
+    code = sorted({commit_label(r["provenance"].get("code"))
+                   for v in by_planner.values() for r in v})
     return "\n".join([
         "# Generalisation to instructions not trained on",
         "",
         "Made by `python docs/results/generalization.py report` from the rows of "
         "`generalization.jsonl` (`measure`); the numbers are also in "
         "`generalization-summary.json`. Scenes at the validation seed; decisions per "
-        f"planner: {n}; measured by the code of commit {', '.join(code)}. CP at 1-eps = {1 - EPSILON:g}, delta = {DELTA:g}, calibrated by "
+        f"planner: {n}; measured by the code of commit {', '.join(code)}. CP at 1-eps = "
+        f"{1 - EPSILON:g}, delta = {DELTA:g}, calibrated by "
         "leave-one-out on the setting's scenes of all splits together. Confident error: every acceptable label scored "
         f"< {CONFIDENT:g}. Recall: an acceptable action among the four options. Median s: "
         "one decision on one thread, two measuring processes side by side on a 2-core "

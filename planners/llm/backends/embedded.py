@@ -319,12 +319,12 @@ class EmbeddedBackend(LLMBackend):
 
     def parallel_label_logprobs(self, prefix: str, suffixes: Sequence[str],
                                 labels: Sequence[str]) -> list[dict[str, float]]:
-        """The prefix is decoded once (sequence 0; kept for the next call with the same
-        prefix) and copied to up to PARALLEL - 1 sequences, one a suffix; the suffixes then go through the model together as a
-        token trie (``suffix_trie``): a token that several suffixes begin with is decoded
-        once, in all their sequences, so each suffix attends to the prefix and its own
-        tokens only. Deterministic for the same prefix and suffixes (the batches are fixed
-        by them)."""
+        """The prefix is decoded once (sequence 0), copied to as many sequences as a batch
+        has suffixes, and kept for the next call with the same prefix. The
+        suffixes go through the model together as a token trie (``suffix_trie``): a token
+        that several suffixes begin with is decoded once, in all their sequences, so each
+        suffix attends to the prefix and its own tokens only. Deterministic for the same
+        prefix and suffixes (the batches are fixed by them)."""
         ids, head = self._label_tokens(labels), self.tokenize(prefix)
         tails = []
         for suffix in suffixes:
